@@ -1,0 +1,303 @@
+"""The two plants behind one interface: MuJoCo (`MujocoPlant`) and the analytic ODE (`AnalyticPlant`).
+
+Both step ``n`` vehicles together (a single run is ``n = 1``), with the thruster commands held
+constant over each call to `Plant.step` (zero-order hold over ``nstep`` physics steps of ``dt``).
+
+State convention (docs/conventions.md): ``state`` is an ``(n, 6)`` array of
+``(x, y, psi, u, v, r)``: inertial position [m], continuous heading [rad], body velocities
+[m/s, m/s, rad/s]. Thrust commands are ``(n, 2)`` arrays ``(T_port, T_stbd)`` [N], saturated per
+thruster by the plant. Disturbances are body-frame generalised forces ``(X, Y, N)``; the current is
+an inertial-frame water velocity ``(V_x, V_y)``; both are held until set again.
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+from mujoco import batch as mj_batch
+from scipy.integrate import solve_ivp
+
+from auv_mj import dynamics, hydro, model as mjmodel
+from auv_mj.vehicle import VehicleParams
+
+__all__ = ["Plant", "MujocoPlant", "AnalyticPlant", "make_plant", "PLANTS"]
+
+PLANTS = ("mujoco", "analytic")
+BATCH_THREADING_MIN = 16   # below this many vehicles one thread is faster (ecosystem.md §3)
+
+
+def _as_param_list(params: VehicleParams | Sequence[VehicleParams], n: int) -> list[VehicleParams]:
+    plist = [params] * n if isinstance(params, VehicleParams) else list(params)
+    if len(plist) != n:
+        raise ValueError(f"need 1 or {n} parameter sets (got {len(plist)})")
+    return plist
+
+
+def _rows(a, n: int, width: int, name: str) -> np.ndarray:
+    arr = np.asarray(a, dtype=float)
+    if arr.shape == (width,):
+        arr = np.broadcast_to(arr, (n, width))
+    if arr.shape != (n, width):
+        raise ValueError(f"{name} must have shape ({n}, {width}) or ({width},) (got {arr.shape})")
+    return arr
+
+
+class Plant(abc.ABC):
+    """``n`` vehicles with a common time step ``dt`` [s].
+
+    Attributes
+    ----------
+    n : int
+    dt : float
+    params : list of VehicleParams
+        The *true* plant parameters of each vehicle.
+    """
+
+    kind: str
+
+    def __init__(self, params: VehicleParams | Sequence[VehicleParams], n: int = 1, dt: float = mjmodel.DEFAULT_DT):
+        if n < 1:
+            raise ValueError("n must be >= 1")
+        if not dt > 0:
+            raise ValueError("dt must be > 0")
+        self.n, self.dt = int(n), float(dt)
+        self.params = _as_param_list(params, self.n)
+        self.arrays = dynamics.model_arrays(self.params)
+        self.lag = bool(self.params[0].thruster_tau > 0)
+        if any((p.thruster_tau > 0) != self.lag for p in self.params):
+            raise ValueError("all vehicles of a batch must have a thruster lag, or none")
+
+    @abc.abstractmethod
+    def reset(self, state=None) -> None:
+        """Set every vehicle to `state` ((n, 6) or (6,); default at rest at the origin), t = 0,
+        thrust, current and disturbance zero."""
+
+    @abc.abstractmethod
+    def step(self, thrust_cmd, nstep: int = 1, ids: np.ndarray | None = None) -> None:
+        """Advance vehicles `ids` (default all) by `nstep` steps with `thrust_cmd` (n, 2) held."""
+
+    @property
+    @abc.abstractmethod
+    def state(self) -> np.ndarray:
+        """(n, 6) copy of (x, y, psi, u, v, r)."""
+
+    @property
+    @abc.abstractmethod
+    def thrust(self) -> np.ndarray:
+        """(n, 2) thrusts being applied (saturated; after the lag, if any) [N]."""
+
+    @property
+    @abc.abstractmethod
+    def time(self) -> np.ndarray:
+        """(n,) simulation time of each vehicle [s]."""
+
+    @abc.abstractmethod
+    def set_current(self, current) -> None:
+        """Inertial-frame current (n, 2) or (2,) [m/s]."""
+
+    @abc.abstractmethod
+    def set_disturbance(self, tau_e) -> None:
+        """Body-frame disturbance force (X, Y, N), (n, 3) or (3,) [N, N, N m]."""
+
+
+class MujocoPlant(Plant):
+    """The MuJoCo plant: ``mujoco.batch.Batch`` over the model of ``auv_mj.model``.
+
+    The hydrodynamics that MuJoCo does not model come from the native passive callback
+    (``auv_mj/_hydro.c``), which runs in Batch's C threads. Per-vehicle parameters (e.g. for
+    parameter uncertainty) go into per-simulation copies of the model fields listed by
+    `auv_mj.model.plant_fields`; the current into a per-simulation ``opt.wind``; the disturbance into
+    ``userdata``.
+
+    Parameters
+    ----------
+    params : VehicleParams or sequence of n
+    n : int
+    dt : float
+        Physics time step [s].
+    integrator : {"RK4", "euler", "implicitfast"}
+    nthread : int or None
+        Batch threads; default 1 below `BATCH_THREADING_MIN` vehicles, else all cores.
+    """
+
+    kind = "mujoco"
+
+    def __init__(self, params, n: int = 1, dt: float = mjmodel.DEFAULT_DT, integrator: str = "RK4",
+                 nthread: int | None = None):
+        super().__init__(params, n, dt)
+        hydro.install()
+        self.integrator = integrator
+        self.model = mjmodel.build_model(self.params[0], self.dt, integrator)
+        if nthread is None:
+            nthread = 1 if self.n < BATCH_THREADING_MIN else 0
+        self.batch = mj_batch.Batch(self.model, nsim=self.n, nthread=nthread)
+        if any(p != self.params[0] for p in self.params):
+            fields = {name: self.batch.expand(name) for name in mjmodel.plant_fields(self.params[0], self.model)}
+            for i, p in enumerate(self.params):
+                mjmodel.write_plant_fields(fields, i, p, self.model)
+        self._qpos = self.batch.bind("qpos")
+        self._qvel = self.batch.bind("qvel")
+        self._ctrl = self.batch.bind("ctrl")
+        self._act = self.batch.bind("act") if self.lag else None
+        self._userdata = self.batch.bind("userdata")
+        self._time = self.batch.bind("time")
+        self._wind = None
+        self.reset()
+
+    def reset(self, state=None) -> None:
+        self.batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
+        s = np.zeros((self.n, 6)) if state is None else _rows(state, self.n, 6, "state")
+        c, sn = np.cos(s[:, 2]), np.sin(s[:, 2])
+        self._qpos[:] = s[:, 0:3]
+        self._qvel[:, 0] = c * s[:, 3] - sn * s[:, 4]
+        self._qvel[:, 1] = sn * s[:, 3] + c * s[:, 4]
+        self._qvel[:, 2] = s[:, 5]
+        self._ctrl[:] = 0.0
+        self._userdata[:] = 0.0
+        if self._wind is not None:
+            self._wind[:] = 0.0
+
+    def step(self, thrust_cmd, nstep: int = 1, ids=None) -> None:
+        self._ctrl[:] = _rows(thrust_cmd, self.n, 2, "thrust_cmd")
+        self.batch.step(ids=ids, nstep=int(nstep))
+
+    @property
+    def state(self) -> np.ndarray:
+        q, qd = self._qpos, self._qvel
+        c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
+        out = np.empty((self.n, 6))
+        out[:, 0:3] = q
+        out[:, 3] = c * qd[:, 0] + s * qd[:, 1]
+        out[:, 4] = -s * qd[:, 0] + c * qd[:, 1]
+        out[:, 5] = qd[:, 2]
+        return out
+
+    @property
+    def thrust(self) -> np.ndarray:
+        if self.lag:
+            return self._act.copy()
+        return dynamics.saturate_thrust(self.arrays, self._ctrl)
+
+    @property
+    def time(self) -> np.ndarray:
+        return self._time.copy()
+
+    def set_current(self, current) -> None:
+        if self._wind is None:
+            self._wind = self.batch.expand("opt.wind")
+        self._wind[:, 0:2] = _rows(current, self.n, 2, "current")
+        self._wind[:, 2] = 0.0
+
+    def set_disturbance(self, tau_e) -> None:
+        self._userdata[:] = _rows(tau_e, self.n, 3, "tau_e")
+
+    def warnings(self) -> np.ndarray:
+        """(n,) bool: simulations whose last call raised a MuJoCo error or warning."""
+        status = getattr(self.batch, "status", None)
+        if status is None:
+            return np.zeros(self.n, dtype=bool)
+        return np.asarray(status) != 0
+
+
+class AnalyticPlant(Plant):
+    """The analytic plant: `auv_mj.dynamics.state_derivative` integrated with fixed-step RK4.
+
+    Parameters
+    ----------
+    params : VehicleParams or sequence of n
+    n : int
+    dt : float
+        Integration step [s].
+    method : {"rk4", "solve_ivp"}
+        ``"solve_ivp"`` integrates each hold interval with SciPy's DOP853 at tight tolerances (the
+        reference for cross-checks; slow).
+    rtol, atol : float
+        Tolerances for ``"solve_ivp"``.
+    """
+
+    kind = "analytic"
+
+    def __init__(self, params, n: int = 1, dt: float = mjmodel.DEFAULT_DT, method: str = "rk4",
+                 rtol: float = 1e-11, atol: float = 1e-11):
+        super().__init__(params, n, dt)
+        if method not in ("rk4", "solve_ivp"):
+            raise ValueError("method must be 'rk4' or 'solve_ivp'")
+        self.method, self.rtol, self.atol = method, rtol, atol
+        self._x = np.zeros((self.n, 8 if self.lag else 6))
+        self._t = np.zeros(self.n)
+        self._cmd = np.zeros((self.n, 2))
+        self._current = np.zeros((self.n, 2))
+        self._tau_e = np.zeros((self.n, 3))
+
+    def reset(self, state=None) -> None:
+        self._x[:] = 0.0
+        if state is not None:
+            self._x[:, :6] = _rows(state, self.n, 6, "state")
+        self._t[:] = 0.0
+        self._cmd[:] = 0.0
+        self._current[:] = 0.0
+        self._tau_e[:] = 0.0
+
+    def _f(self, x, cmd, sel):
+        p = self.arrays if sel is None else dynamics.ModelArrays(
+            **{k: v[sel] for k, v in vars(self.arrays).items()})
+        cur = self._current if sel is None else self._current[sel]
+        tau = self._tau_e if sel is None else self._tau_e[sel]
+        return dynamics.state_derivative(0.0, x, cmd, p, cur, tau)
+
+    def step(self, thrust_cmd, nstep: int = 1, ids=None) -> None:
+        self._cmd[:] = _rows(thrust_cmd, self.n, 2, "thrust_cmd")
+        sel = None if ids is None else np.asarray(ids)
+        x = self._x if sel is None else self._x[sel]
+        cmd = self._cmd if sel is None else self._cmd[sel]
+        h = self.dt
+        if self.method == "rk4":
+            for _ in range(int(nstep)):
+                k1 = self._f(x, cmd, sel)
+                k2 = self._f(x + 0.5 * h * k1, cmd, sel)
+                k3 = self._f(x + 0.5 * h * k2, cmd, sel)
+                k4 = self._f(x + h * k3, cmd, sel)
+                x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        else:
+            shape = x.shape
+            fun = lambda t, y: self._f(y.reshape(shape), cmd, sel).ravel()  # noqa: E731
+            sol = solve_ivp(fun, (0.0, h * nstep), x.ravel(), method="DOP853", rtol=self.rtol, atol=self.atol)
+            x = sol.y[:, -1].reshape(shape)
+        if sel is None:
+            self._x[:] = x
+            self._t += h * nstep
+        else:
+            self._x[sel] = x
+            self._t[sel] += h * nstep
+
+    @property
+    def state(self) -> np.ndarray:
+        return self._x[:, :6].copy()
+
+    @property
+    def thrust(self) -> np.ndarray:
+        if self.lag:
+            return self._x[:, 6:8].copy()
+        return dynamics.saturate_thrust(self.arrays, self._cmd)
+
+    @property
+    def time(self) -> np.ndarray:
+        return self._t.copy()
+
+    def set_current(self, current) -> None:
+        self._current[:] = _rows(current, self.n, 2, "current")
+
+    def set_disturbance(self, tau_e) -> None:
+        self._tau_e[:] = _rows(tau_e, self.n, 3, "tau_e")
+
+
+def make_plant(kind: str, params, n: int = 1, dt: float = mjmodel.DEFAULT_DT, **options) -> Plant:
+    """A plant by name: ``"mujoco"`` or ``"analytic"``."""
+    if kind == "mujoco":
+        return MujocoPlant(params, n=n, dt=dt, **options)
+    if kind == "analytic":
+        return AnalyticPlant(params, n=n, dt=dt, **options)
+    raise ValueError(f"plant must be one of {PLANTS} (got {kind!r})")
