@@ -1,0 +1,268 @@
+"""Tests of auv_mj.tuning.executors: specs, SerialExecutor, map_ordered retries and errors, Dask."""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.util
+import os
+import threading
+import time
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+
+import numpy as np
+import pytest
+
+from auv_mj.errors import ConfigError
+from auv_mj.tuning import minimize
+from auv_mj.tuning import executors as exmod
+from auv_mj.tuning.benchmarks import ackley, rastrigin
+from auv_mj.tuning.executors import (
+    EvaluationError,
+    RestartableExecutor,
+    SerialExecutor,
+    WorkerError,
+    available_cores,
+    map_ordered,
+    parse_executor,
+)
+
+HAVE_DASK = importlib.util.find_spec("distributed") is not None
+
+
+# Module-level helpers: picklable by reference for process pools (fork) and Dask
+# (the spawned workers inherit sys.path, which pytest extends with tests/).
+def double(x):
+    return 2 * x
+
+
+def slow_double(x):
+    time.sleep(0.002 * (x % 5))
+    return 2 * x
+
+
+def fail_on_three(x):
+    if x == 3:
+        raise KeyError(f"no value for {x}")
+    return x
+
+
+def exit_once(arg):
+    """Kill the worker process the first time item 3 runs (a marker file remembers)."""
+    x, marker = arg
+    if x == 3 and not os.path.exists(marker):
+        with open(marker, "w"):
+            pass
+        os._exit(13)
+    return 2 * x
+
+
+def thread_name(_):
+    return threading.current_thread().name
+
+
+# ----------------------------------------------------------------------------- parse_executor
+@pytest.mark.parametrize("spec, kind, workers, address", [
+    ("local", "local", available_cores(), None),
+    ("local:3", "local", 3, None),
+    (" serial ", "serial", None, None),
+    ("dask-local", "dask-local", available_cores(), None),
+    ("dask-local:2", "dask-local", 2, None),
+    ("dask://scheduler.example.org:8786", "dask", None, "tcp://scheduler.example.org:8786"),
+    ("dask://10.0.0.5:1", "dask", None, "tcp://10.0.0.5:1"),
+    ("dask://[::1]:8786", "dask", None, "tcp://[::1]:8786"),
+])
+def test_parse_executor_valid(spec, kind, workers, address):
+    if kind.startswith("dask") and not HAVE_DASK:
+        pytest.skip("distributed not installed")
+    ctx = parse_executor(spec)
+    assert (ctx.kind, ctx.workers, ctx.address) == (kind, workers, address)
+    assert ctx.executor is None  # nothing started yet
+
+
+@pytest.mark.parametrize("spec", [
+    "", "threads", "LOCAL", "local:", "local:0", "local:x", "local:-1", "serial:2", "dask",
+    "dask-local:0", "dask://", "dask://host", "dask://:8786", "dask://host:0", "dask://host:70000",
+    "tcp://host:8786", "dask://host:80/path", 4, None,
+])
+def test_parse_executor_invalid(spec):
+    with pytest.raises(ConfigError) as err:
+        parse_executor(spec)
+    msg = str(err.value)
+    assert msg.startswith("executor: ") and "\n" not in msg
+    if spec not in ("local:0", "dask-local:0", "dask://host:0", "dask://host:70000", "serial:2"):
+        assert '"local", "local:N", "serial", "dask-local", "dask-local:N", "dask://HOST:PORT"' in msg
+
+
+@pytest.mark.parametrize("spec", ["dask-local", "dask://localhost:8786"])
+def test_missing_dask_says_how_to_install(spec, monkeypatch):
+    real = importlib.util.find_spec
+    monkeypatch.setattr(exmod.importlib.util, "find_spec",
+                        lambda name, *a: None if name == "distributed" else real(name, *a))
+    with pytest.raises(ConfigError, match=r'pip install "auv-mj\[dask\]"'):
+        parse_executor(spec)
+
+
+def test_serial_executor_semantics():
+    with parse_executor("serial") as ex:
+        assert isinstance(ex, SerialExecutor)
+        f = ex.submit(thread_name, 0)
+        assert f.done() and f.result() == threading.current_thread().name  # ran here, at once
+        g = ex.submit(fail_on_three, 3)  # the exception is stored, not raised by submit
+        assert g.done() and isinstance(g.exception(), KeyError)
+        assert list(ex.map(double, [1, 2, 3])) == [2, 4, 6]
+    with pytest.raises(RuntimeError, match="after shutdown"):
+        ex.submit(double, 1)
+    with pytest.raises(KeyboardInterrupt):  # BaseException propagates
+        SerialExecutor().submit(_raise_keyboard_interrupt)
+
+
+def _raise_keyboard_interrupt():
+    raise KeyboardInterrupt
+
+
+def test_local_executor_is_restartable_process_pool():
+    ctx = parse_executor("local:2")
+    with ctx as ex:
+        assert isinstance(ex, RestartableExecutor) and isinstance(ex.inner, ProcessPoolExecutor)
+        assert ctx.executor is ex
+        assert map_ordered(double, range(10), ex) == [2 * i for i in range(10)]
+        first = ex.inner
+        ex.restart()
+        assert ex.generation == 1 and ex.inner is not first
+        assert ex.submit(double, 21).result() == 42
+    assert ctx.executor is None
+    with pytest.raises(RuntimeError, match="after shutdown"):
+        ex.submit(double, 1)
+
+
+# ----------------------------------------------------------------------------- map_ordered
+def test_map_ordered_keeps_input_order():
+    items = list(range(40))
+    assert map_ordered(slow_double, items) == [2 * i for i in items]
+    with ThreadPoolExecutor(4) as threads:
+        assert map_ordered(slow_double, items, threads) == [2 * i for i in items]
+    assert map_ordered(double, []) == []
+    assert map_ordered(double, iter([1, 2]), desc="progress bar (off when not a TTY)") == [2, 4]
+    with pytest.raises(ConfigError, match="retries must be an integer >= 0"):
+        map_ordered(double, [1], retries=-1)
+
+
+@pytest.mark.parametrize("which", ["none", "serial", "threads", "processes"])
+def test_function_errors_are_evaluation_errors_with_index(which):
+    with contextlib.ExitStack() as stack:
+        ex = {
+            "none": lambda: None,
+            "serial": SerialExecutor,
+            "threads": lambda: stack.enter_context(ThreadPoolExecutor(2)),
+            "processes": lambda: stack.enter_context(parse_executor("local:2")),
+        }[which]()
+        with pytest.raises(EvaluationError) as err:
+            map_ordered(fail_on_three, range(6), ex, retries=2)
+    e = err.value
+    assert e.index == 3 and isinstance(e.original, KeyError) and e.__cause__ is e.original
+    assert "item 3" in str(e) and "KeyError" in str(e) and "no value for 3" in str(e)
+    assert "fail_on_three" in e.remote_traceback
+
+
+def test_serial_map_stops_at_first_error():
+    calls = []
+
+    def fn(x):
+        calls.append(x)
+        return fail_on_three(x)
+
+    with pytest.raises(EvaluationError):
+        map_ordered(fn, range(10))
+    assert calls == [0, 1, 2, 3]
+
+
+def test_minimize_reports_evaluation_error():
+    def cost(x):
+        if x[0] > 0.5:
+            raise ValueError("simulation diverged")
+        return float(x @ x)
+
+    with pytest.raises(EvaluationError, match="simulation diverged") as err:
+        minimize(cost, [(0, 1)] * 2, "random", 20, 3, seed=0)
+    assert 0 <= err.value.index < 20
+
+
+def test_dead_worker_is_retried_on_fresh_pool(tmp_path):
+    marker = str(tmp_path / "died")
+    items = [(i, marker) for i in range(8)]
+    with parse_executor("local:2") as ex:
+        assert map_ordered(exit_once, items, ex, retries=2) == [2 * i for i in range(8)]
+        assert os.path.exists(marker)  # it really died once
+        assert ex.generation == 1      # and the pool was rebuilt exactly once
+        assert map_ordered(double, range(4), ex) == [0, 2, 4, 6]  # still usable
+
+
+def test_dead_worker_with_no_retries_is_a_clear_error(tmp_path):
+    marker = str(tmp_path / "died")
+    with parse_executor("local:2") as ex:
+        with pytest.raises(WorkerError, match="retries=0") as err:
+            map_ordered(exit_once, [(i, marker) for i in range(8)], ex, retries=0)
+    assert "BrokenProcessPool" in str(err.value) and err.value.attempts == 1
+    assert "\n" not in str(err.value)
+
+
+def test_broken_plain_pool_cannot_be_rebuilt(tmp_path):
+    marker = str(tmp_path / "died")
+    with ProcessPoolExecutor(2) as pool:
+        with pytest.raises(WorkerError, match="cannot be rebuilt"):
+            map_ordered(exit_once, [(i, marker) for i in range(8)], pool, retries=2)
+
+
+def test_unpicklable_function_is_not_retried():
+    with parse_executor("local:2") as ex:
+        with pytest.raises(WorkerError, match="could not be run") as err:
+            map_ordered(lambda x: x, [1, 2], ex, retries=5)
+    assert err.value.attempts == 1
+
+
+# ----------------------------------------------------------------------------- Dask
+@pytest.mark.skipif(not HAVE_DASK, reason="distributed not installed")
+def test_dask_local_cluster_matches_serial(tmp_path):
+    """One LocalCluster (2 workers) for all Dask checks: about 5 s, mostly start and stop."""
+    args = dict(bounds=[(-5.12, 5.12)] * 3, method="ssa", population=8, iterations=6, seed=4)
+    serial = minimize(rastrigin, **args)
+    ctx = parse_executor("dask-local:2")
+    with ctx as ex:
+        assert type(ex).__name__ == "ClientExecutor"
+        assert len(ctx.client.scheduler_info()["workers"]) == 2
+        res = minimize(rastrigin, executor=ex, **args)
+        assert res.x.tobytes() == serial.x.tobytes() and res.fun == serial.fun
+        assert res.history == serial.history
+        # identical items are not deduplicated into one task (pure=False) and keep order
+        assert map_ordered(double, [5, 5, 5, 1], ex) == [10, 10, 10, 2]
+        with pytest.raises(EvaluationError) as err:
+            map_ordered(fail_on_three, range(6), ex)
+        assert err.value.index == 3 and isinstance(err.value.original, KeyError)
+        # a dying worker: the nanny restarts it and the scheduler reruns the task
+        marker = str(tmp_path / "died")
+        assert map_ordered(exit_once, [(i, marker) for i in range(6)], ex) == [0, 2, 4, 6, 8, 10]
+        assert os.path.exists(marker)
+        # "dask://HOST:PORT" reaches the same scheduler and leaves it running
+        host_port = ctx.scheduler_address.removeprefix("tcp://")
+        with parse_executor(f"dask://{host_port}") as remote:
+            again = minimize(ackley, executor=remote, **{**args, "bounds": [(-5, 5)] * 3})
+        assert again.fun == minimize(ackley, **{**args, "bounds": [(-5, 5)] * 3}).fun
+        assert ctx.client.status == "running"
+    assert ctx.client is None and ctx.executor is None
+
+
+@pytest.mark.skipif(not HAVE_DASK, reason="distributed not installed")
+def test_dask_unreachable_scheduler_is_config_error():
+    import socket
+
+    with socket.socket() as s:  # a free port nothing listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with pytest.raises(ConfigError, match="cannot connect to the Dask scheduler"):
+        with parse_executor(f"dask://127.0.0.1:{port}", connect_timeout=1.0):
+            pass
+
+
+def test_vectorized_population_matches_map_ordered():
+    x = np.random.default_rng(0).uniform(-5, 5, (16, 4))
+    assert np.array_equal(np.array(map_ordered(rastrigin, list(x))), rastrigin(x))
