@@ -68,6 +68,47 @@ def cmd_maneuver(args) -> int:
     return 0
 
 
+def _scenario_from_args(args, extra: list[str] | None = None):
+    """Load SCENARIO with the CLI's shortcuts applied as overrides (--set wins over shortcuts)."""
+    from auv_mj.scenario import load_scenario
+
+    overrides = list(extra or [])
+    if getattr(args, "controller", None):
+        overrides.append(f"controller.name={args.controller}")
+    if getattr(args, "seed", None) is not None:
+        if args.seed < 0:
+            raise ConfigError(f"--seed must be >= 0 (got {args.seed})")
+        overrides.append(f"seed={args.seed}")
+    if getattr(args, "duration", None) is not None:
+        overrides.append(f"duration={args.duration}")
+    overrides.extend(getattr(args, "set", None) or [])
+    return load_scenario(args.scenario, overrides)
+
+
+def cmd_run(args) -> int:
+    import time
+
+    from auv_mj import artifacts, outputs
+    from auv_mj.simulation import simulate
+
+    scenario = _scenario_from_args(args)
+    t0 = time.perf_counter()
+    (result,) = simulate([scenario], plant=args.plant)
+    wall = time.perf_counter() - t0
+    out = outputs.output_dir(args.out, f"{scenario.name}-{scenario.controller.name}-{args.plant}")
+    artifacts.write_run(result, out)
+    m = result.metrics
+    print(f"{scenario.name} / {scenario.controller.name} / {args.plant} / seed {scenario.seed}: "
+          f"{result.status}{' (' + result.reason + f' at t = {result.diverged_at:g} s)' if result.reason else ''}"
+          f"  [{wall:.2f} s wall for {scenario.duration:g} s simulated]")
+    for key in ("ise", "iae", "rmse"):
+        print(f"  {key.upper():<5s} x_e {m[key]['x_e']:10.4g}   y_e {m[key]['y_e']:10.4g}")
+    print(f"  control TV {m['control_tv']:.4g} N m, saturation {100 * m['saturation_fraction']:.3g} %, "
+          f"settling {m['settling_time']:.4g} s")
+    print(f"wrote {out}/trajectory.csv, metrics.json, run.rrd")
+    return 0
+
+
 def _print_summary(summary: dict) -> None:
     for key, value in summary.items():
         if isinstance(value, float):
@@ -147,6 +188,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dt", type=_positive_float, default=0.01, help="physics time step [s]")
     p.add_argument("--out", default=None, help="output folder (default: runs/<timestamp>-NAME)")
     p.set_defaults(func=cmd_maneuver)
+
+    p = sub.add_parser("run", help="one closed-loop run")
+    p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or a .toml file")
+    p.add_argument("--controller", default=None, help="pd | smc | tsmc | sta-sosmc")
+    p.add_argument("--plant", choices=["mujoco", "analytic"], default="mujoco")
+    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--duration", type=_positive_float, default=None, help="simulated time [s]")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario key, e.g. controller.gains.k_p=80 (repeatable)")
+    p.add_argument("--out", default=None, help="output folder (default: runs/<timestamp>-...)")
+    p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("list", help="what is built in")
     p.add_argument("what", choices=["scenarios", "controllers", "vehicles", "maneuvers"])

@@ -2,7 +2,8 @@
 
 An implementation independent of the MuJoCo plant (it shares no force code with ``_hydro.c`` or
 MuJoCo's fluid model), so that comparing the two plants checks both. Pure functions in the style of
-python-control's ``f(t, x, u, params)``; every function broadcasts over leading batch axes.
+python-control's ``f(t, x, u, params)``, compiled with Numba: the per-vehicle functions work on one
+vehicle's vectors in matrix form, the ``batch_*`` functions loop over vehicles.
 
 Model (Lakhekar et al. 2024 eqs. 4-7 with the typos of model-and-control.md §3.8 items 1-5 fixed;
 Fossen 2021 §6.5 and §10.3 for the current), body frame x forward, y to port, z up:
@@ -22,163 +23,153 @@ C_RB(nu) nu can be parameterised independently of the linear velocity (Fossen 20
 A slowly varying current is treated quasi-statically (its world-frame derivative is neglected).
 
 State vector x = (x, y, psi, u, v, r): inertial position [m], heading [rad], body velocities
-[m/s, m/s, rad/s]. With a thruster lag the state also carries the two applied thrusts [N].
+[m/s, m/s, rad/s]; with a thruster lag it also carries the two applied thrusts [N] (first-order
+lag, T_dot = (T_cmd - T) / tau_T). Thrust commands are saturated per thruster before use.
+
+Parameter vectors (`param_vector`): ``(m11, m22, m33, X_u, X_uu, Y_v, Y_vv, N_r, N_rr, b, T_min,
+T_max, tau_T)``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
+from numba import njit
 
 from auv_mj.vehicle import VehicleParams
 
 __all__ = [
-    "ModelArrays", "model_arrays", "mass_matrix", "coriolis_matrix", "damping_matrix", "rotation",
-    "thrust_to_tau", "saturate_thrust", "body_acceleration", "state_derivative",
+    "NPARAM", "param_vector", "mass_matrix", "coriolis_matrix", "damping_matrix", "rotation",
+    "thrust_to_tau", "saturate", "state_derivative", "batch_state_derivative", "batch_rk4",
 ]
 
-
-@dataclass(frozen=True)
-class ModelArrays:
-    """The parameters of one or many vehicles as arrays (leading axis = vehicle).
-
-    Each field has shape ``(n,)``; built by `model_arrays`.
-    """
-
-    m11: np.ndarray
-    m22: np.ndarray
-    m33: np.ndarray
-    X_u: np.ndarray
-    X_uu: np.ndarray
-    Y_v: np.ndarray
-    Y_vv: np.ndarray
-    N_r: np.ndarray
-    N_rr: np.ndarray
-    lever_arm: np.ndarray
-    thrust_min: np.ndarray
-    thrust_max: np.ndarray
-    thruster_tau: np.ndarray
+NPARAM = 13
+M11, M22, M33, XU, XUU, YV, YVV, NR, NRR, LEVER, TMIN, TMAX, TAU = range(NPARAM)
 
 
-def model_arrays(params: VehicleParams | list[VehicleParams]) -> ModelArrays:
-    """Stack one or several parameter sets into `ModelArrays`."""
+def param_vector(params: VehicleParams | list[VehicleParams]) -> np.ndarray:
+    """(NPARAM,) or (n, NPARAM) parameter array of one or several vehicles."""
     plist = [params] if isinstance(params, VehicleParams) else list(params)
-    get = lambda f: np.array([getattr(p, f) for p in plist], dtype=float)  # noqa: E731
-    return ModelArrays(m11=get("m11"), m22=get("m22"), m33=get("m33"), X_u=get("X_u"), X_uu=get("X_uu"),
-                       Y_v=get("Y_v"), Y_vv=get("Y_vv"), N_r=get("N_r"), N_rr=get("N_rr"),
-                       lever_arm=get("lever_arm"), thrust_min=get("thrust_min"),
-                       thrust_max=get("thrust_max"), thruster_tau=get("thruster_tau"))
+    rows = [[p.m11, p.m22, p.m33, p.X_u, p.X_uu, p.Y_v, p.Y_vv, p.N_r, p.N_rr, p.lever_arm,
+             p.thrust_min, p.thrust_max, p.thruster_tau] for p in plist]
+    out = np.array(rows, dtype=float)
+    return out[0] if isinstance(params, VehicleParams) else out
 
 
-def mass_matrix(p: ModelArrays) -> np.ndarray:
-    """M = M_RB + M_A, shape (n, 3, 3)."""
-    M = np.zeros(p.m11.shape + (3, 3))
-    M[..., 0, 0], M[..., 1, 1], M[..., 2, 2] = p.m11, p.m22, p.m33
+@njit(cache=True)
+def mass_matrix(prm):
+    """M = M_RB + M_A (3, 3)."""
+    M = np.zeros((3, 3))
+    M[0, 0], M[1, 1], M[2, 2] = prm[M11], prm[M22], prm[M33]
     return M
 
 
-def coriolis_matrix(p: ModelArrays, nu: np.ndarray) -> np.ndarray:
-    """C(nu) = C_RB(nu) + C_A(nu), paper eq. 7, shape (n, 3, 3). Includes the Munk moment."""
-    u, v = nu[..., 0], nu[..., 1]
-    C = np.zeros(nu.shape[:-1] + (3, 3))
-    C[..., 0, 2] = -p.m22 * v
-    C[..., 1, 2] = p.m11 * u
-    C[..., 2, 0] = p.m22 * v
-    C[..., 2, 1] = -p.m11 * u
+@njit(cache=True)
+def coriolis_matrix(prm, nu):
+    """C(nu) = C_RB(nu) + C_A(nu), paper eq. 7 (3, 3); skew-symmetric, includes the Munk moment."""
+    u, v = nu[0], nu[1]
+    C = np.zeros((3, 3))
+    C[0, 2] = -prm[M22] * v
+    C[1, 2] = prm[M11] * u
+    C[2, 0] = prm[M22] * v
+    C[2, 1] = -prm[M11] * u
     return C
 
 
-def damping_matrix(p: ModelArrays, nu: np.ndarray) -> np.ndarray:
-    """D(nu) = D_linear + D_quadratic(|nu|), shape (n, 3, 3), positive definite."""
-    D = np.zeros(nu.shape[:-1] + (3, 3))
-    D[..., 0, 0] = p.X_u + p.X_uu * np.abs(nu[..., 0])
-    D[..., 1, 1] = p.Y_v + p.Y_vv * np.abs(nu[..., 1])
-    D[..., 2, 2] = p.N_r + p.N_rr * np.abs(nu[..., 2])
+@njit(cache=True)
+def damping_matrix(prm, nu):
+    """D(nu) = D_linear + D_quadratic(|nu|) (3, 3), positive definite."""
+    D = np.zeros((3, 3))
+    D[0, 0] = prm[XU] + prm[XUU] * abs(nu[0])
+    D[1, 1] = prm[YV] + prm[YVV] * abs(nu[1])
+    D[2, 2] = prm[NR] + prm[NRR] * abs(nu[2])
     return D
 
 
-def rotation(psi: np.ndarray) -> np.ndarray:
-    """R(psi), body -> inertial, shape (..., 3, 3) (paper eqs. 1-3)."""
+@njit(cache=True)
+def rotation(psi):
+    """R(psi) (3, 3), body -> inertial (paper eqs. 1-3)."""
     c, s = np.cos(psi), np.sin(psi)
-    R = np.zeros(np.shape(psi) + (3, 3))
-    R[..., 0, 0], R[..., 0, 1], R[..., 1, 0], R[..., 1, 1], R[..., 2, 2] = c, -s, s, c, 1.0
+    R = np.zeros((3, 3))
+    R[0, 0], R[0, 1], R[1, 0], R[1, 1], R[2, 2] = c, -s, s, c, 1.0
     return R
 
 
-def saturate_thrust(p: ModelArrays, thrust: np.ndarray) -> np.ndarray:
-    """Clip each thruster's command to [thrust_min, thrust_max]; thrust shape (n, 2)."""
-    return np.clip(thrust, p.thrust_min[:, None], p.thrust_max[:, None])
+@njit(cache=True)
+def saturate(prm, thrust):
+    """Each thruster's command clipped to [T_min, T_max]; thrust (2,)."""
+    out = np.empty(2)
+    for j in range(2):
+        out[j] = min(max(thrust[j], prm[TMIN]), prm[TMAX])
+    return out
 
 
-def thrust_to_tau(p: ModelArrays, thrust: np.ndarray) -> np.ndarray:
-    """Generalised force (F_u, 0, N) of the thrusts (T_port, T_stbd), shape (n, 3)."""
-    tau = np.zeros(thrust.shape[:-1] + (3,))
-    tau[..., 0] = thrust[..., 0] + thrust[..., 1]
-    tau[..., 2] = p.lever_arm * (thrust[..., 1] - thrust[..., 0])
+@njit(cache=True)
+def thrust_to_tau(prm, thrust):
+    """Generalised force (F_u, 0, N) of the thrusts (T_port, T_stbd)."""
+    tau = np.zeros(3)
+    tau[0] = thrust[0] + thrust[1]
+    tau[2] = prm[LEVER] * (thrust[1] - thrust[0])
     return tau
 
 
-def body_acceleration(p: ModelArrays, psi: np.ndarray, nu: np.ndarray, tau: np.ndarray,
-                      current: np.ndarray | None = None) -> np.ndarray:
-    """nu_dot from M nu_r_dot = tau - C(nu_r) nu_r - D(nu_r) nu_r and the current's rotation.
-
-    Parameters
-    ----------
-    p : ModelArrays
-    psi : (n,) heading [rad]
-    nu : (n, 3) body velocities (u, v, r)
-    tau : (n, 3) total generalised force in the body frame (thrust + disturbance) [N, N, N m]
-    current : (n, 2) or None
-        Ocean current in the inertial frame [m/s].
-    """
-    nu_c = np.zeros_like(nu)
-    if current is not None:
-        c, s = np.cos(psi), np.sin(psi)
-        nu_c[..., 0] = c * current[..., 0] + s * current[..., 1]
-        nu_c[..., 1] = -s * current[..., 0] + c * current[..., 1]
-    nu_r = nu - nu_c
-    C = coriolis_matrix(p, nu_r)
-    D = damping_matrix(p, nu_r)
-    rhs = tau - np.einsum("...ij,...j->...i", C + D, nu_r)
-    nu_r_dot = rhs / np.stack([p.m11, p.m22, p.m33], axis=-1)  # M is diagonal: M^-1 rhs
-    r = nu[..., 2]
-    nu_c_dot = np.stack([r * nu_c[..., 1], -r * nu_c[..., 0], np.zeros_like(r)], axis=-1)
-    return nu_r_dot + nu_c_dot
-
-
-def state_derivative(t: float, x: np.ndarray, thrust_cmd: np.ndarray, p: ModelArrays,
-                     current: np.ndarray | None = None, tau_e: np.ndarray | None = None) -> np.ndarray:
-    """Right-hand side ``f(t, x, u, params)`` of the vehicle ODE.
+@njit(cache=True)
+def state_derivative(t, x, thrust_cmd, prm, current, tau_e):
+    """Right-hand side ``f(t, x, u, params)`` of one vehicle's ODE.
 
     Parameters
     ----------
     t : float
         Time [s] (the model is time-invariant; kept for the ODE-solver signature).
-    x : (n, 6) or (n, 8)
-        (x, y, psi, u, v, r) and, when the thrusters have a lag, the two applied thrusts [N].
-    thrust_cmd : (n, 2)
-        Commanded thrusts (T_port, T_stbd) [N]; saturated here (per thruster) before use.
-    p : ModelArrays
-    current : (n, 2), optional
-        Inertial-frame current [m/s].
-    tau_e : (n, 3), optional
-        Body-frame disturbance (X, Y, N) [N, N, N m].
-
-    Returns
-    -------
-    (n, 6) or (n, 8) array, dx/dt.
+    x : (6,) or (8,) array
+        (x, y, psi, u, v, r) and, with a thruster lag, the two applied thrusts [N].
+    thrust_cmd : (2,) commanded (T_port, T_stbd) [N], saturated here.
+    prm : (NPARAM,) parameter vector
+    current : (2,) inertial-frame current [m/s]
+    tau_e : (3,) body-frame disturbance (X, Y, N) [N, N, N m]
     """
-    cmd = saturate_thrust(p, thrust_cmd)
-    lag = x.shape[-1] == 8
-    applied = x[..., 6:8] if lag else cmd
-    tau = thrust_to_tau(p, applied)
-    if tau_e is not None:
-        tau = tau + tau_e
-    psi, nu = x[..., 2], x[..., 3:6]
-    nu_dot = body_acceleration(p, psi, nu, tau, current)
-    eta_dot = np.einsum("...ij,...j->...i", rotation(psi), nu)
-    parts = [eta_dot, nu_dot]
+    cmd = saturate(prm, thrust_cmd)
+    lag = x.shape[0] == 8
+    applied = x[6:8] if lag else cmd
+    tau = thrust_to_tau(prm, applied) + tau_e
+    psi, nu = x[2], x[3:6]
+    R = rotation(psi)
+    nu_c = R.T @ np.array([current[0], current[1], 0.0])
+    nu_r = nu - nu_c
+    M = mass_matrix(prm)
+    rhs = tau - (coriolis_matrix(prm, nu_r) + damping_matrix(prm, nu_r)) @ nu_r
+    nu_r_dot = np.linalg.solve(M, rhs)
+    r = nu[2]
+    nu_dot = nu_r_dot + np.array([r * nu_c[1], -r * nu_c[0], 0.0])
+    out = np.empty(x.shape[0])
+    out[0:3] = R @ nu
+    out[3:6] = nu_dot
     if lag:
-        parts.append((cmd - applied) / p.thruster_tau[:, None])
-    return np.concatenate(parts, axis=-1)
+        out[6:8] = (cmd - applied) / prm[TAU]
+    return out
+
+
+@njit(cache=True)
+def batch_state_derivative(x, cmd, prm, current, tau_e):
+    """`state_derivative` of n vehicles: x (n, 6|8), cmd (n, 2), prm (n, NPARAM), current (n, 2),
+    tau_e (n, 3)."""
+    out = np.empty_like(x)
+    for i in range(x.shape[0]):
+        out[i] = state_derivative(0.0, x[i], cmd[i], prm[i], current[i], tau_e[i])
+    return out
+
+
+@njit(cache=True)
+def batch_rk4(x, cmd, prm, current, tau_e, h, nstep, active):
+    """Advance the `active` vehicles of x (n, 6|8) in place by `nstep` classical RK4 steps of h [s],
+    with the commands, current and disturbance held (zero-order hold)."""
+    for i in range(x.shape[0]):
+        if not active[i]:
+            continue
+        xi = x[i].copy()
+        for _ in range(nstep):
+            k1 = state_derivative(0.0, xi, cmd[i], prm[i], current[i], tau_e[i])
+            k2 = state_derivative(0.0, xi + 0.5 * h * k1, cmd[i], prm[i], current[i], tau_e[i])
+            k3 = state_derivative(0.0, xi + 0.5 * h * k2, cmd[i], prm[i], current[i], tau_e[i])
+            k4 = state_derivative(0.0, xi + h * k3, cmd[i], prm[i], current[i], tau_e[i])
+            xi = xi + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        x[i] = xi

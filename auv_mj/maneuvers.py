@@ -193,7 +193,7 @@ def run_maneuver(name: str, plant: Plant, duration: float | None = None,
             switches.append((k * plant.dt, sign))
         cmd = np.array([[T0, T0]]) if name == "surge-step" else np.array([[T0 - sign * dT, T0 + sign * dT]])
         # thrust applied from t_k on: the lag state at t_k, or the saturated command
-        applied = plant.thrust[0] if plant.lag else np.clip(cmd[0], p.thrust_min, p.thrust_max)
+        applied = plant.thrust[0] if plant.lag else plant.saturate(cmd)[0]
         log[k] = (k * plant.dt, *s, *applied)
         if k < nsteps:
             plant.step(cmd)

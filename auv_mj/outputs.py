@@ -21,6 +21,8 @@ import tomli_w
 __all__ = ["output_dir", "atomic_write_bytes", "write_csv", "read_csv", "write_json", "write_toml", "to_jsonable"]
 
 RUNS_DIR = "runs"
+_UMASK = os.umask(0)
+os.umask(_UMASK)
 
 
 def output_dir(out: str | os.PathLike | None, label: str) -> Path:
@@ -45,6 +47,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp creates 0600; give the file the usual permissions
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -13,10 +13,12 @@ an inertial-frame water velocity ``(V_x, V_y)``; both are held until set again.
 from __future__ import annotations
 
 import abc
+import math
 from collections.abc import Sequence
 
 import mujoco
 import numpy as np
+from numba import njit
 from mujoco import batch as mj_batch
 from scipy.integrate import solve_ivp
 
@@ -65,7 +67,7 @@ class Plant(abc.ABC):
             raise ValueError("dt must be > 0")
         self.n, self.dt = int(n), float(dt)
         self.params = _as_param_list(params, self.n)
-        self.arrays = dynamics.model_arrays(self.params)
+        self.prm = dynamics.param_vector(self.params)   # (n, NPARAM)
         self.lag = bool(self.params[0].thruster_tau > 0)
         if any((p.thruster_tau > 0) != self.lag for p in self.params):
             raise ValueError("all vehicles of a batch must have a thruster lag, or none")
@@ -101,6 +103,11 @@ class Plant(abc.ABC):
     @abc.abstractmethod
     def set_disturbance(self, tau_e) -> None:
         """Body-frame disturbance force (X, Y, N), (n, 3) or (3,) [N, N, N m]."""
+
+    def saturate(self, thrust_cmd: np.ndarray) -> np.ndarray:
+        """(n, 2) commands clipped to each vehicle's thrust limits."""
+        lo, hi = self.prm[:, dynamics.TMIN], self.prm[:, dynamics.TMAX]
+        return np.clip(thrust_cmd, lo[:, None], hi[:, None])
 
 
 class MujocoPlant(Plant):
@@ -166,20 +173,13 @@ class MujocoPlant(Plant):
 
     @property
     def state(self) -> np.ndarray:
-        q, qd = self._qpos, self._qvel
-        c, s = np.cos(q[:, 2]), np.sin(q[:, 2])
-        out = np.empty((self.n, 6))
-        out[:, 0:3] = q
-        out[:, 3] = c * qd[:, 0] + s * qd[:, 1]
-        out[:, 4] = -s * qd[:, 0] + c * qd[:, 1]
-        out[:, 5] = qd[:, 2]
-        return out
+        return _body_state(self._qpos, self._qvel)
 
     @property
     def thrust(self) -> np.ndarray:
         if self.lag:
             return self._act.copy()
-        return dynamics.saturate_thrust(self.arrays, self._ctrl)
+        return self.saturate(self._ctrl)
 
     @property
     def time(self) -> np.ndarray:
@@ -200,6 +200,20 @@ class MujocoPlant(Plant):
         if status is None:
             return np.zeros(self.n, dtype=bool)
         return np.asarray(status) != 0
+
+
+@njit(cache=True)
+def _body_state(qpos, qvel):
+    """(x, y, psi, u, v, r) from MuJoCo's (x, y, psi) and world-frame velocities."""
+    n = qpos.shape[0]
+    out = np.empty((n, 6))
+    for i in range(n):
+        c, s = math.cos(qpos[i, 2]), math.sin(qpos[i, 2])
+        out[i, 0], out[i, 1], out[i, 2] = qpos[i, 0], qpos[i, 1], qpos[i, 2]
+        out[i, 3] = c * qvel[i, 0] + s * qvel[i, 1]
+        out[i, 4] = -s * qvel[i, 0] + c * qvel[i, 1]
+        out[i, 5] = qvel[i, 2]
+    return out
 
 
 class AnalyticPlant(Plant):
@@ -241,37 +255,23 @@ class AnalyticPlant(Plant):
         self._current[:] = 0.0
         self._tau_e[:] = 0.0
 
-    def _f(self, x, cmd, sel):
-        p = self.arrays if sel is None else dynamics.ModelArrays(
-            **{k: v[sel] for k, v in vars(self.arrays).items()})
-        cur = self._current if sel is None else self._current[sel]
-        tau = self._tau_e if sel is None else self._tau_e[sel]
-        return dynamics.state_derivative(0.0, x, cmd, p, cur, tau)
-
     def step(self, thrust_cmd, nstep: int = 1, ids=None) -> None:
         self._cmd[:] = _rows(thrust_cmd, self.n, 2, "thrust_cmd")
-        sel = None if ids is None else np.asarray(ids)
-        x = self._x if sel is None else self._x[sel]
-        cmd = self._cmd if sel is None else self._cmd[sel]
-        h = self.dt
+        active = np.ones(self.n, dtype=bool)
+        if ids is not None:
+            active[:] = False
+            active[np.asarray(ids)] = True
         if self.method == "rk4":
-            for _ in range(int(nstep)):
-                k1 = self._f(x, cmd, sel)
-                k2 = self._f(x + 0.5 * h * k1, cmd, sel)
-                k3 = self._f(x + 0.5 * h * k2, cmd, sel)
-                k4 = self._f(x + h * k3, cmd, sel)
-                x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            dynamics.batch_rk4(self._x, self._cmd, self.prm, self._current, self._tau_e, self.dt, int(nstep), active)
         else:
-            shape = x.shape
-            fun = lambda t, y: self._f(y.reshape(shape), cmd, sel).ravel()  # noqa: E731
-            sol = solve_ivp(fun, (0.0, h * nstep), x.ravel(), method="DOP853", rtol=self.rtol, atol=self.atol)
-            x = sol.y[:, -1].reshape(shape)
-        if sel is None:
-            self._x[:] = x
-            self._t += h * nstep
-        else:
-            self._x[sel] = x
-            self._t[sel] += h * nstep
+            sel = np.flatnonzero(active)
+            shape = (sel.size, self._x.shape[1])
+            args = (self._cmd[sel], self.prm[sel], self._current[sel], self._tau_e[sel])
+            fun = lambda t, y: dynamics.batch_state_derivative(y.reshape(shape), *args).ravel()  # noqa: E731
+            sol = solve_ivp(fun, (0.0, self.dt * nstep), self._x[sel].ravel(), method="DOP853",
+                            rtol=self.rtol, atol=self.atol)
+            self._x[sel] = sol.y[:, -1].reshape(shape)
+        self._t[active] += self.dt * nstep
 
     @property
     def state(self) -> np.ndarray:
@@ -281,7 +281,7 @@ class AnalyticPlant(Plant):
     def thrust(self) -> np.ndarray:
         if self.lag:
             return self._x[:, 6:8].copy()
-        return dynamics.saturate_thrust(self.arrays, self._cmd)
+        return self.saturate(self._cmd)
 
     @property
     def time(self) -> np.ndarray:

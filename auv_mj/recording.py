@@ -16,13 +16,14 @@ when complete (temp file, then rename).
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+
+from auv_mj.outputs import atomic_write_bytes
 
 __all__ = ["RunRecording", "APP_ID", "read_series"]
 
@@ -110,10 +111,7 @@ class RunRecording:
         path = Path(path)
         self.rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)
         self.rec.flush()
-        data = self._memory.drain_as_bytes()
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_bytes(data)
-        os.replace(tmp, path)
+        atomic_write_bytes(path, self._memory.drain_as_bytes())
         self.rec.disconnect()
         return path
 

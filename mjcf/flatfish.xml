@@ -14,7 +14,11 @@
   <compiler angle="radian" autolimits="true"/>
   <!-- RK4 re-evaluates the passive callback at every stage: the elimination stays 4th order.
        No gravity: the hull is neutrally buoyant and the model is planar. -->
-  <option timestep="0.01" integrator="RK4" gravity="0 0 0" density="1025" viscosity="0" wind="0 0 0"/>
+  <option timestep="0.01" integrator="RK4" gravity="0 0 0" density="1025" viscosity="0" wind="0 0 0">
+    <!-- nothing collides and nothing is constrained (20 % faster); a diverged vehicle keeps its
+         non-finite state instead of being reset, so the runner reports it -->
+    <flag contact="disable" constraint="disable" autoreset="disable"/>
+  </option>
   <!-- userdata[0:3]: body-frame disturbance (X, Y, N) added by the callback [N, N, N m] -->
   <size nuserdata="3"/>
 

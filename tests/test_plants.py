@@ -154,13 +154,14 @@ def test_batch_with_per_vehicle_parameters_equals_single_runs():
 
 
 def test_analytic_model_matrices_match_paper_eq7():
-    a = dynamics.model_arrays(P)
-    nu = np.array([[0.9, -0.2, 0.1]])
-    C = dynamics.coriolis_matrix(a, nu)[0]
+    prm = dynamics.param_vector(P)
+    nu = np.array([0.9, -0.2, 0.1])
+    C = dynamics.coriolis_matrix(prm, nu)
     np.testing.assert_allclose(C, [[0, 0, -265 * -0.2], [0, 0, 215 * 0.9], [265 * -0.2, -215 * 0.9, 0]])
     np.testing.assert_allclose(C, -C.T)  # skew-symmetric: C does no work
-    D = dynamics.damping_matrix(a, nu)[0]
+    D = dynamics.damping_matrix(prm, nu)
     np.testing.assert_allclose(np.diag(D), [70 + 100 * 0.9, 100 + 200 * 0.2, 50 + 100 * 0.1])
+    np.testing.assert_allclose(np.diag(dynamics.mass_matrix(prm)), [215, 265, 80])
 
 
 def test_callback_ignores_other_models():

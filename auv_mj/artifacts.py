@@ -1,0 +1,56 @@
+"""A closed-loop run's files: ``trajectory.csv``, ``metrics.json`` and ``run.rrd`` (contracts.md).
+
+Every file is written atomically (temp name, then rename), so a folder never holds half a file.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from auv_mj import outputs, recording
+from auv_mj.simulation import LOG_COLUMNS, RunResult
+
+__all__ = ["write_run", "run_recording", "TRAJECTORY_COLUMNS"]
+
+#: trajectory.csv columns: the contract's base and closed-loop columns first, then extras
+TRAJECTORY_COLUMNS = LOG_COLUMNS
+
+
+def run_recording(result: RunResult, recording_id: str, decimate: int = 1) -> recording.RunRecording:
+    """The Rerun recording of a logged run (every `decimate`-th control update)."""
+    log = result.log
+    if log is None:
+        raise ValueError("the run was simulated without a log (record=False)")
+    s = result.scenario
+    sl = slice(None, None, max(int(decimate), 1))
+    c = {k: v[sl] for k, v in log.items()}
+    t = c["t"]
+    rec = recording.RunRecording(recording_id)
+    rec.reference_path(s.make_path().sample(ds=1.0))
+    rec.vehicle(t, c["x"], c["y"], c["psi"], s.vehicle_params().semi_axes)
+    rec.target(t, c["x_t"], c["y_t"])
+    rec.series("path_errors", t, {"x_e": c["x_e"], "y_e": c["y_e"]})
+    rec.series("heading", t, {"psi": c["psi"], "psi_d": c["psi_d"]})
+    rec.series("speed", t, {"u": c["u"], "u_d": c["u_d"], "v": c["v"]})
+    rec.series("thrust", t, {"thrust_port": c["thrust_port"], "thrust_stbd": c["thrust_stbd"]})
+    rec.series("yaw_moment", t, {"N": c["N"], "N_applied": c["N_applied"]})
+    if np.isfinite(c["sigma"]).any():
+        rec.series("sigma", t, {"sigma": c["sigma"]})
+    return rec
+
+
+def write_run(result: RunResult, out: Path, *, recording_id: str | None = None, rrd: bool = True,
+              decimate: int = 1) -> Path:
+    """Write the run's ``trajectory.csv``, ``metrics.json`` and (if `rrd`) ``run.rrd`` into `out`."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if result.log is not None:
+        outputs.write_csv(out / "trajectory.csv", {k: result.log[k] for k in TRAJECTORY_COLUMNS})
+    outputs.write_json(out / "metrics.json", result.metrics_document())
+    if rrd and result.log is not None:
+        s = result.scenario
+        rid = recording_id or f"{s.name}-{s.controller.name}-{result.plant}-seed{s.seed}"
+        run_recording(result, rid, decimate).save(out / "run.rrd")
+    return out

@@ -1,0 +1,175 @@
+"""Performance metrics of a closed-loop run (model-and-control.md §5.1), accumulated online.
+
+For the along-track error x_e = s1 and the cross-track error y_e = y1, sampled at the control
+updates t_k = k T (T the control period, K samples, horizon K T):
+
+    ISE  = sum_k e_k^2 T            [m^2 s]
+    IAE  = sum_k |e_k| T            [m s]
+    RMSE = sqrt(ISE / (K T))        [m]
+
+over the whole run and, optionally, over t_k >= `transient` only. Also
+
+    control_tv           = sum_k |N_{k+1} - N_k|, the total variation of the yaw-moment command
+                           [N m] (a chattering measure)
+    saturation_fraction  = fraction of updates at which the allocation could not deliver the
+                           requested (F_u, N)
+    settling_time        = first time after which |y_e| stays within `settling_band` to the end
+                           (inf if it never settles)
+
+The same accumulator runs in both modes: with the full log kept, and in the metrics-only mode used
+by tuning and large studies, which keeps no per-step history. `from_log` recomputes the metrics
+from a logged trajectory with the same formulas (a test checks they agree).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from auv_mj.config import check_range
+
+__all__ = ["MetricsConfig", "MetricsAccumulator", "from_log", "infinite_metrics"]
+
+ERRORS = ("x_e", "y_e")
+
+
+@dataclass(frozen=True)
+class MetricsConfig:
+    """A scenario's ``[metrics]`` table."""
+
+    transient: float = 0.0          # [s] the "after transient" metrics start here
+    settling_band: float = 0.5      # [m] band on |y_e| for the settling time
+    divergence_distance: float = 200.0  # [m] |s1| or |y1| beyond this ends a run as diverged
+
+    def __post_init__(self):
+        check_range("metrics.transient", self.transient, 0.0, None, unit="s")
+        check_range("metrics.settling_band", self.settling_band, 0.0, None, lo_open=True, unit="m")
+        check_range("metrics.divergence_distance", self.divergence_distance, 0.0, None, lo_open=True, unit="m")
+
+
+# accumulator columns
+(SQ_X, SQ_Y, AB_X, AB_Y, SQA_X, SQA_Y, ABA_X, ABA_Y, COUNT, COUNT_A, TV, SAT, SIGMA_SQ, DN_SQ,
+ LAST_OUT, T_END, N_PREV, HAVE_PREV) = range(18)
+
+
+@njit(cache=True)
+def _accumulate(acc, t, s1, y1, N, sigma, saturated, active, T, transient, band):
+    after = t >= transient - 1e-12
+    for i in range(acc.shape[0]):
+        if not active[i]:
+            continue
+        a = acc[i]
+        ex, ey = s1[i], y1[i]
+        a[SQ_X] += ex * ex * T
+        a[SQ_Y] += ey * ey * T
+        a[AB_X] += abs(ex) * T
+        a[AB_Y] += abs(ey) * T
+        a[COUNT] += 1.0
+        if after:
+            a[SQA_X] += ex * ex * T
+            a[SQA_Y] += ey * ey * T
+            a[ABA_X] += abs(ex) * T
+            a[ABA_Y] += abs(ey) * T
+            a[COUNT_A] += 1.0
+        if a[HAVE_PREV] > 0.0:
+            dN = N[i] - a[N_PREV]
+            a[TV] += abs(dN)
+            a[DN_SQ] += dN * dN / T
+        a[N_PREV] = N[i]
+        a[HAVE_PREV] = 1.0
+        if saturated[i]:
+            a[SAT] += 1.0
+        if math.isfinite(sigma[i]):
+            a[SIGMA_SQ] += sigma[i] * sigma[i] * T
+        if abs(ey) > band:
+            a[LAST_OUT] = t
+        a[T_END] = t
+
+
+class MetricsAccumulator:
+    """Online metrics of `n` runs sampled every `period` seconds (O(n) memory)."""
+
+    def __init__(self, n: int, period: float, config: MetricsConfig):
+        self.n, self.T, self.cfg = n, float(period), config
+        self.acc = np.zeros((n, 18))
+        self.acc[:, LAST_OUT] = -np.inf
+
+    def update(self, t: float, s1: np.ndarray, y1: np.ndarray, N: np.ndarray, sigma: np.ndarray,
+               saturated: np.ndarray, active: np.ndarray) -> None:
+        """Add the sample at time `t` for the `active` runs."""
+        _accumulate(self.acc, float(t), s1, y1, N, sigma, saturated, active, self.T,
+                    self.cfg.transient, self.cfg.settling_band)
+
+    def result(self, i: int, diverged: bool) -> dict:
+        """Metrics of run `i` as a dict (infinite when the run diverged)."""
+        if diverged:
+            return infinite_metrics()
+        a, T = self.acc[i], self.T
+        K, Ka = a[COUNT], a[COUNT_A]
+        rms = lambda sq, k: float(np.sqrt(sq / (k * T))) if k else float("nan")  # noqa: E731
+        out = {
+            "ise": {"x_e": float(a[SQ_X]), "y_e": float(a[SQ_Y])},
+            "iae": {"x_e": float(a[AB_X]), "y_e": float(a[AB_Y])},
+            "rmse": {"x_e": rms(a[SQ_X], K), "y_e": rms(a[SQ_Y], K)},
+            "after_transient": {
+                "from_s": self.cfg.transient,
+                "ise": {"x_e": float(a[SQA_X]), "y_e": float(a[SQA_Y])},
+                "iae": {"x_e": float(a[ABA_X]), "y_e": float(a[ABA_Y])},
+                "rmse": {"x_e": rms(a[SQA_X], Ka), "y_e": rms(a[SQA_Y], Ka)},
+            },
+            "control_tv": float(a[TV]),
+            "saturation_fraction": float(a[SAT] / K) if K else float("nan"),
+        }
+        last = a[LAST_OUT]
+        if last == -np.inf:
+            settling = 0.0
+        elif last >= a[T_END] - 1e-12:
+            settling = float("inf")
+        else:
+            settling = float(last + T)
+        out["settling_time"] = settling
+        out["sigma_ise"] = float(a[SIGMA_SQ])
+        out["control_rate_ise"] = float(a[DN_SQ])
+        return out
+
+
+def infinite_metrics() -> dict:
+    inf = float("inf")
+    both = {e: inf for e in ERRORS}
+    return {"ise": dict(both), "iae": dict(both), "rmse": dict(both),
+            "after_transient": {"from_s": None, "ise": dict(both), "iae": dict(both), "rmse": dict(both)},
+            "control_tv": inf, "saturation_fraction": inf, "settling_time": inf,
+            "sigma_ise": inf, "control_rate_ise": inf}
+
+
+def from_log(t: np.ndarray, x_e: np.ndarray, y_e: np.ndarray, N: np.ndarray, saturated: np.ndarray,
+             period: float, config: MetricsConfig, sigma: np.ndarray | None = None) -> dict:
+    """The metrics of one logged run (arrays over the K samples), by the formulas above."""
+    T = period
+    after = t >= config.transient - 1e-12
+    out = {"ise": {}, "iae": {}, "rmse": {}, "after_transient": {"from_s": config.transient,
+                                                                   "ise": {}, "iae": {}, "rmse": {}}}
+    for name, e in (("x_e", x_e), ("y_e", y_e)):
+        out["ise"][name] = float(np.sum(e**2) * T)
+        out["iae"][name] = float(np.sum(np.abs(e)) * T)
+        out["rmse"][name] = float(np.sqrt(np.mean(e**2)))
+        ea = e[after]
+        out["after_transient"]["ise"][name] = float(np.sum(ea**2) * T)
+        out["after_transient"]["iae"][name] = float(np.sum(np.abs(ea)) * T)
+        out["after_transient"]["rmse"][name] = float(np.sqrt(np.mean(ea**2))) if ea.size else float("nan")
+    out["control_tv"] = float(np.sum(np.abs(np.diff(N))))
+    out["saturation_fraction"] = float(np.mean(saturated))
+    outside = np.flatnonzero(np.abs(y_e) > config.settling_band)
+    if outside.size == 0:
+        out["settling_time"] = 0.0
+    elif outside[-1] == len(t) - 1:
+        out["settling_time"] = float("inf")
+    else:
+        out["settling_time"] = float(t[outside[-1]] + T)
+    if sigma is not None:
+        out["sigma_ise"] = float(np.sum(np.nan_to_num(sigma) ** 2) * T)
+    out["control_rate_ise"] = float(np.sum(np.diff(N) ** 2) / T)
+    return out

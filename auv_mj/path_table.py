@@ -1,0 +1,107 @@
+"""Arc-length lookup table of a path, for the closed-loop hot path.
+
+The guidance evaluates the path at the virtual target ~10^4-10^5 times per run. Rather than calling
+each path type's analytic formulas from Python, every path is sampled once, at arc lengths
+``s_k = k ds``, and evaluated by cubic Hermite interpolation with exact derivatives:
+
+    x(s), y(s)   Hermite with dx/ds = cos psi_F, dy/ds = sin psi_F
+    psi_F(s)     Hermite with dpsi_F/ds = c_c
+    c_c(s)       Hermite with dc_c/ds
+    dc_c/ds      linear
+
+The interpolation error of the position is at most ds^4/384 max|p''''(s)| (de Boor 2001, ch. II):
+with the default ds = 0.25 m and the built-in paths' curvatures (< 0.04 1/m) that is below 1e-9 m,
+which a test checks against the analytic `Path.evaluate`. Closed paths wrap around (psi_F gains the
+path's net turning, 2 pi for a simple counter-clockwise loop, per lap); open paths extend straight
+along their end tangents, as `auv_mj.paths` does.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+__all__ = ["PathTable", "lookup", "DEFAULT_DS"]
+
+DEFAULT_DS = 0.25  # [m]
+X, Y, PSI, KAPPA, DKAPPA = range(5)
+
+
+@dataclass(frozen=True)
+class PathTable:
+    """Samples ``data[k] = (x, y, psi_F, c_c, dc_c/ds)`` at ``s_k = k ds``, k = 0..N, of a path.
+
+    Attributes
+    ----------
+    data : (N + 1, 5) array
+    ds : float
+        Sample spacing [m] (the requested spacing, shrunk so that N ds = length).
+    length : float
+        Arc length of one traversal [m].
+    closed : bool
+    turn : float
+        Net change of psi_F over one traversal [rad] (laps of a closed path add it).
+    """
+
+    data: np.ndarray
+    ds: float
+    length: float
+    closed: bool
+    turn: float
+
+    @classmethod
+    def from_path(cls, path, ds: float = DEFAULT_DS) -> PathTable:
+        length = float(path.length)
+        n = max(int(math.ceil(length / ds)), 2)
+        s = np.linspace(0.0, length, n + 1)
+        pt = path.at_arc_length(s)
+        data = np.column_stack([pt.x, pt.y, pt.psi, pt.kappa, pt.dkappa]).astype(float)
+        return cls(np.ascontiguousarray(data), length / n, length, bool(path.closed), float(data[-1, PSI] - data[0, PSI]))
+
+    def evaluate(self, s) -> np.ndarray:
+        """(..., 5) array of (x, y, psi_F, c_c, dc_c/ds) at arc lengths `s` (any shape)."""
+        s = np.asarray(s, dtype=float)
+        out = np.empty(s.shape + (5,))
+        flat = out.reshape(-1, 5)
+        for i, si in enumerate(s.ravel()):
+            flat[i] = lookup(self.data, self.ds, self.length, self.closed, self.turn, si)
+        return out
+
+
+@njit(cache=True)
+def lookup(data, ds, length, closed, turn, s):
+    """(x, y, psi_F, c_c, dc_c/ds) at arc length `s`, as a (5,) array (see the module docstring)."""
+    out = np.empty(5)
+    n = data.shape[0] - 1
+    offset = 0.0
+    if closed:
+        lap = math.floor(s / length)
+        s = s - lap * length
+        offset = lap * turn
+    elif s < 0.0 or s > length:  # straight extension along the end tangent
+        k = 0 if s < 0.0 else n
+        d = s if s < 0.0 else s - length
+        psi = data[k, PSI]
+        out[X] = data[k, X] + d * math.cos(psi)
+        out[Y] = data[k, Y] + d * math.sin(psi)
+        out[PSI] = psi
+        out[KAPPA] = 0.0
+        out[DKAPPA] = 0.0
+        return out
+    k = min(int(s / ds), n - 1)
+    t = s / ds - k
+    t2, t3 = t * t, t * t * t
+    h00 = 2.0 * t3 - 3.0 * t2 + 1.0
+    h10 = t3 - 2.0 * t2 + t
+    h01 = -2.0 * t3 + 3.0 * t2
+    h11 = t3 - t2
+    a, b = data[k], data[k + 1]
+    out[X] = h00 * a[X] + h10 * ds * math.cos(a[PSI]) + h01 * b[X] + h11 * ds * math.cos(b[PSI])
+    out[Y] = h00 * a[Y] + h10 * ds * math.sin(a[PSI]) + h01 * b[Y] + h11 * ds * math.sin(b[PSI])
+    out[PSI] = h00 * a[PSI] + h10 * ds * a[KAPPA] + h01 * b[PSI] + h11 * ds * b[KAPPA] + offset
+    out[KAPPA] = h00 * a[KAPPA] + h10 * ds * a[DKAPPA] + h01 * b[KAPPA] + h11 * ds * b[DKAPPA]
+    out[DKAPPA] = (1.0 - t) * a[DKAPPA] + t * b[DKAPPA]
+    return out

@@ -1,0 +1,242 @@
+"""Scenarios: vehicle + path + guidance + controller + disturbance + timing, as TOML data.
+
+A scenario file (or a built-in one, ``auv_mj/scenarios/<name>.toml``)::
+
+    name = "paper-ellipse"
+    description = "..."
+    vehicle = "flatfish-185"        # built-in name or a .toml path (relative to the scenario file)
+    duration = 630.0                # [s]
+    dt = 0.01                       # physics step [s]
+    control_period = 0.05           # controller period [s] (zero-order hold), a multiple of dt
+    seed = 0
+    integrator = "RK4"
+    initial_state = [0, 0, 0, 0, 0, 0]   # x, y, psi, u, v, r
+
+    path = "paper-ellipse"          # a built-in path name, or a table:
+    # [path]  type = "circle"  radius = 30      |  type = "waypoints"  points = [[0,0], ...] or csv = "f.csv"
+
+    [guidance]     law, speed, k_s, approach_angle, k_delta, lookahead, ...   (auv_mj.guidance)
+    [controller]   name = "pd", allocation = "yaw-priority"
+    [controller.gains]   the law's gains (controllers/<name>.py); missing ones take their defaults
+    [controller.surge]   k_p, k_i
+    [disturbance]  preset, uncertainty, bias, random_amplitude, current, ... (auv_mj.disturbances)
+    [disturbance.noise]  position, heading, velocity, yaw_rate
+    [metrics]      transient, settling_band, divergence_distance
+
+Unknown keys and bad values are `ConfigError`s naming the file (or the ``--set`` option) and the
+key. ``--set KEY=VALUE`` overrides use dotted keys, e.g. ``--set controller.gains.k_p=80``.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from auv_mj import allocation, config as cfg
+from auv_mj.config import check_range
+from auv_mj.disturbances import DisturbanceConfig
+from auv_mj.errors import ConfigError
+from auv_mj.guidance import GuidanceConfig
+from auv_mj.metrics import MetricsConfig
+from auv_mj.model import INTEGRATORS
+
+__all__ = ["Scenario", "ControllerConfig", "load_scenario", "builtin_scenarios", "describe_builtin",
+           "SCENARIO_DIR", "resolve_path", "batch_key"]
+
+SCENARIO_DIR = Path(__file__).parent / "scenarios"
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """``[controller]``: the heading law, its gains, the surge loop and the allocation."""
+
+    name: str = "pd"
+    gains: dict = field(default_factory=dict)
+    surge: Any = None
+    allocation: str = "yaw-priority"
+
+    def __post_init__(self):
+        import controllers
+        from controllers.base import SurgeConfig
+
+        law = controllers.get_law(self.name)
+        object.__setattr__(self, "gains", law.validate_gains(self.gains))
+        surge = self.surge
+        if surge is None:
+            surge = SurgeConfig()
+        elif isinstance(surge, dict):
+            surge = cfg.build(SurgeConfig, surge, prefix="controller.surge")
+        object.__setattr__(self, "surge", surge)
+        if self.allocation not in allocation.MODES:
+            raise ConfigError(f"must be one of {', '.join(allocation.MODES)} (got {self.allocation!r})",
+                              key="controller.allocation")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete, validated closed-loop experiment (see the module docstring)."""
+
+    name: str
+    description: str = ""
+    vehicle: str = "flatfish-185"
+    path: Any = "paper-ellipse"
+    duration: float = 630.0
+    dt: float = 0.01
+    control_period: float = 0.05
+    seed: int = 0
+    integrator: str = "RK4"
+    initial_state: tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    guidance: GuidanceConfig = field(default_factory=GuidanceConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    metrics: MetricsConfig = field(default_factory=MetricsConfig)
+    base_dir: str = ""   # folder of the scenario file (relative vehicle and CSV paths); not a TOML key
+
+    def __post_init__(self):
+        check_range("duration", self.duration, 0.0, 1e6, lo_open=True, unit="s")
+        check_range("dt", self.dt, 1e-4, 0.5, unit="s")
+        check_range("control_period", self.control_period, 1e-4, 10.0, unit="s")
+        ratio = self.control_period / self.dt
+        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+            raise ConfigError(f"must be a whole multiple of dt = {self.dt} (got {self.control_period})",
+                              key="control_period")
+        if self.guidance.derivative_filter < self.control_period:
+            raise ConfigError(f"must be >= control_period = {self.control_period} s for a stable filter "
+                              f"(got {self.guidance.derivative_filter})", key="guidance.derivative_filter")
+        if self.integrator not in INTEGRATORS:
+            raise ConfigError(f"must be one of {', '.join(INTEGRATORS)} (got {self.integrator!r})", key="integrator")
+        if not 0 <= self.seed < 2**63:
+            raise ConfigError(f"must be in [0, 2^63) (got {self.seed})", key="seed")
+        for i, v in enumerate(self.initial_state):
+            check_range(f"initial_state[{i}]", v, -1e6, 1e6)
+        if not isinstance(self.path, (str, dict)):
+            raise ConfigError("must be a built-in path name or a table with a 'type' key", key="path")
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control period."""
+        return int(round(self.control_period / self.dt))
+
+    @property
+    def updates(self) -> int:
+        """Control updates in the run."""
+        return int(math.floor(self.duration / self.control_period + 1e-9))
+
+    def with_changes(self, **changes) -> Scenario:
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        d = cfg.to_dict(self)
+        d.pop("base_dir")
+        return d
+
+    def vehicle_params(self):
+        from auv_mj.vehicle import load_vehicle
+
+        v = self.vehicle
+        if v.endswith(".toml") and not Path(v).is_absolute() and self.base_dir:
+            v = str(Path(self.base_dir) / v)
+        return load_vehicle(v)
+
+    def make_path(self):
+        return resolve_path(_freeze(self.path), self.base_dir)
+
+
+def _freeze(obj):
+    return json.dumps(obj, sort_keys=True) if isinstance(obj, dict) else obj
+
+
+@functools.lru_cache(maxsize=32)
+def resolve_path(path_spec: str, base_dir: str = ""):
+    """Build (and cache) the Path object of a scenario's ``path`` entry."""
+    from auv_mj import paths
+
+    if path_spec.startswith("{"):
+        return paths.path_from_config(json.loads(path_spec), base_dir or None)
+    return paths.make_path(path_spec)
+
+
+def batch_key(s: Scenario) -> tuple:
+    """Runs with equal keys can be stepped together in one batch: same structure and timing;
+    they may differ in gains, seeds, disturbances, uncertainty and initial state."""
+    return (s.vehicle, s.base_dir, _freeze(s.path), s.duration, s.dt, s.control_period, s.integrator,
+            s.guidance, s.controller.name, s.controller.allocation, s.metrics)
+
+
+# -- loading ---------------------------------------------------------------------------------------
+
+def builtin_scenarios() -> list[str]:
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+
+
+def describe_builtin() -> dict[str, str]:
+    out = {}
+    for name in builtin_scenarios():
+        data = tomllib.loads((SCENARIO_DIR / f"{name}.toml").read_text())
+        out[name] = data.get("description", "")
+    return out
+
+
+def _read(name_or_path: str) -> tuple[dict, str, str]:
+    text = str(name_or_path)
+    path = Path(text)
+    if not (text.endswith(".toml") or path.exists()):
+        if text not in builtin_scenarios():
+            raise ConfigError(f"unknown scenario '{text}' (built in: {', '.join(builtin_scenarios())}; "
+                              f"or a .toml path)", key="SCENARIO")
+        path = SCENARIO_DIR / f"{text}.toml"
+        base = ""
+    else:
+        base = str(path.resolve().parent)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError("file not found", source=str(path)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"cannot read ({exc})", source=str(path)) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"TOML syntax error: {exc}", source=str(path)) from None
+    return data, str(path), base
+
+
+def _build(data: dict, source: str, base: str) -> Scenario:
+    if "base_dir" in data:
+        raise ConfigError("unknown key base_dir", source=source)
+    if "name" not in data:
+        raise ConfigError("missing key", source=source, key="name")
+    return cfg.build(Scenario, {**data, "base_dir": base}, source=source)
+
+
+def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scenario:
+    """Load a built-in scenario or a scenario file, then apply ``KEY=VALUE`` overrides.
+
+    The file is validated on its own first, so an error names the file when the file is wrong and
+    the ``--set`` option when an override is.
+    """
+    data, source, base = _read(name_or_path)
+    scenario = _build(data, source, base)
+    _check_path(scenario, source)
+    if not overrides:
+        return scenario
+    # apply the overrides one at a time, so that an error names the option that caused it
+    for i, option in enumerate(overrides):
+        try:
+            scenario = _build(cfg.apply_overrides(data, overrides[: i + 1]), source, base)
+        except ConfigError as exc:
+            raise ConfigError(exc.reason, source=f"--set {option}", key=exc.key) from None
+    _check_path(scenario, "--set")
+    return scenario
+
+
+def _check_path(scenario: Scenario, source: str) -> None:
+    """Build the path now, so that a bad path is reported before a run starts."""
+    try:
+        scenario.make_path()
+    except ConfigError as exc:
+        key = "path" + (f".{exc.key}" if exc.key and exc.key != "path" else "")
+        raise ConfigError(exc.reason, source=exc.source or source, key=key) from None

@@ -1,0 +1,249 @@
+"""The closed-loop runner: one code path for a single run and for a batch of runs.
+
+Per control update k (t_k = k T, T = control period), for all runs of the batch at once:
+
+    1. measure      state (true) -> measured state (+ noise)             auv_mj.disturbances
+    2. guidance     virtual target, errors s1, y1, psi_d, r_d, u_d         auv_mj.guidance
+    3. control      F_u (shared surge loop), N (heading law), sigma       controllers/
+    4. allocation   (F_u, N) -> (T_port, T_stbd), per-thruster saturation  auv_mj.allocation
+    5. anti-windup  controller integrators frozen for saturated runs
+    6. environment  disturbance forces and current for the coming period
+    7. metrics/log  sample k (true errors, commanded N, saturation)
+    8. plant        `substeps` physics steps of dt with the thrusts held (zero-order hold)
+
+Runs that diverge (non-finite state, an error beyond ``metrics.divergence_distance``, or a speed or
+yaw rate beyond physical bounds) stop stepping; their status is
+``"diverged"`` and their metrics are infinite, while the rest of the batch finishes.
+
+A batch holds runs with the same `batch_key` (structure and timing); gains, seeds, disturbances,
+uncertainty and initial states may differ per run. Each run's randomness comes only from its own
+seed, so a batch of N runs gives the numbers of N single runs.
+
+``record=False`` is the metrics-only mode used by tuning and large studies: no per-step history is
+kept, so memory does not grow with the horizon.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+import controllers
+from auv_mj.allocation import allocate
+from auv_mj.disturbances import Disturbances
+from auv_mj.guidance import PSI_D, PSI_F, R_D, S, U_D, X_T, Y_T, Guidance
+from auv_mj.metrics import MetricsAccumulator
+from auv_mj.plants import make_plant
+from auv_mj.scenario import Scenario, batch_key
+
+__all__ = ["RunResult", "simulate", "LOG_COLUMNS", "MAX_SPEED", "MAX_YAW_RATE"]
+
+#: trajectory.csv columns: the contract's base and closed-loop columns, then extras
+LOG_COLUMNS = ("t", "x", "y", "psi", "u", "v", "r", "thrust_port", "thrust_stbd",
+               "s", "x_e", "y_e", "psi_d", "u_d", "F_u", "N", "sigma",
+               "e_psi", "r_d", "x_t", "y_t", "F_u_applied", "N_applied", "saturated",
+               "tau_x", "tau_y", "tau_n", "current_x", "current_y")
+MAX_SPEED = 20.0      # [m/s] beyond this a run has diverged (the hull's top speed is ~1.4 m/s)
+MAX_YAW_RATE = 20.0   # [rad/s]
+
+
+@dataclass
+class RunResult:
+    """One run's outcome.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    plant : str
+    status : {"ok", "diverged"}
+    metrics : dict (see auv_mj.metrics)
+    log : dict of column -> (K,) array, or None in metrics-only mode
+    diverged_at : float or None
+        Time of the update at which divergence was detected [s].
+    reason : str
+    """
+
+    scenario: Scenario
+    plant: str
+    status: str
+    metrics: dict
+    log: dict | None
+    diverged_at: float | None = None
+    reason: str = ""
+
+    def metrics_document(self) -> dict:
+        """``metrics.json`` content (contracts): identification, status, metrics, configuration."""
+        s = self.scenario
+        return {"scenario": s.name, "controller": s.controller.name, "plant": self.plant, "seed": s.seed,
+                "status": self.status, "diverged_at": self.diverged_at, "reason": self.reason,
+                "duration": s.duration, "dt": s.dt, "control_period": s.control_period,
+                **self.metrics, "config": s.to_dict()}
+
+
+def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool = True,
+             nthread: int | None = None, progress=None) -> list[RunResult]:
+    """Run a batch of closed-loop scenarios together.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        All with the same `batch_key`.
+    plant : {"mujoco", "analytic"}
+    record : bool
+        Keep the per-update log (`LOG_COLUMNS`); False for metrics only.
+    nthread : int, optional
+        MuJoCo Batch threads (default: by batch size).
+    progress : callable, optional
+        Called as ``progress(k, K)`` every 1 % of the run.
+    """
+    runs = list(scenarios)
+    if not runs:
+        return []
+    key = batch_key(runs[0])
+    if any(batch_key(s) != key for s in runs[1:]):
+        raise ValueError("scenarios of one batch must share structure and timing (auv_mj.scenario.batch_key)")
+    s0 = runs[0]
+    n = len(runs)
+    T, sub, K = s0.control_period, s0.substeps, s0.updates
+    nominal = s0.vehicle_params()
+    path = s0.make_path()
+    true_params = [s.disturbance.true_params(nominal) for s in runs]
+    options = {"integrator": s0.integrator, "nthread": nthread} if plant == "mujoco" else {}
+    pl = make_plant(plant, true_params, n=n, dt=s0.dt, **options)
+    pl.reset(np.array([s.initial_state for s in runs], dtype=float))
+    guidance = Guidance(path, s0.guidance, nominal, n, T)
+    ctrl = controllers.make_controller(s0.controller.name, [s.controller.gains for s in runs],
+                                       [s.controller.surge for s in runs], nominal, T)
+    dist = Disturbances([s.disturbance for s in runs], [s.seed for s in runs], true_params, T)
+    acc = MetricsAccumulator(n, T, s0.metrics)
+    noisy = dist.noise_sigma.any()
+    b, t_min, t_max = nominal.lever_arm, nominal.thrust_min, nominal.thrust_max
+    limit = s0.metrics.divergence_distance
+    log = np.full((n, K, len(LOG_COLUMNS)), np.nan) if record else None
+
+    active = np.ones(n, dtype=bool)
+    diverged_at = np.full(n, np.nan)
+    reasons = [""] * n
+    F_u_applied = np.zeros(n)
+    no_current = np.zeros((n, 2))
+    every = max(K // 100, 1)
+    newly = np.zeros(n, dtype=bool)
+    all_active = True
+    has_current = dist.has_current
+    for k in range(K):
+        t = k * T
+        state = pl.state
+        meas = dist.measure(state)
+        ref = guidance.update(meas, F_u_applied)
+        if noisy:  # metrics and logs use the true errors, the controller the measured ones
+            s1, y1 = _true_errors(state, ref.array)
+        else:
+            s1, y1 = ref.s1, ref.y1
+        # divergence: non-finite or unphysical state, or an error beyond the divergence distance
+        if _diverged(state, s1, y1, limit, MAX_SPEED, MAX_YAW_RATE, active, newly):
+            for i in np.flatnonzero(newly):
+                diverged_at[i] = t
+                reasons[i] = _reason(state[i], s1[i], y1[i], limit)
+            active &= ~newly
+            all_active = False
+        F_u, N, sigma, e = ctrl.command(ref, meas)
+        thrust, F_u_applied, N_applied, sat = allocate(F_u, N, b, t_min, t_max, s0.controller.allocation)
+        ctrl.commit(sat)
+        tau_e = dist.forces(t)
+        pl.set_disturbance(tau_e)
+        current = no_current
+        if has_current:
+            current = dist.current()
+            pl.set_current(current)
+        acc.update(t, s1, y1, N, sigma, sat, active)
+        if record:
+            _record(log, k, t, state, thrust, ref.array, s1, y1, F_u, N, sigma, e, F_u_applied, N_applied,
+                    sat, tau_e, current)
+        if all_active:
+            pl.step(thrust, nstep=sub)
+        elif active.any():
+            pl.step(thrust, nstep=sub, ids=np.flatnonzero(active))
+        else:
+            break
+        if progress is not None and k % every == 0:
+            progress(k, K)
+
+    results = []
+    for i, s in enumerate(runs):
+        div = not np.isnan(diverged_at[i])
+        run_log = None
+        if record:
+            last = K if not div else int(round(diverged_at[i] / T))
+            run_log = {c: log[i, :last, j].copy() for j, c in enumerate(LOG_COLUMNS)}
+        results.append(RunResult(s, plant, "diverged" if div else "ok", acc.result(i, div), run_log,
+                                 float(diverged_at[i]) if div else None, reasons[i]))
+    return results
+
+
+@njit(cache=True)
+def _diverged(state, s1, y1, limit, max_speed, max_rate, active, newly):
+    """Flag (in `newly`) the active runs that diverged at this update; True if any did."""
+    found = False
+    for i in range(state.shape[0]):
+        bad = False
+        for j in range(6):
+            if not math.isfinite(state[i, j]):
+                bad = True
+        bad = (bad or math.hypot(state[i, 3], state[i, 4]) > max_speed or abs(state[i, 5]) > max_rate
+               or not abs(s1[i]) <= limit or not abs(y1[i]) <= limit)
+        newly[i] = bad and active[i]
+        found = found or newly[i]
+    return found
+
+
+@njit(cache=True)
+def _true_errors(state, g):
+    """Path-frame errors of the true state w.r.t. the target of guidance output g."""
+    n = state.shape[0]
+    s1, y1 = np.empty(n), np.empty(n)
+    for i in range(n):
+        c, sn = math.cos(g[i, PSI_F]), math.sin(g[i, PSI_F])
+        dx, dy = state[i, 0] - g[i, X_T], state[i, 1] - g[i, Y_T]
+        s1[i] = c * dx + sn * dy
+        y1[i] = -sn * dx + c * dy
+    return s1, y1
+
+
+@njit(cache=True)
+def _record(log, k, t, state, thrust, g, s1, y1, F_u, N, sigma, e, F_a, N_a, sat, tau_e, current):
+    """Write update k of every run into log (n, K, len(LOG_COLUMNS)), in LOG_COLUMNS order."""
+    for i in range(log.shape[0]):
+        row = log[i, k]
+        row[0] = t
+        row[1:7] = state[i]
+        row[7], row[8] = thrust[i, 0], thrust[i, 1]
+        row[9], row[10], row[11], row[12], row[13] = g[i, S], s1[i], y1[i], g[i, PSI_D], g[i, U_D]
+        row[14], row[15], row[16] = F_u[i], N[i], sigma[i]
+        row[17], row[18], row[19], row[20] = e[i], g[i, R_D], g[i, X_T], g[i, Y_T]
+        row[21], row[22], row[23] = F_a[i], N_a[i], 1.0 if sat[i] else 0.0
+        row[24], row[25], row[26] = tau_e[i, 0], tau_e[i, 1], tau_e[i, 2]
+        row[27], row[28] = current[i, 0], current[i, 1]
+
+
+def _reason(state, s1, y1, limit) -> str:
+    if not np.isfinite(state).all():
+        return "non-finite state"
+    if np.hypot(state[3], state[4]) > MAX_SPEED:
+        return f"speed above {MAX_SPEED} m/s"
+    if abs(state[5]) > MAX_YAW_RATE:
+        return f"yaw rate above {MAX_YAW_RATE} rad/s"
+    if not (abs(s1) <= limit and abs(y1) <= limit):
+        return f"path error beyond {limit} m"
+    return "unknown"
+
+
+def timed_simulate(*args, **kwargs):
+    """`simulate` and its wall time [s]."""
+    t0 = _time.perf_counter()
+    out = simulate(*args, **kwargs)
+    return out, _time.perf_counter() - t0
