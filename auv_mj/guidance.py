@@ -37,7 +37,8 @@ Reference derivatives for the heading controllers: r_d = psi_d_dot is analytic,
     r_d = c_c s_dot + delta'(y1) y1_dot - beta_dot        (+ the integrator terms of ILOS/ALOS)
 
 with beta_dot = (u v_dot - v u_dot) / U^2 from the controller's *nominal* model and the last surge
-force; psi_d_ddot is a filtered ("dirty") derivative of r_d with time constant `derivative_filter`.
+force (only with ``sideslip_rate = true``; see `GuidanceConfig`); psi_d_ddot is a filtered ("dirty")
+derivative of r_d with time constant `derivative_filter`.
 
 Angles: psi_F is continuous along the path (unwrapped), beta is in (-pi, pi], delta and the LOS
 terms are bounded, so psi_d is continuous; heading errors are wrapped by the controllers.
@@ -89,6 +90,11 @@ class GuidanceConfig:
         ALOS adaptation gain gamma [1/s].
     sideslip : bool
         Subtract the measured sideslip beta from psi_d (serret-frenet, los).
+    sideslip_rate : bool
+        Also subtract beta_dot from r_d. Off by default: beta_dot depends on the yaw rate through the
+        sway dynamics (v_dot ~ -(m11/m22) u r), so feeding it forward cancels ~80 % of the yaw-rate
+        feedback of every heading law and destabilises the sampled loop; beta itself varies slowly
+        (sway time constant m22/Y_v = 2.7 s).
     derivative_filter : float
         Time constant of the dirty derivative that gives psi_d_ddot [s].
     """
@@ -102,6 +108,7 @@ class GuidanceConfig:
     ilos_kappa: float = 0.5
     alos_gamma: float = 0.002
     sideslip: bool = True
+    sideslip_rate: bool = False
     derivative_filter: float = 0.5
 
     def __post_init__(self):
@@ -125,7 +132,7 @@ class GuidanceConfig:
         """The numeric parameters in the order the kernel reads them."""
         return np.array([LAWS.index(self.law), self.speed, self.k_s, self.approach_angle, self.k_delta,
                          self.lookahead, self.ilos_kappa, self.alos_gamma, float(self.sideslip),
-                         self.derivative_filter])
+                         self.derivative_filter, float(self.sideslip_rate)])
 
 
 #: columns of the guidance output array, one row per run
@@ -206,7 +213,7 @@ def _guidance_kernel(state, surge_force, s, integral, r_filt, first, data, ds, l
     r_filt in place and writes the `OUTPUTS` columns into `out`."""
     law = int(prm[0])
     speed, k_s, theta_a, k_delta, lookahead = prm[1], prm[2], prm[3], prm[4], prm[5]
-    ilos_kappa, alos_gamma, sideslip, tau_f = prm[6], prm[7], prm[8] > 0.5, prm[9]
+    ilos_kappa, alos_gamma, sideslip, tau_f, slip_rate = prm[6], prm[7], prm[8] > 0.5, prm[9], prm[10] > 0.5
     m11, m22, X_u, X_uu, Y_v, Y_vv = nom[0], nom[1], nom[2], nom[3], nom[4], nom[5]
     for i in range(state.shape[0]):
         x, y, psi, u, v, r = state[i, 0], state[i, 1], state[i, 2], state[i, 3], state[i, 4], state[i, 5]
@@ -225,7 +232,7 @@ def _guidance_kernel(state, surge_force, s, integral, r_filt, first, data, ds, l
         # sideslip rate from the nominal model (paper eqs. 4-5): (u v_dot - v u_dot) / U^2
         u_dot = (surge_force[i] + m22 * v * r - X_u * u - X_uu * u * abs(u)) / m11
         v_dot = (-m11 * u * r - Y_v * v - Y_vv * v * abs(v)) / m22
-        beta_dot = (u * v_dot - v * u_dot) / (U * U) if moving else 0.0
+        beta_dot = (u * v_dot - v * u_dot) / (U * U) if moving and slip_rate else 0.0
 
         integ_dot = 0.0
         slip, d_slip = 0.0, 0.0

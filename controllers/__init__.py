@@ -7,10 +7,13 @@ from __future__ import annotations
 
 from controllers.base import Controller, HeadingLaw, SurgeConfig, SurgeLoop
 from controllers.pd import PD
+from controllers.smc import SMC
+from controllers.sta_sosmc import STASOSMC
+from controllers.tsmc import TSMC
 
 __all__ = ["CONTROLLERS", "get_law", "make_controller", "describe", "Controller", "SurgeConfig"]
 
-CONTROLLERS: dict[str, type[HeadingLaw]] = {cls.name: cls for cls in (PD,)}
+CONTROLLERS: dict[str, type[HeadingLaw]] = {cls.name: cls for cls in (PD, SMC, TSMC, STASOSMC)}
 
 
 def get_law(name: str) -> type[HeadingLaw]:

@@ -1,0 +1,197 @@
+"""Property tests of the four heading controllers; each would fail on a wrong implementation."""
+
+import numpy as np
+import pytest
+
+import controllers
+from auv_mj import guidance, plants
+from auv_mj.allocation import allocate
+from auv_mj.scenario import load_scenario
+from auv_mj.simulation import simulate
+from auv_mj.vehicle import load_vehicle
+from controllers.base import SurgeConfig
+from controllers.sta_sosmc import super_twisting
+
+P = load_vehicle()
+NAMES = ["pd", "smc", "tsmc", "sta-sosmc"]
+
+
+# -- super-twisting alone ---------------------------------------------------------------------------
+
+def _sta_bound(k1, k2, C):
+    """Reaching-time bound of the STA on s_dot = u + d, |d_dot| <= C (Moreno & Osorio 2012).
+
+    With zeta = (|s|^(1/2) sign s, w + d), V = zeta' P zeta, P = [[4 k2 + k1^2, -k1], [-k1, 2]],
+    V_dot <= -|zeta_1|^-1 zeta' Q zeta for the worst sign of the perturbation, so
+    V_dot <= -lambda_Q / sqrt(lambda_max(P)) V^(1/2) and T <= 2 sqrt(V0) sqrt(lambda_max(P)) / lambda_Q.
+    """
+    A = np.array([[-k1 / 2, 0.5], [-k2, 0.0]])
+    Pm = np.array([[4 * k2 + k1**2, -k1], [-k1, 2.0]])
+    Q0 = -(A.T @ Pm + Pm @ A)
+    M = C * np.array([[-2 * k1, 2.0], [2.0, 0.0]])  # 2 zeta' P B rho |zeta_1|, |rho| <= C
+    lam = min(np.linalg.eigvalsh(Q0 - M).min(), np.linalg.eigvalsh(Q0 + M).min())
+    assert lam > 0, "gains do not satisfy the Lyapunov condition"
+    return Pm, np.sqrt(np.linalg.eigvalsh(Pm).max()) / lam
+
+
+def _integrate_sta(k1, k2, C, tau, T_end, s0=1.0):
+    """s_dot = u + d(t), d = C sin t + 0.3 (|d_dot| <= C), u from the STA sampled every tau (ZOH),
+    plant integrated exactly between samples (d integrated analytically)."""
+    n = int(round(T_end / tau))
+    s, w, t = s0, 0.0, 0.0
+    S, U = np.empty(n), np.empty(n)
+    for k in range(n):
+        u, w_dot = super_twisting(s, w, k1, k2)
+        S[k], U[k] = s, u
+        s += u * tau + 0.3 * tau + C * (np.cos(t) - np.cos(t + tau))
+        w += w_dot * tau
+        t += tau
+    return S, U
+
+
+def test_super_twisting_reaches_a_tau_squared_band_within_the_theoretical_time():
+    C = 1.0
+    k1, k2 = 3.0, 4.0   # Levant: k2 > C and k1^2 = 9 >= 4 C (k2 + C)/(k2 - C) = 6.7; Moreno-Osorio LMI holds
+    Pm, factor = _sta_bound(k1, k2, C)
+    zeta0 = np.array([1.0, 0.0 + 0.3])   # s0 = 1, w0 + d(0) = 0.3
+    T_bound = 2 * np.sqrt(zeta0 @ Pm @ zeta0) * factor
+    bands = {}
+    mu = 2 * (k1**2 + k2)   # |s| <= mu tau^2 in the sliding band (Levant 1993: O(tau^2) accuracy)
+    for tau in (1e-3, 5e-4):
+        S, U = _integrate_sta(k1, k2, C, tau, T_end=T_bound + 5.0)
+        t = np.arange(len(S)) * tau
+        late = t >= T_bound
+        bands[tau] = np.abs(S[late]).max()
+        assert bands[tau] < mu * tau**2
+        # the control is continuous: per sample it moves by O(tau), |du| <= (k2 + 2 k1 sqrt(mu)) tau
+        # (w moves by k2 tau, the root term by at most 2 k1 sqrt(mu) tau), while a sign law would
+        # jump by 2 k every sample
+        assert np.abs(np.diff(U[late])).max() < (k2 + 2 * k1 * np.sqrt(mu)) * tau
+    assert 3.0 < bands[1e-3] / bands[5e-4] < 5.0   # halving tau shrinks the band ~4x
+    # and the real reaching time is well inside the bound
+    S, _ = _integrate_sta(k1, k2, C, 1e-3, T_end=T_bound)
+    reached = np.flatnonzero(np.abs(S) < 1e-4)
+    assert reached.size and reached[0] * 1e-3 < T_bound
+
+
+def test_super_twisting_fails_with_too_small_gains():
+    """k2 < C: the integral term cannot cancel the disturbance rate; |s| does not settle."""
+    S, _ = _integrate_sta(k1=0.3, k2=0.2, C=1.0, tau=1e-3, T_end=30.0)
+    assert np.abs(S[-5000:]).max() > 1e-2
+
+
+# -- heading loop with a constant unknown yaw moment ------------------------------------------------
+
+def _heading_hold(name, gains, N_d, psi_d=0.3, T=0.05, duration=120.0, plant="analytic"):
+    """Hold heading psi_d at 1 m/s with a constant yaw disturbance N_d; return the heading errors."""
+    law = controllers.get_law(name)
+    g = law.validate_gains(gains)
+    ctrl = controllers.make_controller(name, [g], [SurgeConfig()], P, T)
+    pl = plants.make_plant(plant, P)
+    pl.reset([0, 0, 0, 1.0, 0, 0])
+    pl.set_disturbance([0.0, 0.0, N_d])
+    ref = np.zeros((1, len(guidance.OUTPUTS)))
+    ref[0, guidance.PSI_D], ref[0, guidance.U_D] = psi_d, 1.0
+    out = guidance.GuidanceOutput(ref)
+    errors = []
+    for _ in range(int(duration / T)):
+        F_u, N, sigma, e = ctrl.command(out, pl.state)
+        thrust, _, _, sat = allocate(F_u, N, P.lever_arm, P.thrust_min, P.thrust_max)
+        ctrl.commit(sat)
+        pl.step(thrust, nstep=int(round(T / pl.dt)))
+        errors.append(e[0])
+    return np.array(errors)
+
+
+def test_sta_sosmc_has_zero_steady_state_heading_error_under_a_constant_yaw_moment():
+    """The integral terms absorb N_d: the mean error vanishes; what remains is the sampled
+    super-twisting's chattering band, which shrinks quickly with the control period."""
+    N_d = 6.0
+    bands = []
+    for T in (0.05, 0.025):
+        e = _heading_hold("sta-sosmc", {}, N_d=N_d, T=T)
+        late = e[-int(10 / T):]
+        assert abs(late.mean()) < 1e-8
+        bands.append(np.abs(late).max())
+    assert bands[0] < 1e-3 * N_d / 60.0   # a thousandth of the PD error with K_p = 60
+    assert bands[1] < 0.25 * bands[0]
+
+
+@pytest.mark.parametrize("k_p", [40.0, 80.0])
+def test_pd_has_the_steady_state_error_of_linear_theory(k_p):
+    """At steady state r = v = 0, so the yaw balance is N + N_d = 0 with N = -K_p e: e = N_d / K_p."""
+    N_d = 6.0
+    e = _heading_hold("pd", {"k_p": k_p, "k_d": 100.0}, N_d=N_d)
+    assert e[-1] == pytest.approx(N_d / k_p, rel=1e-4)
+    assert np.ptp(e[-200:]) < 1e-6
+
+
+# -- closed loop ------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def nominal_runs():
+    out = {}
+    for path in ("circle", "paper-ellipse"):
+        scenarios = [load_scenario(path, [f"controller.name={n}", "metrics.transient=60"]) for n in NAMES]
+        for n, s in zip(NAMES, scenarios):
+            out[path, n] = simulate([s], record=False)[0]
+    return out
+
+
+@pytest.mark.parametrize("path", ["circle", "paper-ellipse"])
+@pytest.mark.parametrize("name", NAMES)
+def test_every_controller_keeps_the_vehicle_on_the_path(nominal_runs, path, name):
+    r = nominal_runs[path, name]
+    assert r.status == "ok"
+    assert r.metrics["after_transient"]["rmse"]["y_e"] < 0.5
+
+
+@pytest.mark.parametrize("path", ["paper-ellipse", "sinusoid", "bulb-turn"])
+def test_no_controller_diverges_under_the_paper_disturbance(path):
+    scenarios = [load_scenario(path, [f"controller.name={n}", "disturbance.preset=paper", f"seed={k}"])
+                 for k, n in enumerate(NAMES)]
+    for r in (simulate([s], record=False)[0] for s in scenarios):
+        assert r.status == "ok", (r.scenario.controller.name, r.reason)
+        assert r.metrics["after_transient"]["rmse"]["y_e"] < 1.5
+
+
+def test_sta_chatters_far_less_than_sign_smc_at_no_better_accuracy():
+    """Total variation of N: STA-SOSMC vs SMC with a pure sign term, under the paper's disturbance.
+    Whatever the sign gain K, the sign law is less accurate and its command varies far more."""
+    base = ["disturbance.preset=paper", "metrics.transient=60", "duration=300"]
+    sta = simulate([load_scenario("paper-ellipse", base + ["controller.name=sta-sosmc"])], record=False)[0]
+    smc = simulate([load_scenario("paper-ellipse", base + ["controller.name=smc", "controller.gains.boundary_layer=0",
+                                                            f"controller.gains.K={K}"]) for K in (0.1, 0.2, 0.5)],
+                   record=False)
+    for r in smc:
+        assert r.metrics["after_transient"]["rmse"]["y_e"] > sta.metrics["after_transient"]["rmse"]["y_e"]
+        assert r.metrics["control_tv"] > 3 * sta.metrics["control_tv"]
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_integrators_freeze_while_saturated(name):
+    """Anti-windup: with the allocation saturated every update, no integrator state moves."""
+    law = controllers.get_law(name)
+    ctrl = controllers.make_controller(name, [law.defaults()], [SurgeConfig()], P, 0.05)
+    ref = np.zeros((1, len(guidance.OUTPUTS)))
+    ref[0, guidance.PSI_D], ref[0, guidance.U_D] = 1.0, 1.0
+    out = guidance.GuidanceOutput(ref)
+    state = np.array([[0, 0, 0, 0.5, 0, 0.0]])
+    before = (ctrl.law.states.copy(), ctrl.surge.states.copy())
+    for _ in range(10):
+        ctrl.command(out, state)
+        ctrl.commit(np.array([True]))
+    np.testing.assert_array_equal(ctrl.law.states, before[0])
+    np.testing.assert_array_equal(ctrl.surge.states, before[1])
+    ctrl.command(out, state)
+    ctrl.commit(np.array([False]))
+    assert not np.array_equal(ctrl.surge.states, before[1])
+
+
+def test_bad_gains_are_rejected():
+    from auv_mj.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="controller.gains.gamma"):
+        controllers.get_law("tsmc").validate_gains({"gamma": 2.5})
+    with pytest.raises(ConfigError, match="unknown gain Kp for controller 'smc'"):
+        controllers.get_law("smc").validate_gains({"Kp": 1.0})
