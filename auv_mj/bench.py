@@ -10,9 +10,14 @@ plant
     - ``bare_batch`` / ``mujoco_batch``: ``mujoco.batch.Batch.step`` on ``n`` vehicles, without and
       with the callback;
     - ``analytic_single`` / ``analytic_batch``: the NumPy RK4 plant.
-closed_loop (when the closed-loop runner is available)
-    the 630 s paper-ellipse mission with the PD controller, single and batched, as ratios to
-    bare stepping on the same model.
+closed_loop
+    the 630 s paper-ellipse mission with the PD controller, single and batched (64 seeds), as
+    ratios to bare stepping on the same model.
+memory
+    peak resident memory of a metrics-only batch of 1000 runs, at two horizons.
+tuning
+    two iterations of the salp-swarm tuning of STA-SOSMC at population 30, projected to 50, as a
+    ratio to bare batched stepping and as a speed-up over one run at a time.
 """
 
 from __future__ import annotations
@@ -105,14 +110,137 @@ def plant_benchmark(steps: int = 20_000, batch_size: int = BATCH_SIZE, batch_ste
     return out
 
 
-def run_benchmarks(quick: bool = False) -> dict:
-    """All benchmark sections; `quick` shortens them (for smoke tests)."""
+def _bare_rates(model, steps: int, nsim: int, batch_steps: int) -> tuple[float, float]:
+    """Bare mj_step steps/s (Python loop) and bare Batch steps/s on `model`, callback uninstalled."""
+    data = mujoco.MjData(model)
+    b = mj_batch.Batch(model, nsim=nsim, nthread=0)
+    hydro.uninstall()
+    try:
+        def loop():
+            mujoco.mj_resetData(model, data)
+            for _ in range(steps):
+                mujoco.mj_step(model, data)
+        single = steps / _timed(loop)
+
+        def batch():
+            b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
+            b.step(nstep=batch_steps)
+        batched = nsim * batch_steps / _timed(batch)
+    finally:
+        hydro.install()
+    return single, batched
+
+
+def closed_loop_benchmark(duration: float = 630.0, batch: int = 64, batch_duration: float = 100.0) -> dict:
+    """The 630 s paper-ellipse mission with PD (single run) and a batch of seeds, vs bare stepping."""
+    from auv_mj.scenario import load_scenario
+    from auv_mj.simulation import simulate
+
+    s = load_scenario("paper-ellipse", [f"duration={duration}"])
+    simulate([load_scenario("paper-ellipse", ["duration=1"])])  # load compiled kernels first
+    t0 = time.perf_counter()
+    simulate([s], record=False)
+    wall = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    simulate([s], record=True)
+    wall_logged = time.perf_counter() - t0
+    steps = s.updates * s.substeps
+    seeds = [load_scenario("paper-ellipse", [f"duration={batch_duration}", "disturbance.preset=paper",
+                                             f"seed={k}"]) for k in range(batch)]
+    t0 = time.perf_counter()
+    simulate(seeds, record=False, nthread=0)
+    wall_b = time.perf_counter() - t0
+    steps_b = batch * seeds[0].updates * seeds[0].substeps
+    model = mjmodel.build_model(s.vehicle_params())
+    bare, bare_b = _bare_rates(model, 20_000, batch, 1_000)
+    return {
+        "mission": f"paper-ellipse, PD, {duration:g} s, dt {s.dt:g} s, control period {s.control_period:g} s",
+        "single_wall_s": wall,
+        "single_wall_with_log_s": wall_logged,
+        "single_steps_per_s": steps / wall,
+        "bare_mj_step_steps_per_s": bare,
+        "ratio_single_to_bare_mj_step": steps / wall / bare,
+        "batch_runs": batch,
+        "batch_steps_per_s": steps_b / wall_b,
+        "bare_batch_steps_per_s": bare_b,
+        "ratio_batch_to_bare_batch": steps_b / wall_b / bare_b,
+    }
+
+
+def memory_benchmark(runs: int = 1000, durations: tuple[float, ...] = (30.0, 60.0)) -> dict:
+    """Peak resident memory of a metrics-only batch of `runs` runs, in fresh processes, for two
+    horizons (metrics-only memory must not depend on the horizon)."""
+    import subprocess
+    import sys
+
+    code = ("import resource, sys; from auv_mj.scenario import load_scenario; from auv_mj.simulation import simulate;"
+            "n, d = int(sys.argv[1]), float(sys.argv[2]);"
+            "simulate([load_scenario('paper-ellipse', [f'duration={d}', f'seed={k}']) for k in range(n)], record=False, nthread=0);"
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)")
+    out = {"runs": runs}
+    for d in durations:
+        res = subprocess.run([sys.executable, "-c", code, str(runs), str(d)], capture_output=True, text=True, check=True)
+        out[f"peak_rss_mb_{d:g}s"] = float(res.stdout.split()[-1])
+    return out
+
+
+def tuning_benchmark(population: int = 30, iterations: int = 2, duration: float = 630.0) -> dict:
+    """Iterations of `auv-mj tune paper-ellipse --controller sta-sosmc --population 30` at dt = 0.01 s:
+    wall per iteration, closed-loop throughput vs bare batched stepping, the speed-up over evaluating
+    the population one run at a time, and the resident memory after each iteration."""
+    import numpy as np_
+
+    from auv_mj.scenario import load_scenario
+    from auv_mj.simulation import simulate
+    from auv_mj.tuning.baselines import make_optimizer
+    from auv_mj.tuning.problem import TuningProblem
+
+    problem = TuningProblem(("paper-ellipse",), "sta-sosmc", overrides=(f"duration={duration}",))
+    opt = make_optimizer("ssa", problem.bounds, population=population, iterations=max(iterations, 2), seed=0)
+    walls, rss = [], []
+    for _ in range(iterations):
+        t0 = time.perf_counter()
+        opt.tell(problem.evaluate(opt.ask(), executor="local"))
+        walls.append(time.perf_counter() - t0)
+        rss.append(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
+    s = load_scenario("paper-ellipse", [f"duration={duration}", "controller.name=sta-sosmc"])
+    steps_iter = population * s.updates * s.substeps
+    t0 = time.perf_counter()
+    simulate([s], record=False, nthread=1)
+    one = time.perf_counter() - t0
+    model = mjmodel.build_model(s.vehicle_params())
+    _, bare_b = _bare_rates(model, 1000, population, 1000)
+    it = float(np_.median(walls))
+    return {
+        "command": f"auv-mj tune paper-ellipse --controller sta-sosmc --population {population} (dt 0.01 s, {duration:g} s missions)",
+        "wall_per_iteration_s": it,
+        "projected_50_iterations_s": 50 * it,
+        "closed_loop_steps_per_s": steps_iter / it,
+        "bare_batch_steps_per_s": bare_b,
+        "ratio_to_bare_batch": steps_iter / it / bare_b,
+        "one_run_at_a_time_s_per_iteration": population * one,
+        "speedup_over_one_at_a_time": population * one / it,
+        "parent_peak_rss_mb_per_iteration": rss,
+    }
+
+
+def run_benchmarks(quick: bool = False, sections: tuple[str, ...] = ("plant", "closed_loop", "memory", "tuning")) -> dict:
+    """The benchmark sections; `quick` shortens them (for smoke tests)."""
     scale = 0.1 if quick else 1.0
     report = {
         "machine": {"python": platform.python_version(), "mujoco": mujoco.__version__,
                     "cpus": __import__("os").cpu_count(), "platform": platform.platform()},
-        "plant": plant_benchmark(steps=int(20_000 * scale), batch_steps=int(2_000 * scale)),
     }
+    if "plant" in sections:
+        report["plant"] = plant_benchmark(steps=int(20_000 * scale), batch_steps=int(2_000 * scale))
+    if "closed_loop" in sections:
+        report["closed_loop"] = closed_loop_benchmark(duration=630.0 * scale, batch=64 if not quick else 8,
+                                                      batch_duration=100.0 * scale)
+    if "memory" in sections:
+        report["memory"] = memory_benchmark(runs=1000 if not quick else 50, durations=(30.0 * scale, 60.0 * scale))
+    if "tuning" in sections:
+        report["tuning"] = tuning_benchmark(population=30 if not quick else 4, iterations=2,
+                                            duration=630.0 * scale)
     report["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return report
 
@@ -127,6 +255,8 @@ def format_report(report: dict) -> str:
         for key, value in figures.items():
             if isinstance(value, float):
                 text = f"{value:,.0f}" if "per_s" in key else f"{value:.3g}"
+            elif isinstance(value, list):
+                text = ", ".join(f"{v:.4g}" for v in value)
             else:
                 text = str(value)
             lines.append(f"  {key:<44s} {text}")

@@ -81,6 +81,18 @@ def _scenario_from_args(args, extra: list[str] | None = None):
         overrides.append(f"seed={args.seed}")
     if getattr(args, "duration", None) is not None:
         overrides.append(f"duration={args.duration}")
+    if getattr(args, "gains", None):
+        from auv_mj import tuned
+
+        table = tuned.load_gains(None if args.gains == "tuned" else args.gains)
+        name = getattr(args, "controller", None)
+        if name is None and len(table) == 1:  # a best.toml names its controller
+            name = next(iter(table))
+            overrides.append(f"controller.name={name}")
+        name = name or load_scenario(args.scenario, overrides).controller.name
+        if name not in table:
+            raise ConfigError(f"--gains: no gains for controller '{name}' (has: {', '.join(table)})")
+        overrides.extend(tuned.gain_overrides(name, table))
     overrides.extend(getattr(args, "set", None) or [])
     return load_scenario(args.scenario, overrides)
 
@@ -106,6 +118,112 @@ def cmd_run(args) -> int:
     print(f"  control TV {m['control_tv']:.4g} N m, saturation {100 * m['saturation_fraction']:.3g} %, "
           f"settling {m['settling_time']:.4g} s")
     print(f"wrote {out}/trajectory.csv, metrics.json, run.rrd")
+    return 0
+
+
+def _controllers_arg(text: str | None) -> list[str]:
+    import controllers
+
+    names = [c.strip() for c in (text or ",".join(controllers.CONTROLLERS)).split(",") if c.strip()]
+    for n in names:
+        controllers.get_law(n)
+    if not names:
+        raise ConfigError("--controllers: give at least one controller")
+    return names
+
+
+def cmd_compare(args) -> int:
+    from auv_mj import artifacts, outputs, study, tuned
+    from auv_mj.scenario import load_scenario
+
+    if args.seeds < 1 or args.seeds > 10_000:
+        raise ConfigError(f"--seeds must be in [1, 10000] (got {args.seeds})")
+    names = args.scenarios or ["paper-ellipse", "sinusoid", "bulb-turn"]
+    ctrls = _controllers_arg(args.controllers)
+    gains = tuned.load_gains(None if args.gains == "tuned" else args.gains) if args.gains else {}
+    scenarios = []
+    for name in names:
+        for ctrl in ctrls:
+            for seed in range(args.seeds):
+                extra = [f"controller.name={ctrl}", *tuned.gain_overrides(ctrl, gains), f"seed={seed}"]
+                if args.duration is not None:
+                    extra.append(f"duration={args.duration}")
+                scenarios.append(load_scenario(name, extra + list(args.set)))
+    record = [args.record == "all" or (args.record == "first" and i % args.seeds == 0)
+              for i in range(len(scenarios))]
+    out = outputs.output_dir(args.out, "compare")
+    results = study.run_many(scenarios, plant=args.plant, record=record, executor=args.executor, desc="compare")
+    for r in results:
+        s = r.scenario
+        artifacts.write_run(r, out / s.name / s.controller.name / f"seed{s.seed}")
+    rows = study.summarize(results)
+    study.write_table(rows, out, title=f"auv-mj compare ({args.plant}, {args.seeds} seed(s), mean ± std)")
+    study.write_figures(results, out)
+    print(study.format_markdown(rows))
+    print(f"wrote {out}/table.md, table.csv, figures/, and one folder per run")
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from dataclasses import replace
+
+    from auv_mj import outputs, reproduce
+
+    cfg = reproduce.QUICK if args.quick else reproduce.FULL
+    if args.seeds is not None:
+        if args.seeds < 1:
+            raise ConfigError(f"--seeds must be >= 1 (got {args.seeds})")
+        cfg = replace(cfg, seeds=args.seeds)
+    if args.full_rate_all:
+        cfg = replace(cfg, record="all")
+    out = outputs.output_dir(args.out, "reproduce-quick" if args.quick else "reproduce")
+    summary = reproduce.run_study(out, cfg, plant=args.plant, executor=args.executor, gains_file=args.gains)
+    print(summary["markdown"])
+    print(f"{summary['runs']} runs ({summary['diverged']} diverged) in {summary['wall_s']:.1f} s; "
+          f"wrote {out}/table.md, table.csv, ranking.json, figures/, runs/")
+    return 0
+
+
+def cmd_tune(args) -> int:
+    import shlex
+
+    from auv_mj import outputs
+    from auv_mj.tuning.problem import CostWeights, TuningProblem
+    from auv_mj.tuning.session import tune
+
+    if args.seeds < 1:
+        raise ConfigError(f"--seeds must be >= 1 (got {args.seeds})")
+    weights = CostWeights()
+    if args.weights:
+        try:
+            values = [float(w) for w in args.weights.split(",")]
+        except ValueError:
+            values = []
+        if len(values) != 3:
+            raise ConfigError(f"--weights expects three numbers W1,W2,W3 (got {args.weights!r})")
+        weights = CostWeights(*values)
+    params = tuple(p.strip() for p in args.params.split(",") if p.strip()) if args.params else ()
+    problem = TuningProblem(tuple([args.scenario, *args.also]), args.controller, params, args.seeds, weights,
+                            args.plant, tuple(args.set))
+    if args.resume and args.out is None:
+        raise ConfigError("--resume needs the --out folder of the interrupted tuning")
+    out = outputs.output_dir(args.out, f"tune-{args.scenario}-{args.controller}")
+    command = "auv-mj " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if args.argv is None else args.argv
+
+    def progress(opt):
+        if sys.stderr.isatty():
+            print(f"\r  iteration {opt.iteration}/{opt.iterations}  best J = {opt.best_cost:.6g}  "
+                  f"({opt.nfev} evaluations)", end="", file=sys.stderr, flush=True)
+
+    summary = tune(problem, out, args.optimizer, args.population, args.iterations, args.seed, args.executor,
+                   args.resume, command, progress)
+    if sys.stderr.isatty():
+        print(file=sys.stderr)
+    print(f"best J = {summary['best_cost']:.6g} after {summary['nfev']} evaluations "
+          f"({summary['wall_s']:.1f} s of evaluation)")
+    for k, v in zip(problem.params, summary["best_x"]):
+        print(f"  {k} = {v:.6g}")
+    print(f"wrote {out}/best.toml, history.csv, convergence.png, checkpoint.json")
     return 0
 
 
@@ -165,7 +283,13 @@ def cmd_bench(args) -> int:
 
     from auv_mj import bench
 
-    report = bench.run_benchmarks(quick=args.quick)
+    sections = tuple(x.strip() for x in args.only.split(",")) if args.only else (
+        "plant", "closed_loop", "memory", "tuning")
+    unknown = set(sections) - {"plant", "closed_loop", "memory", "tuning"}
+    if unknown:
+        raise ConfigError(f"--only: unknown section(s) {', '.join(sorted(unknown))} "
+                          f"(plant, closed_loop, memory, tuning)")
+    report = bench.run_benchmarks(quick=args.quick, sections=sections)
     if args.json:
         from auv_mj.outputs import to_jsonable
         print(json.dumps(to_jsonable(report), indent=2))
@@ -195,10 +319,56 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plant", choices=["mujoco", "analytic"], default="mujoco")
     p.add_argument("--seed", type=int, default=None)
     p.add_argument("--duration", type=_positive_float, default=None, help="simulated time [s]")
+    p.add_argument("--gains", default=None, help="'tuned' (the shipped gains) or a gains/best.toml file")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key, e.g. controller.gains.k_p=80 (repeatable)")
     p.add_argument("--out", default=None, help="output folder (default: runs/<timestamp>-...)")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("compare", help="scenarios x controllers x seeds -> comparison table and figures")
+    p.add_argument("scenarios", nargs="*", metavar="SCENARIO", help="default: paper-ellipse sinusoid bulb-turn")
+    p.add_argument("--controllers", default=None, help="comma-separated (default: pd,smc,tsmc,sta-sosmc)")
+    p.add_argument("--seeds", type=int, default=3)
+    p.add_argument("--plant", choices=["mujoco", "analytic"], default="mujoco")
+    p.add_argument("--executor", default="local", help="local | serial | dask-local | dask://HOST:PORT")
+    p.add_argument("--duration", type=_positive_float, default=None)
+    p.add_argument("--gains", default=None, help="'tuned' (the shipped gains) or a gains/best.toml file")
+    p.add_argument("--record", choices=["all", "first", "none"], default="all",
+                   help="which runs keep trajectory.csv and run.rrd (first = seed 0 of each pair)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--out", default=None)
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("reproduce", help="the paper's study: Tables 1-2, ranking, figures")
+    p.add_argument("--quick", action="store_true", help="2 seeds, 150 s horizon (under a minute)")
+    p.add_argument("--seeds", type=int, default=None, help="seeds per scenario and controller (default 10)")
+    p.add_argument("--plant", choices=["mujoco", "analytic"], default="mujoco")
+    p.add_argument("--executor", default="local", help="local | serial | dask-local | dask://HOST:PORT")
+    p.add_argument("--gains", default=None, help="gains file (default: the shipped tuned gains)")
+    p.add_argument("--full-rate-all", action="store_true",
+                   help="keep trajectory.csv and run.rrd of every run (default: seed 0 only)")
+    p.add_argument("--out", default=None)
+    p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("tune", help="tune controller gains (salp swarm, DE or random search)")
+    p.add_argument("scenario", metavar="SCENARIO")
+    p.add_argument("--controller", required=True, help="pd | smc | tsmc | sta-sosmc")
+    p.add_argument("--optimizer", choices=["ssa", "de", "random"], default="ssa")
+    p.add_argument("--population", type=int, default=30)
+    p.add_argument("--iterations", type=int, default=50)
+    p.add_argument("--seed", type=int, default=0, help="seed of the optimiser")
+    p.add_argument("--params", default=None,
+                   help="decision variables, e.g. K,Lambda (default per controller; surge.k_p etc. allowed)")
+    p.add_argument("--seeds", type=int, default=1, help="disturbance seeds per scenario (robust tuning)")
+    p.add_argument("--also", action="append", default=[], metavar="SCENARIO",
+                   help="more scenarios to average the cost over (repeatable)")
+    p.add_argument("--weights", default=None, help="W1,W2,W3 of J (default 0,10,1e-4)")
+    p.add_argument("--plant", choices=["mujoco", "analytic"], default="mujoco")
+    p.add_argument("--executor", default="local", help="local | serial | dask-local | dask://HOST:PORT")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="applied to every scenario")
+    p.add_argument("--resume", action="store_true", help="continue the tuning in --out from its checkpoint")
+    p.add_argument("--out", default=None)
+    p.set_defaults(func=cmd_tune, argv=None)
 
     p = sub.add_parser("list", help="what is built in")
     p.add_argument("what", choices=["scenarios", "controllers", "vehicles", "maneuvers"])
@@ -211,6 +381,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="performance figures, as ratios measured in one run")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--quick", action="store_true", help="shorter measurements (smoke test)")
+    p.add_argument("--only", default=None, help="comma-separated sections: plant,closed_loop,memory,tuning")
     p.set_defaults(func=cmd_bench)
     return parser
 
@@ -226,6 +397,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("auv-mj: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. `auv-mj run ... | head`: the reader left; not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -85,7 +85,7 @@ class RunResult:
                 **self.metrics, "config": s.to_dict()}
 
 
-def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool = True,
+def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool | Sequence[bool] = True,
              nthread: int | None = None, progress=None) -> list[RunResult]:
     """Run a batch of closed-loop scenarios together.
 
@@ -94,8 +94,9 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
     scenarios : sequence of Scenario
         All with the same `batch_key`.
     plant : {"mujoco", "analytic"}
-    record : bool
-        Keep the per-update log (`LOG_COLUMNS`); False for metrics only.
+    record : bool or sequence of bool (one per run)
+        Keep the per-update log (`LOG_COLUMNS`) of all runs, or of the flagged ones; False for
+        metrics only.
     nthread : int, optional
         MuJoCo Batch threads (default: by batch size).
     progress : callable, optional
@@ -124,7 +125,11 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
     noisy = dist.noise_sigma.any()
     b, t_min, t_max = nominal.lever_arm, nominal.thrust_min, nominal.thrust_max
     limit = s0.metrics.divergence_distance
-    log = np.full((n, K, len(LOG_COLUMNS)), np.nan) if record else None
+    keep = np.broadcast_to(np.asarray(record, dtype=bool), (n,)).copy()
+    slot = np.cumsum(keep) - 1                       # run -> row of the log array
+    rec_ids = np.flatnonzero(keep)
+    log = np.full((rec_ids.size, K, len(LOG_COLUMNS)), np.nan)
+    record_any = rec_ids.size > 0
 
     active = np.ones(n, dtype=bool)
     diverged_at = np.full(n, np.nan)
@@ -161,9 +166,9 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
             current = dist.current()
             pl.set_current(current)
         acc.update(t, s1, y1, N, sigma, sat, active)
-        if record:
-            _record(log, k, t, state, thrust, ref.array, s1, y1, F_u, N, sigma, e, F_u_applied, N_applied,
-                    sat, tau_e, current)
+        if record_any:
+            _record(log, rec_ids, k, t, state, thrust, ref.array, s1, y1, F_u, N, sigma, e, F_u_applied,
+                    N_applied, sat, tau_e, current)
         if all_active:
             pl.step(thrust, nstep=sub)
         elif active.any():
@@ -177,9 +182,9 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
     for i, s in enumerate(runs):
         div = not np.isnan(diverged_at[i])
         run_log = None
-        if record:
+        if keep[i]:
             last = K if not div else int(round(diverged_at[i] / T))
-            run_log = {c: log[i, :last, j].copy() for j, c in enumerate(LOG_COLUMNS)}
+            run_log = {c: log[slot[i], :last, j].copy() for j, c in enumerate(LOG_COLUMNS)}
         results.append(RunResult(s, plant, "diverged" if div else "ok", acc.result(i, div), run_log,
                                  float(diverged_at[i]) if div else None, reasons[i]))
     return results
@@ -215,10 +220,11 @@ def _true_errors(state, g):
 
 
 @njit(cache=True)
-def _record(log, k, t, state, thrust, g, s1, y1, F_u, N, sigma, e, F_a, N_a, sat, tau_e, current):
-    """Write update k of every run into log (n, K, len(LOG_COLUMNS)), in LOG_COLUMNS order."""
-    for i in range(log.shape[0]):
-        row = log[i, k]
+def _record(log, ids, k, t, state, thrust, g, s1, y1, F_u, N, sigma, e, F_a, N_a, sat, tau_e, current):
+    """Write update k of runs `ids` into log (len(ids), K, len(LOG_COLUMNS)), in LOG_COLUMNS order."""
+    for j in range(ids.shape[0]):
+        i = ids[j]
+        row = log[j, k]
         row[0] = t
         row[1:7] = state[i]
         row[7], row[8] = thrust[i, 0], thrust[i, 1]

@@ -63,7 +63,7 @@ def test_list_vehicles_and_maneuvers():
 
 
 def test_bench_quick_reports_ratios():
-    res = _run("bench", "--quick", "--json")
+    res = _run("bench", "--quick", "--json", "--only", "plant")
     assert res.returncode == 0, res.stderr
     plant = json.loads(res.stdout)["plant"]
     for key in ("ratio_mujoco_single_to_bare", "ratio_mujoco_batch_to_bare_batch"):

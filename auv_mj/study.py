@@ -1,0 +1,224 @@
+"""Many runs: fan-out over batches and executors, comparison tables and figures.
+
+`run_many` groups scenarios into batches that can be stepped together (same `batch_key`), splits
+them into jobs, and evaluates the jobs through an executor (``local`` processes by default,
+``serial``, or Dask); each job steps its runs in one MuJoCo Batch. Results come back in input order.
+
+`summarize` turns the results into rows (scenario x controller, mean and standard deviation over
+seeds) and `write_table` writes ``table.md`` and ``table.csv``; `write_figures` draws the path
+overlay, the errors over time, and the heading and thrust of each controller.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from auv_mj import outputs
+from auv_mj.scenario import Scenario, batch_key
+from auv_mj.simulation import RunResult, simulate
+
+__all__ = ["Job", "run_job", "run_many", "summarize", "write_table", "write_figures", "METRIC_COLUMNS",
+           "format_markdown"]
+
+#: table columns: (column name, metrics key, error) -- mean and std over seeds of each
+METRIC_COLUMNS = (("ise_x", "ise", "x_e"), ("ise_y", "ise", "y_e"), ("iae_x", "iae", "x_e"),
+                  ("iae_y", "iae", "y_e"), ("rmse_x", "rmse", "x_e"), ("rmse_y", "rmse", "y_e"))
+
+
+@dataclass(frozen=True)
+class Job:
+    """A batch of compatible runs for one worker (picklable, for process pools and Dask)."""
+
+    scenarios: tuple[Scenario, ...]
+    plant: str = "mujoco"
+    record: tuple[bool, ...] = ()
+    nthread: int | None = 1
+
+
+def run_job(job: Job) -> list[RunResult]:
+    """Simulate one job (top-level so that executors can send it by reference)."""
+    record = job.record if job.record else False
+    return simulate(list(job.scenarios), plant=job.plant, record=list(record) if job.record else record,
+                    nthread=job.nthread)
+
+
+def make_jobs(scenarios: Sequence[Scenario], plant: str, record: Sequence[bool], workers: int,
+              nthread: int | None, max_batch: int = 256) -> tuple[list[Job], list[list[int]]]:
+    """Group scenarios by batch key and split each group into about `workers` jobs.
+
+    Returns the jobs and, for each job, the input indices of its runs.
+    """
+    groups: dict[tuple, list[int]] = defaultdict(list)
+    for i, s in enumerate(scenarios):
+        groups[batch_key(s)].append(i)
+    jobs, index = [], []
+    for idx in groups.values():
+        parts = max(1, min(len(idx), workers if len(groups) < workers else 1))
+        parts = max(parts, math.ceil(len(idx) / max_batch))
+        for chunk in np.array_split(np.array(idx), parts):
+            if chunk.size:
+                ids = chunk.tolist()
+                jobs.append(Job(tuple(scenarios[i] for i in ids), plant, tuple(bool(record[i]) for i in ids),
+                                nthread))
+                index.append(ids)
+    return jobs, index
+
+
+def run_many(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool | Sequence[bool] = False,
+             executor: str = "local", desc: str | None = None) -> list[RunResult]:
+    """Simulate all `scenarios` through the executor `executor` (see auv_mj.tuning.executors)."""
+    from auv_mj.tuning.executors import available_cores, map_ordered, parse_executor
+
+    scenarios = list(scenarios)
+    rec = list(np.broadcast_to(np.asarray(record, dtype=bool), (len(scenarios),)))
+    context = parse_executor(executor)
+    workers = context.workers or available_cores() if context.kind != "serial" else 1
+    nthread = 0 if context.kind == "serial" else 1
+    jobs, index = make_jobs(scenarios, plant, rec, workers, nthread)
+    with context as ex:
+        parts = map_ordered(run_job, jobs, ex, desc=desc)
+    out: list[RunResult | None] = [None] * len(scenarios)
+    for ids, results in zip(index, parts):
+        for i, r in zip(ids, results):
+            out[i] = r
+    return out
+
+
+# -- tables ---------------------------------------------------------------------------------------
+
+def summarize(results: Sequence[RunResult]) -> list[dict]:
+    """One row per (scenario, controller): mean and std over seeds of every metric column.
+
+    Diverged runs are counted; the statistics use the runs that finished (all diverged -> inf).
+    """
+    groups: dict[tuple[str, str], list[RunResult]] = defaultdict(list)
+    for r in results:
+        groups[r.scenario.name, r.scenario.controller.name].append(r)
+    rows = []
+    for (scenario, controller), runs in groups.items():
+        ok = [r for r in runs if r.status == "ok"]
+        row = {"scenario": scenario, "controller": controller, "seeds": len(runs), "diverged": len(runs) - len(ok)}
+        for col, key, err in METRIC_COLUMNS:
+            vals = np.array([r.metrics[key][err] for r in ok])
+            row[col] = float(vals.mean()) if vals.size else math.inf
+            row[col + "_std"] = float(vals.std(ddof=1)) if vals.size > 1 else 0.0
+        for col, err in (("rmse_x_after", "x_e"), ("rmse_y_after", "y_e")):
+            vals = np.array([r.metrics["after_transient"]["rmse"][err] for r in ok])
+            row[col] = float(vals.mean()) if vals.size else math.inf
+            row[col + "_std"] = float(vals.std(ddof=1)) if vals.size > 1 else 0.0
+        row["transient_s"] = runs[0].scenario.metrics.transient
+        for col, key in (("control_tv", "control_tv"), ("saturation", "saturation_fraction")):
+            vals = np.array([r.metrics[key] for r in ok])
+            row[col] = float(vals.mean()) if vals.size else math.inf
+            row[col + "_std"] = float(vals.std(ddof=1)) if vals.size > 1 else 0.0
+        rows.append(row)
+    return rows
+
+
+def _pm(mean: float, std: float) -> str:
+    if not math.isfinite(mean):
+        return "diverged"
+    return f"{mean:.4g} ± {std:.2g}"
+
+
+def format_markdown(rows: Sequence[dict], title: str = "") -> str:
+    tr = rows[0]["transient_s"] if rows else 0.0
+    head = ["scenario", "controller", "ISE x_e [m²s]", "ISE y_e [m²s]", "IAE x_e [m s]", "IAE y_e [m s]",
+            "RMSE x_e [m]", "RMSE y_e [m]", f"RMSE y_e, t ≥ {tr:g} s [m]", "control TV [N m]", "saturation",
+            "seeds", "diverged"]
+    lines = [f"### {title}", ""] if title else []
+    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        cells = [r["scenario"], r["controller"]] + [_pm(r[c], r[c + "_std"]) for c, _, _ in METRIC_COLUMNS]
+        cells += [_pm(r["rmse_y_after"], r["rmse_y_after_std"]), _pm(r["control_tv"], r["control_tv_std"]),
+                  f"{100 * r['saturation']:.2g} %",
+                  str(r["seeds"]), str(r["diverged"])]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_table(rows: Sequence[dict], out: Path, title: str = "", extra_md: str = "") -> None:
+    """``table.md`` (mean ± std) and ``table.csv`` (one column per statistic)."""
+    out = Path(out)
+    outputs.atomic_write_bytes(out / "table.md", (format_markdown(rows, title) + extra_md).encode())
+    keys = list(rows[0]) if rows else []
+    lines = [",".join(keys)] + [",".join(_csv_cell(r[k]) for k in keys) for r in rows]
+    outputs.atomic_write_bytes(out / "table.csv", ("\n".join(lines) + "\n").encode())
+
+
+def _csv_cell(v) -> str:
+    return f"{v:.10g}" if isinstance(v, float) else str(v)
+
+
+# -- figures --------------------------------------------------------------------------------------
+
+def write_figures(results: Sequence[RunResult], out: Path, prefix: str = "") -> list[Path]:
+    """Per scenario: path overlay, errors over time, heading and thrust, for the logged runs (the
+    first logged seed of each controller)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figdir = Path(out) / "figures"
+    figdir.mkdir(parents=True, exist_ok=True)
+    by_scenario: dict[str, dict[str, RunResult]] = defaultdict(dict)
+    for r in results:
+        if r.log is not None and r.scenario.controller.name not in by_scenario[r.scenario.name]:
+            by_scenario[r.scenario.name][r.scenario.controller.name] = r
+    written = []
+    for name, runs in by_scenario.items():
+        any_run = next(iter(runs.values()))
+        ref = any_run.scenario.make_path().sample(ds=0.5)
+        # path overlay
+        fig, ax = plt.subplots(figsize=(7, 6))
+        ax.plot(ref[:, 0], ref[:, 1], "k--", lw=1.2, label="reference")
+        for ctrl, r in runs.items():
+            ax.plot(r.log["x"], r.log["y"], lw=1.0, label=ctrl)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set(xlabel="x [m]", ylabel="y [m]", title=f"{name}: paths")
+        ax.legend()
+        written.append(_save(fig, figdir / f"{prefix}{name}_paths.png"))
+        # errors over time
+        fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+        for ctrl, r in runs.items():
+            axes[0].plot(r.log["t"], r.log["x_e"], lw=0.8, label=ctrl)
+            axes[1].plot(r.log["t"], r.log["y_e"], lw=0.8, label=ctrl)
+        axes[0].set(ylabel="x_e (along-track) [m]", title=f"{name}: path errors")
+        axes[1].set(ylabel="y_e (cross-track) [m]", xlabel="t [s]")
+        for a in axes:
+            a.grid(alpha=0.3)
+        axes[0].legend(ncol=4)
+        written.append(_save(fig, figdir / f"{prefix}{name}_errors.png"))
+        # heading and thrust
+        fig, axes = plt.subplots(len(runs), 2, figsize=(11, 2.4 * len(runs)), sharex=True, squeeze=False)
+        for k, (ctrl, r) in enumerate(runs.items()):
+            axes[k, 0].plot(r.log["t"], r.log["psi"], lw=0.8, label="psi")
+            axes[k, 0].plot(r.log["t"], r.log["psi_d"], "--", lw=0.8, label="psi_d")
+            axes[k, 0].set(ylabel=f"{ctrl}\nheading [rad]")
+            axes[k, 1].plot(r.log["t"], r.log["thrust_port"], lw=0.6, label="port")
+            axes[k, 1].plot(r.log["t"], r.log["thrust_stbd"], lw=0.6, label="starboard")
+            axes[k, 1].set(ylabel="thrust [N]")
+        axes[0, 0].legend(), axes[0, 1].legend()
+        axes[-1, 0].set(xlabel="t [s]"), axes[-1, 1].set(xlabel="t [s]")
+        fig.suptitle(f"{name}: heading and thrust")
+        written.append(_save(fig, figdir / f"{prefix}{name}_heading_thrust.png"))
+    return written
+
+
+def _save(fig, path: Path) -> Path:
+    import io
+
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return outputs.atomic_write_bytes(path, buf.getvalue())

@@ -1,0 +1,60 @@
+"""Shipped controller gains (``auv_mj/data/tuned_gains.toml``) and gain files written by ``tune``.
+
+A gains file maps controller names to gain tables::
+
+    status = "ssa"                      # how the gains were obtained
+    command = "auv-mj tune ..."         # the exact command(s) that produced them
+    [sta-sosmc]
+    K = 3.1
+    Lambda = 0.74
+
+``best.toml`` files written by ``auv-mj tune`` hold a ``[controller]`` table instead (name and
+gains, as in a scenario file); both forms are read by `load_gains`.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+from auv_mj.errors import ConfigError
+
+__all__ = ["TUNED_GAINS_FILE", "load_gains", "gain_overrides"]
+
+TUNED_GAINS_FILE = Path(__file__).parent / "data" / "tuned_gains.toml"
+
+
+def load_gains(path: str | Path | None = None) -> dict[str, dict[str, float]]:
+    """Controller name -> gains, from a gains file (default: the shipped one) or a ``best.toml``."""
+    path = Path(path) if path is not None else TUNED_GAINS_FILE
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError("file not found", source=str(path)) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"TOML syntax error: {exc}", source=str(path)) from None
+    if "controller" in data:  # a best.toml
+        ctrl = data["controller"]
+        if not isinstance(ctrl, dict) or "name" not in ctrl:
+            raise ConfigError("[controller] needs a name", source=str(path), key="controller")
+        return {ctrl["name"]: dict(ctrl.get("gains", {}))}
+    import controllers
+
+    out = {}
+    for name, table in data.items():
+        if name in ("status", "command", "notes"):
+            continue
+        if not isinstance(table, dict):
+            raise ConfigError("expected a table of gains", source=str(path), key=name)
+        law = controllers.get_law(name)
+        try:
+            law.validate_gains(table, prefix=name)
+        except ConfigError as exc:
+            raise ConfigError(exc.reason, source=str(path), key=exc.key) from None
+        out[name] = {k: float(v) for k, v in table.items()}
+    return out
+
+
+def gain_overrides(controller: str, gains: dict[str, dict[str, float]]) -> list[str]:
+    """``--set`` strings that apply `gains[controller]` (none if the file has no entry for it)."""
+    return [f"controller.gains.{k}={v!r}" for k, v in gains.get(controller, {}).items()]

@@ -1,0 +1,192 @@
+"""The gain-tuning problem: decision variables, bounds, the cost J, and batched evaluation.
+
+Cost of one run (the paper's eq. 28 made concrete, model-and-control.md §4.3), from the run's
+online metrics (`auv_mj.metrics`), control period T, over the whole mission:
+
+    J = W1 int sigma^2 dt + W2 int (x_e^2 + y_e^2) dt + W3 int N_dot^2 dt
+      = W1 sigma_ise + W2 (ISE x_e + ISE y_e) + W3 sum (N_{k+1} - N_k)^2 / T
+
+Default weights: W1 = 0, W2 = 10, W3 = 1e-4. The paper weights the controller's own sliding
+variable sigma (W1 = 1 in model-and-control.md §4.3); sigma means something different in each
+controller (PD has none), so a cost that compares controllers fairly leaves it out by default; set
+``--weights 1,10,1e-4`` for the paper's form. W3 is the chattering penalty.
+
+A run that diverges, or whose thrusters saturate during more than `SATURATED_THROUGHOUT` of the
+updates, gets a finite penalty larger than any feasible cost (`penalty`): the position term is
+bounded by W2 * 2 * D^2 * T_mission with D the divergence distance, the chattering term by
+W3 * (2 N_max)^2 / T * K. Earlier divergence costs more, so the optimiser still sees a slope.
+
+The cost of a candidate is the mean of J over the problem's scenarios and seeds (robust tuning).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from auv_mj.errors import ConfigError
+from auv_mj.scenario import Scenario, load_scenario
+
+__all__ = ["TUNABLE", "DEFAULT_PARAMS", "CostWeights", "TuningProblem", "run_cost", "SATURATED_THROUGHOUT"]
+
+#: tunable gains and their search bounds (documented ranges; model-and-control.md §4.3 for STA)
+TUNABLE: dict[str, dict[str, tuple[float, float]]] = {
+    "pd": {"k_p": (1.0, 500.0), "k_d": (1.0, 1000.0)},                      # [N m/rad], [N m s/rad]
+    "smc": {"lam": (0.05, 3.0), "K": (0.01, 5.0), "boundary_layer": (0.001, 1.0)},
+    "tsmc": {"beta": (0.05, 10.0), "K": (0.01, 5.0), "boundary_layer": (0.001, 1.0)},
+    "sta-sosmc": {"K": (0.1, 20.0), "Lambda": (0.05, 3.0), "k1": (0.0, 2.0), "k2": (0.0, 1.0),
+                  "Gamma": (0.0, 5.0)},
+    "surge": {"k_p": (0.1, 5.0), "k_i": (0.0, 1.0)},
+}
+#: decision variables by default: the hitting gain and the surface slope (the paper tunes K, Lambda)
+DEFAULT_PARAMS = {"pd": ("k_p", "k_d"), "smc": ("lam", "K"), "tsmc": ("beta", "K"), "sta-sosmc": ("K", "Lambda")}
+SATURATED_THROUGHOUT = 0.95
+PENALTY_SCALE = 10.0
+
+
+@dataclass(frozen=True)
+class CostWeights:
+    W1: float = 0.0     # sigma^2
+    W2: float = 10.0    # x_e^2 + y_e^2
+    W3: float = 1e-4    # N_dot^2 (chattering)
+
+    def __post_init__(self):
+        for k in ("W1", "W2", "W3"):
+            v = getattr(self, k)
+            if not (math.isfinite(v) and v >= 0):
+                raise ConfigError(f"--weights: {k} must be a finite number >= 0 (got {v})")
+        if self.W1 == self.W2 == self.W3 == 0:
+            raise ConfigError("--weights: at least one weight must be > 0")
+
+
+def penalty(s: Scenario, w: CostWeights, diverged_at: float | None) -> float:
+    """A cost above every feasible one (see the module docstring); larger for earlier divergence."""
+    p = s.vehicle_params()
+    K = s.updates
+    T = s.control_period
+    n_max = p.lever_arm * (p.thrust_max - p.thrust_min)
+    bound = (w.W2 * 2 * s.metrics.divergence_distance**2 * K * T + w.W3 * (2 * n_max) ** 2 / T * K
+             + w.W1 * 1e6 * K * T + 1.0)
+    early = 1.0 if diverged_at is None else 2.0 - diverged_at / s.duration
+    return PENALTY_SCALE * bound * early
+
+
+def run_cost(result, w: CostWeights) -> float:
+    """J of one `RunResult` (penalised when diverged or saturated throughout)."""
+    m = result.metrics
+    if result.status != "ok":
+        return penalty(result.scenario, w, result.diverged_at)
+    if m["saturation_fraction"] > SATURATED_THROUGHOUT:
+        return penalty(result.scenario, w, None)
+    return (w.W1 * m["sigma_ise"] + w.W2 * (m["ise"]["x_e"] + m["ise"]["y_e"])
+            + w.W3 * m["control_rate_ise"])
+
+
+@dataclass(frozen=True)
+class TuningProblem:
+    """What is tuned, on what, and how it is scored.
+
+    Attributes
+    ----------
+    scenarios : tuple of str
+        Scenario names or files (the cost is averaged over them).
+    controller : str
+    params : tuple of str
+        Decision variables: gains of the controller, or ``surge.k_p`` / ``surge.k_i``.
+    seeds : int
+        Disturbance seeds per scenario (0 .. seeds-1, fixed: J is deterministic).
+    weights : CostWeights
+    plant : str
+    overrides : tuple of str
+        ``--set`` options applied to every scenario (e.g. the disturbance preset).
+    bounds : tuple of (lo, hi), optional
+        Defaults from `TUNABLE`.
+    """
+
+    scenarios: tuple[str, ...]
+    controller: str
+    params: tuple[str, ...] = ()
+    seeds: int = 1
+    weights: CostWeights = field(default_factory=CostWeights)
+    plant: str = "mujoco"
+    overrides: tuple[str, ...] = ()
+    bounds: tuple[tuple[float, float], ...] = ()
+
+    def __post_init__(self):
+        import controllers
+
+        controllers.get_law(self.controller)
+        params = self.params or DEFAULT_PARAMS[self.controller]
+        object.__setattr__(self, "params", tuple(params))
+        table = TUNABLE[self.controller]
+        bounds = []
+        for p in self.params:
+            group, _, name = p.rpartition(".")
+            space = TUNABLE["surge"] if group == "surge" else table
+            if (group not in ("", "surge")) or name not in space:
+                allowed = ", ".join(list(table) + [f"surge.{k}" for k in TUNABLE["surge"]])
+                raise ConfigError(f"--params: cannot tune '{p}' for {self.controller} (allowed: {allowed})")
+            bounds.append(space[name])
+        if len(set(self.params)) != len(self.params):
+            raise ConfigError("--params: a parameter is listed twice")
+        if not self.bounds:
+            object.__setattr__(self, "bounds", tuple(bounds))
+        if not 1 <= self.seeds <= 1000:
+            raise ConfigError(f"--seeds must be in [1, 1000] (got {self.seeds})")
+        # load once now, so that bad scenarios or overrides fail before any work
+        for s in self.base_scenarios():
+            s.make_path()
+
+    def base_scenarios(self) -> list[Scenario]:
+        return [load_scenario(name, [f"controller.name={self.controller}", *self.overrides])
+                for name in self.scenarios]
+
+    def _setting(self, name: str, value: float) -> str:
+        group, _, key = name.rpartition(".")
+        return f"controller.surge.{key}={value!r}" if group == "surge" else f"controller.gains.{key}={value!r}"
+
+    def candidate_scenarios(self, X: np.ndarray) -> list[Scenario]:
+        """The runs of a population X (N, d): N x scenarios x seeds, candidate-major."""
+        out = []
+        for x in np.atleast_2d(X):
+            sets = [self._setting(p, float(v)) for p, v in zip(self.params, x)]
+            for name in self.scenarios:
+                for seed in range(self.seeds):
+                    out.append(load_scenario(name, [f"controller.name={self.controller}", *self.overrides,
+                                                    *sets, f"seed={seed}"]))
+        return out
+
+    def costs(self, results, n: int) -> np.ndarray:
+        """Mean J over the scenarios and seeds of each of the n candidates."""
+        per = len(self.scenarios) * self.seeds
+        J = np.array([run_cost(r, self.weights) for r in results]).reshape(n, per)
+        return J.mean(axis=1)
+
+    def evaluate(self, X: np.ndarray, executor: str = "local") -> np.ndarray:
+        """Costs (N,) of the population X (N, d): one batched evaluation of all its runs."""
+        from auv_mj.study import run_many
+
+        X = np.atleast_2d(X)
+        results = run_many(self.candidate_scenarios(X), plant=self.plant, record=False, executor=executor)
+        return self.costs(results, len(X))
+
+    def gains(self, x) -> dict[str, float]:
+        """The full gain set of the controller with decision vector x applied."""
+        import controllers
+
+        base = dict(load_scenario(self.scenarios[0], [f"controller.name={self.controller}", *self.overrides])
+                    .controller.gains)
+        surge = {}
+        for p, v in zip(self.params, x):
+            group, _, key = p.rpartition(".")
+            (surge if group == "surge" else base)[key] = float(v)
+        controllers.get_law(self.controller).validate_gains(base)
+        return {"gains": base, "surge": surge}
+
+    def describe(self) -> dict:
+        """A JSON-able identity of the problem (a resumed run must match it)."""
+        return {"scenarios": list(self.scenarios), "controller": self.controller, "params": list(self.params),
+                "seeds": self.seeds, "weights": [self.weights.W1, self.weights.W2, self.weights.W3],
+                "plant": self.plant, "overrides": list(self.overrides), "bounds": [list(b) for b in self.bounds]}
