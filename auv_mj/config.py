@@ -18,7 +18,37 @@ from typing import Any
 
 from auv_mj.errors import ConfigError
 
-__all__ = ["build", "apply_overrides", "parse_override", "to_dict", "check_range"]
+__all__ = ["build", "apply_overrides", "parse_override", "to_dict", "check_range", "read_toml", "named_file"]
+
+
+def read_toml(path) -> dict:
+    """Parse a TOML file; a missing, unreadable or malformed file is a ConfigError naming it."""
+    from pathlib import Path
+
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError("file not found", source=str(path)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"cannot read ({exc})", source=str(path)) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"TOML syntax error: {exc}", source=str(path)) from None
+
+
+def named_file(name_or_path, directory, kind: str, key: str):
+    """A built-in ``<directory>/<name>.toml`` by name, or a path (anything ending in .toml or
+    existing). Returns (path, is_builtin)."""
+    from pathlib import Path
+
+    text = str(name_or_path)
+    path = Path(text)
+    if text.endswith(".toml") or path.exists():
+        return path, False
+    names = sorted(p.stem for p in Path(directory).glob("*.toml"))
+    if text not in names:
+        raise ConfigError(f"unknown {kind} '{text}' (built in: {', '.join(names)}; or a .toml path)", key=key)
+    return Path(directory) / f"{text}.toml", True
 
 
 def check_range(key: str, value, lo=None, hi=None, *, lo_open=False, hi_open=False, unit: str = "") -> None:

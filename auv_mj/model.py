@@ -33,7 +33,7 @@ from auv_mj.vehicle import VehicleParams
 
 __all__ = [
     "HULL", "THRUSTERS", "INTEGRATORS", "DEFAULT_DT", "FLUID_DENSITY",
-    "build_spec", "build_model", "plant_fields", "write_plant_fields", "hydro_enabled", "set_hydro_enabled",
+    "build_spec", "build_model", "plant_fields", "write_plant_fields", "set_hydro_enabled",
 ]
 
 MJCF_FILE = "flatfish.xml"
@@ -145,10 +145,6 @@ def write_plant_fields(arrays: dict[str, np.ndarray], row, params: VehicleParams
     """Write `params` into per-simulation arrays (``Batch.expand`` results) at simulation `row`."""
     for name, (index, value) in plant_fields(params, model).items():
         arrays[name][row][index] = value
-
-
-def hydro_enabled(model: mujoco.MjModel) -> bool:
-    return bool(model.numeric_data[1])
 
 
 def set_hydro_enabled(model: mujoco.MjModel, enabled: bool) -> None:

@@ -194,13 +194,6 @@ class MujocoPlant(Plant):
     def set_disturbance(self, tau_e) -> None:
         self._userdata[:] = _rows(tau_e, self.n, 3, "tau_e")
 
-    def warnings(self) -> np.ndarray:
-        """(n,) bool: simulations whose last call raised a MuJoCo error or warning."""
-        status = getattr(self.batch, "status", None)
-        if status is None:
-            return np.zeros(self.n, dtype=bool)
-        return np.asarray(status) != 0
-
 
 @njit(cache=True)
 def _body_state(qpos, qvel):

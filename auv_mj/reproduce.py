@@ -13,11 +13,11 @@ the sampling and the error definitions unstated (model-and-control.md §5.2).
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from auv_mj import artifacts, outputs, study, tuned
+from auv_mj.config import read_toml
 from auv_mj.scenario import load_scenario
 
 __all__ = ["StudyConfig", "FULL", "QUICK", "run_study", "PAPER_TABLES_FILE", "load_paper_tables"]
@@ -43,7 +43,7 @@ QUICK = StudyConfig(seeds=2, duration=150.0)
 
 
 def load_paper_tables() -> dict:
-    return tomllib.loads(PAPER_TABLES_FILE.read_text())
+    return read_toml(PAPER_TABLES_FILE)
 
 
 def _scenarios(cfg: StudyConfig, plant: str, gains: dict, extra: list[str]):
@@ -147,7 +147,7 @@ def run_study(out: Path, cfg: StudyConfig = FULL, plant: str = "mujoco", executo
 
 def _gains_status(gains_file) -> str:
     path = Path(gains_file) if gains_file else tuned.TUNED_GAINS_FILE
-    data = tomllib.loads(path.read_text())
+    data = read_toml(path)
     return f"{data.get('status', 'from file')} ({path.name})"
 
 

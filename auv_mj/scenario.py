@@ -32,7 +32,6 @@ from __future__ import annotations
 import functools
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -177,31 +176,13 @@ def builtin_scenarios() -> list[str]:
 def describe_builtin() -> dict[str, str]:
     out = {}
     for name in builtin_scenarios():
-        data = tomllib.loads((SCENARIO_DIR / f"{name}.toml").read_text())
-        out[name] = data.get("description", "")
+        out[name] = cfg.read_toml(SCENARIO_DIR / f"{name}.toml").get("description", "")
     return out
 
 
 def _read(name_or_path: str) -> tuple[dict, str, str]:
-    text = str(name_or_path)
-    path = Path(text)
-    if not (text.endswith(".toml") or path.exists()):
-        if text not in builtin_scenarios():
-            raise ConfigError(f"unknown scenario '{text}' (built in: {', '.join(builtin_scenarios())}; "
-                              f"or a .toml path)", key="SCENARIO")
-        path = SCENARIO_DIR / f"{text}.toml"
-        base = ""
-    else:
-        base = str(path.resolve().parent)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError("file not found", source=str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read ({exc})", source=str(path)) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"TOML syntax error: {exc}", source=str(path)) from None
-    return data, str(path), base
+    path, builtin = cfg.named_file(name_or_path, SCENARIO_DIR, "scenario", "SCENARIO")
+    return cfg.read_toml(path), str(path), "" if builtin else str(path.resolve().parent)
 
 
 def _build(data: dict, source: str, base: str) -> Scenario:

@@ -26,7 +26,6 @@ kept, so memory does not grow with the horizon.
 from __future__ import annotations
 
 import math
-import time as _time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -246,10 +245,3 @@ def _reason(state, s1, y1, limit) -> str:
     if not (abs(s1) <= limit and abs(y1) <= limit):
         return f"path error beyond {limit} m"
     return "unknown"
-
-
-def timed_simulate(*args, **kwargs):
-    """`simulate` and its wall time [s]."""
-    t0 = _time.perf_counter()
-    out = simulate(*args, **kwargs)
-    return out, _time.perf_counter() - t0

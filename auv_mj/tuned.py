@@ -14,9 +14,9 @@ gains, as in a scenario file); both forms are read by `load_gains`.
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 
+from auv_mj.config import read_toml
 from auv_mj.errors import ConfigError
 
 __all__ = ["TUNED_GAINS_FILE", "load_gains", "gain_overrides"]
@@ -27,12 +27,7 @@ TUNED_GAINS_FILE = Path(__file__).parent / "data" / "tuned_gains.toml"
 def load_gains(path: str | Path | None = None) -> dict[str, dict[str, float]]:
     """Controller name -> gains, from a gains file (default: the shipped one) or a ``best.toml``."""
     path = Path(path) if path is not None else TUNED_GAINS_FILE
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError("file not found", source=str(path)) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"TOML syntax error: {exc}", source=str(path)) from None
+    data = read_toml(path)
     if "controller" in data:  # a best.toml
         ctrl = data["controller"]
         if not isinstance(ctrl, dict) or "name" not in ctrl:

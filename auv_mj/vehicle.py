@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from auv_mj.config import named_file, read_toml
 from auv_mj.errors import ConfigError
 
 __all__ = ["VehicleParams", "load_vehicle", "list_vehicles", "DEFAULT_VEHICLE", "VEHICLE_DIR"]
@@ -230,19 +230,6 @@ def load_vehicle(name_or_path: str | Path = DEFAULT_VEHICLE) -> VehicleParams:
     ConfigError
         Unknown name, unreadable file, TOML syntax error, or a bad key or value.
     """
-    text = str(name_or_path)
-    path = Path(text)
-    if not (text.endswith(".toml") or path.exists()):
-        if text not in list_vehicles():
-            raise ConfigError(f"unknown vehicle '{text}' (built in: {', '.join(list_vehicles())}; or a .toml path)",
-                              key="vehicle")
-        path = VEHICLE_DIR / f"{text}.toml"
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError("file not found", source=str(path)) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read ({exc})", source=str(path)) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"TOML syntax error: {exc}", source=str(path)) from None
+    path, _ = named_file(name_or_path, VEHICLE_DIR, "vehicle", "vehicle")
+    data = read_toml(path)
     return _from_mapping(data, str(path))
