@@ -344,7 +344,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int, default=None, help="seeds per scenario and controller (default 10)")
     p.add_argument("--plant", choices=["mujoco", "analytic"], default="mujoco")
     p.add_argument("--executor", default="local", help="local | serial | dask-local | dask://HOST:PORT")
-    p.add_argument("--gains", default=None, help="gains file (default: the shipped tuned gains)")
+    p.add_argument("--gains", default=None,
+                   help="gains file (default: the shipped tuned gains; 'defaults': the hand-tuned defaults)")
     p.add_argument("--full-rate-all", action="store_true",
                    help="keep trajectory.csv and run.rrd of every run (default: seed 0 only)")
     p.add_argument("--out", default=None)

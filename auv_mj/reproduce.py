@@ -146,6 +146,8 @@ def run_study(out: Path, cfg: StudyConfig = FULL, plant: str = "mujoco", executo
 
 
 def _gains_status(gains_file) -> str:
+    if gains_file == "defaults":
+        return "the controllers' hand-tuned defaults"
     path = Path(gains_file) if gains_file else tuned.TUNED_GAINS_FILE
     data = read_toml(path)
     return f"{data.get('status', 'from file')} ({path.name})"

@@ -25,7 +25,14 @@ TUNED_GAINS_FILE = Path(__file__).parent / "data" / "tuned_gains.toml"
 
 
 def load_gains(path: str | Path | None = None) -> dict[str, dict[str, float]]:
-    """Controller name -> gains, from a gains file (default: the shipped one) or a ``best.toml``."""
+    """Controller name -> gains, from a gains file (default: the shipped one) or a ``best.toml``.
+
+    ``"defaults"`` means every controller's documented default (hand-tuned) gains.
+    """
+    if str(path) == "defaults":
+        import controllers
+
+        return {name: law.defaults() for name, law in controllers.CONTROLLERS.items()}
     path = Path(path) if path is not None else TUNED_GAINS_FILE
     data = read_toml(path)
     if "controller" in data:  # a best.toml

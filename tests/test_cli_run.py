@@ -119,3 +119,25 @@ def test_every_builtin_scenario_loads_and_lists():
         path = s.make_path()
         if not path.closed:  # an open path is long enough for the mission at U_d = 1 m/s
             assert path.length >= s.guidance.speed * s.duration * 0.98, name
+
+
+def test_view_rejects_a_missing_file(tmp_path):
+    res = _run("view", str(tmp_path / "nope.rrd"))
+    assert res.returncode == 2 and "nope.rrd: file not found" in res.stderr
+
+
+def test_gains_shortcuts(tmp_path):
+    from auv_mj import tuned
+
+    defaults = tuned.load_gains("defaults")
+    assert set(defaults) == {"pd", "smc", "tsmc", "sta-sosmc"} and defaults["pd"]["k_p"] == 60.0
+    shipped = tuned.load_gains()
+    assert set(shipped) == {"pd", "smc", "tsmc", "sta-sosmc"}
+    assert cli.main(["run", "circle", "--controller", "smc", "--gains", "tuned", "--duration", "5",
+                     "--out", str(tmp_path / "r")]) == 0
+    used = json.loads((tmp_path / "r" / "metrics.json").read_text())["config"]["controller"]["gains"]
+    assert used["K"] == pytest.approx(shipped["smc"]["K"])
+    bad = tmp_path / "g.toml"
+    bad.write_text("[smc]\nK = -1.0\n")
+    res = _run("run", "circle", "--controller", "smc", "--gains", str(bad))
+    assert res.returncode == 2 and f"{bad}: smc.K: must be in" in res.stderr
