@@ -1,0 +1,126 @@
+"""A dm_control environment: path following with the flat-fish AUV (suite-style Physics + Task).
+
+``load(path="paper-ellipse")`` returns a ``dm_control.rl.control.Environment`` on the same MuJoCo
+model and native hydrodynamics as the rest of auv-mj, for RL agents and for interactive use.
+
+Action (``action_spec`` comes from the actuators' ``ctrlrange``)
+    ``[T_port, T_stbd]`` [N], each in [thrust_min, thrust_max] (±150 N for the default vehicle).
+Observation (``OrderedDict``)
+    ============== ===== ==================================================================
+    path_errors    (2,)  along-track s1 and cross-track y1 [m] at the virtual target (path frame)
+    heading_error  (2,)  sin and cos of psi - psi_F [-] (smooth in the angle)
+    velocity       (3,)  body velocities u, v [m/s], r [rad/s]
+    curvature      (1,)  path curvature at the target [1/m]
+    speed_error    (1,)  u - U_d [m/s]
+    ============== ===== ==================================================================
+Reward
+    ``tolerance(|y1|, bounds=(0, 0.25 m), margin=5 m) * tolerance(u - U_d, (-0.1, 0.1), margin=0.5)``,
+    in [0, 1] (dm_control.utils.rewards).
+Episode
+    Starts on the path at the origin with a random lateral offset (±`INIT_OFFSET` m), heading error
+    (±`INIT_HEADING` rad) and the design speed, drawn from the task's seeded ``random``; ends at
+    `time_limit`. The virtual target advances with the Lapierre-Soetanto law
+    s_dot = U cos(psi + beta - psi_F) + k_s s1 (auv_mj.guidance), integrated at the control step.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import os
+
+os.environ.setdefault("MUJOCO_GL", "disable")
+
+import numpy as np  # noqa: E402
+from dm_control import mujoco as dm_mujoco  # noqa: E402
+from dm_control.mujoco import wrapper as dm_wrapper  # noqa: E402
+from dm_control.rl import control  # noqa: E402
+from dm_control.suite import base  # noqa: E402
+from dm_control.utils import rewards  # noqa: E402
+
+from auv_mj import hydro, model as mjmodel, paths  # noqa: E402
+from auv_mj.path_table import PathTable, lookup  # noqa: E402
+from auv_mj.vehicle import load_vehicle  # noqa: E402
+
+__all__ = ["Physics", "PathFollowing", "load"]
+
+_DEFAULT_TIME_LIMIT = 120.0   # [s]
+_CONTROL_TIMESTEP = 0.05      # [s], 5 physics steps
+INIT_OFFSET = 3.0             # [m]
+INIT_HEADING = 0.5            # [rad]
+TARGET_GAIN = 0.5             # k_s [1/s]
+
+
+class Physics(dm_mujoco.Physics):
+    """MuJoCo physics of the flat-fish with named domain quantities."""
+
+    def body_state(self) -> np.ndarray:
+        """(x, y, psi, u, v, r): inertial position [m], heading [rad], body velocities."""
+        q, qd = self.data.qpos, self.data.qvel
+        c, s = math.cos(q[2]), math.sin(q[2])
+        return np.array([q[0], q[1], q[2], c * qd[0] + s * qd[1], -s * qd[0] + c * qd[1], qd[2]])
+
+    def thrust(self) -> np.ndarray:
+        """Thrusts being applied (saturated) [N]."""
+        return self.named.data.actuator_force[list(mjmodel.THRUSTERS)].copy()
+
+
+class PathFollowing(base.Task):
+    """Follow a path at the speed `speed` (see the module docstring for the spec)."""
+
+    def __init__(self, path, speed: float = 1.0, random=None):
+        self._table = PathTable.from_path(path)
+        self._speed = float(speed)
+        self.s = 0.0
+        super().__init__(random=random)
+
+    def initialize_episode(self, physics):
+        x0, y0, psi0 = self._table.evaluate(0.0)[:3]
+        offset = self.random.uniform(-INIT_OFFSET, INIT_OFFSET)
+        heading = psi0 + self.random.uniform(-INIT_HEADING, INIT_HEADING)
+        physics.data.qpos[:] = [x0 - offset * math.sin(psi0), y0 + offset * math.cos(psi0), heading]
+        physics.data.qvel[:] = [self._speed * math.cos(heading), self._speed * math.sin(heading), 0.0]
+        self.s = 0.0
+        super().initialize_episode(physics)
+
+    def _frame(self, physics):
+        x, y, psi, u, v, r = physics.body_state()
+        px, py, psi_f, kappa, _ = lookup(self._table.data, self._table.ds, self._table.length,
+                                        self._table.closed, self._table.turn, self.s)
+        c, sn = math.cos(psi_f), math.sin(psi_f)
+        s1, y1 = c * (x - px) + sn * (y - py), -sn * (x - px) + c * (y - py)
+        return s1, y1, psi - psi_f, kappa, (u, v, r)
+
+    def after_step(self, physics):
+        # advance the virtual target (Lapierre-Soetanto law) over the control step just taken
+        s1, _, dpsi, _, (u, v, _) = self._frame(physics)
+        beta = math.atan2(v, u) if math.hypot(u, v) > 0.05 else 0.0
+        s_dot = math.hypot(u, v) * math.cos(dpsi + beta) + TARGET_GAIN * s1
+        self.s += _CONTROL_TIMESTEP * s_dot
+
+    def get_observation(self, physics):
+        s1, y1, dpsi, kappa, nu = self._frame(physics)
+        return collections.OrderedDict(
+            path_errors=np.array([s1, y1]),
+            heading_error=np.array([math.sin(dpsi), math.cos(dpsi)]),
+            velocity=np.array(nu),
+            curvature=np.array([kappa]),
+            speed_error=np.array([nu[0] - self._speed]),
+        )
+
+    def get_reward(self, physics):
+        _, y1, _, _, nu = self._frame(physics)
+        on_path = rewards.tolerance(abs(y1), bounds=(0.0, 0.25), margin=5.0)
+        at_speed = rewards.tolerance(nu[0] - self._speed, bounds=(-0.1, 0.1), margin=0.5)
+        return float(on_path * at_speed)
+
+
+def load(path: str = "paper-ellipse", vehicle: str = "flatfish-185", speed: float = 1.0,
+         time_limit: float = _DEFAULT_TIME_LIMIT, random=None) -> control.Environment:
+    """The path-following environment on a built-in path (or a `auv_mj.paths.Path`)."""
+    hydro.install()
+    model = mjmodel.build_model(load_vehicle(vehicle))
+    physics = Physics.from_model(dm_wrapper.MjModel(model))
+    path_obj = paths.make_path(path) if isinstance(path, str) else path
+    task = PathFollowing(path_obj, speed=speed, random=random)
+    return control.Environment(physics, task, time_limit=time_limit, control_timestep=_CONTROL_TIMESTEP)
