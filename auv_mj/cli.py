@@ -227,6 +227,66 @@ def cmd_tune(args) -> int:
     return 0
 
 
+def cmd_hil(args) -> int:
+    import subprocess
+
+    from auv_mj import hil, outputs, recording
+
+    if not 0 < args.realtime_factor <= 1000:
+        raise ConfigError(f"--realtime-factor must be in (0, 1000] (got {args.realtime_factor})")
+    for name in ("plant_port", "controller_port"):
+        if not 1024 <= getattr(args, name) <= 65535:
+            raise ConfigError(f"--{name.replace('_', '-')} must be in [1024, 65535] (got {getattr(args, name)})")
+    scenario = _scenario_from_args(args)
+    cfg = hil.HILConfig(args.host, args.plant_port, args.controller_port, args.realtime_factor, args.timeout)
+    if args.role == "controller":
+        res = hil.run_controller(scenario, cfg)
+        print(f"controller: answered {res['answered']} states, median compute {res['compute_ms_p50']:.3g} ms")
+        return 0
+    child = None
+    if args.role == "both":
+        cmd = [sys.executable, "-m", "auv_mj.cli", "hil", args.scenario, "--role", "controller",
+               "--host", "127.0.0.1", "--plant-port", str(args.plant_port),
+               "--controller-port", str(args.controller_port), "--timeout", str(args.timeout)]
+        for opt in ("controller", "seed", "duration", "gains"):
+            if getattr(args, opt, None) is not None:
+                cmd += [f"--{opt}", str(getattr(args, opt))]
+        for item in args.set:
+            cmd += ["--set", item]
+        child = subprocess.Popen(cmd, stdout=subprocess.DEVNULL)
+    try:
+        res = hil.run_plant(scenario, cfg)
+    finally:
+        if child is not None:
+            try:
+                child.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                child.kill()
+    out = outputs.output_dir(args.out, f"hil-{scenario.name}-{scenario.controller.name}")
+    outputs.write_csv(out / "trajectory.csv", res["columns"])
+    outputs.write_json(out / "metrics.json", {"scenario": scenario.name, "controller": scenario.controller.name,
+                                              "plant": "mujoco-hil", "seed": scenario.seed, "status": "ok",
+                                              "duration": scenario.duration, "dt": scenario.dt, **res["metrics"],
+                                              "hil": res["hil"], "config": scenario.to_dict()})
+    c = res["columns"]
+    rec = recording.RunRecording(f"hil-{scenario.name}-{scenario.controller.name}")
+    rec.reference_path(scenario.make_path().sample(ds=1.0))
+    rec.vehicle(c["t"], c["x"], c["y"], c["psi"], scenario.vehicle_params().semi_axes)
+    rec.series("path_errors", c["t"], {"x_e": c["x_e"], "y_e": c["y_e"]})
+    rec.series("heading", c["t"], {"psi": c["psi"], "psi_d": c["psi_d"]})
+    rec.series("thrust", c["t"], {"thrust_port": c["thrust_port"], "thrust_stbd": c["thrust_stbd"]})
+    rec.series("latency", c["t"], {"command_age_ms": c["command_age_ms"]})
+    rec.save(out / "run.rrd")
+    h, m = res["hil"], res["metrics"]
+    print(f"HIL {scenario.name} / {scenario.controller.name}: {scenario.duration:g} s simulated in {h['wall_s']:.1f} s "
+          f"(real-time factor {h['realtime_factor_achieved']:.3g}, asked {h['realtime_factor_requested']:g})")
+    print(f"  command latency p50 {h['latency_ms_p50']:.3g} ms, p99 {h['latency_ms_p99']:.3g} ms, max "
+          f"{h['latency_ms_max']:.3g} ms; stale periods {h['stale_periods']}, deadline overruns {h['deadline_overruns']}")
+    print(f"  RMSE x_e {m['rmse']['x_e']:.4g} m, y_e {m['rmse']['y_e']:.4g} m")
+    print(f"wrote {out}/trajectory.csv, metrics.json, run.rrd")
+    return 0
+
+
 def _print_summary(summary: dict) -> None:
     for key, value in summary.items():
         if isinstance(value, float):
@@ -371,6 +431,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None)
     p.set_defaults(func=cmd_tune, argv=None)
 
+    p = sub.add_parser("hil", help="real-time hardware-in-the-loop: plant and controller as separate processes")
+    p.add_argument("scenario", metavar="SCENARIO")
+    p.add_argument("--role", choices=["both", "plant", "controller"], default="both",
+                   help="both (default: this process is the plant and starts a controller process), "
+                        "or one side only, e.g. on two machines")
+    p.add_argument("--controller", default=None)
+    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--duration", type=_positive_float, default=None)
+    p.add_argument("--gains", default=None, help="'tuned' or a gains/best.toml file")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--host", default="127.0.0.1", help="the other side's address")
+    p.add_argument("--plant-port", type=int, default=47810)
+    p.add_argument("--controller-port", type=int, default=47811)
+    p.add_argument("--realtime-factor", type=_positive_float, default=1.0,
+                   help="simulated seconds per wall-clock second")
+    p.add_argument("--timeout", type=_positive_float, default=10.0, help="seconds to wait for the other side")
+    p.add_argument("--out", default=None)
+    p.set_defaults(func=cmd_hil)
+
     p = sub.add_parser("list", help="what is built in")
     p.add_argument("what", choices=["scenarios", "controllers", "vehicles", "maneuvers"])
     p.set_defaults(func=cmd_list)
@@ -395,6 +474,13 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"auv-mj: error: {exc}", file=sys.stderr)
         return 2
+    except RuntimeError as exc:
+        from auv_mj.hil import HILError
+
+        if not isinstance(exc, HILError):
+            raise
+        print(f"auv-mj: error: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("auv-mj: interrupted", file=sys.stderr)
         return 130
