@@ -155,7 +155,7 @@ def cmd_compare(args) -> int:
     results = study.run_many(scenarios, plant=args.plant, record=record, executor=args.executor, desc="compare")
     for r in results:
         s = r.scenario
-        artifacts.write_run(r, out / s.name / s.controller.name / f"seed{s.seed}")
+        artifacts.write_run(r, out / "runs" / s.name / s.controller.name / f"seed{s.seed}")
     rows = study.summarize(results)
     study.write_table(rows, out, title=f"auv-mj compare ({args.plant}, {args.seeds} seed(s), mean ± std)")
     study.write_figures(results, out)

@@ -35,11 +35,11 @@ def test_compare_writes_table_figures_and_runs(tmp_path):
             assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
     # every run has its folder; the table is the mean and std of the per-run metrics
     for r in rows:
-        ise = [json.loads((out / r["scenario"] / r["controller"] / f"seed{k}" / "metrics.json").read_text())
+        ise = [json.loads((out / "runs" / r["scenario"] / r["controller"] / f"seed{k}" / "metrics.json").read_text())
                ["ise"]["y_e"] for k in range(2)]
         assert float(r["ise_y"]) == pytest.approx(np.mean(ise), rel=1e-9)
         assert float(r["ise_y_std"]) == pytest.approx(np.std(ise, ddof=1), rel=1e-6, abs=1e-15)
-        assert (out / r["scenario"] / r["controller"] / "seed0" / "run.rrd").exists()
+        assert (out / "runs" / r["scenario"] / r["controller"] / "seed0" / "run.rrd").exists()
 
 
 def test_run_many_gives_the_same_numbers_on_every_executor():
