@@ -27,6 +27,7 @@ frozen while a thruster saturates (anti-windup by conditional integration):
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import ClassVar
@@ -39,7 +40,7 @@ from auv_mj.errors import ConfigError
 from auv_mj.guidance import GuidanceOutput
 from auv_mj.vehicle import VehicleParams
 
-__all__ = ["Gain", "HeadingLaw", "SurgeConfig", "SurgeLoop", "Controller", "nominal_vector", "sig"]
+__all__ = ["Gain", "HeadingLaw", "SurgeConfig", "SurgeLoop", "Controller", "nominal_vector", "sig", "switching"]
 
 # nominal-model vector read by the kernels
 NOMINAL = ("m11", "m22", "m33", "X_u", "X_uu", "Y_v", "Y_vv", "N_r", "N_rr")
@@ -64,6 +65,14 @@ class Gain:
 def sig(x, a):
     """sig^a(x) = |x|^a sign(x), the signed power of sliding-mode laws."""
     return np.sign(x) * np.abs(x) ** a
+
+
+@njit(cache=True)
+def switching(s, phi):
+    """sat(s / phi) inside a boundary layer of width phi > 0, sign(s) for phi = 0 (Slotine & Li §7.2)."""
+    if phi > 0.0:
+        return min(max(s / phi, -1.0), 1.0)
+    return math.copysign(1.0, s) if s != 0.0 else 0.0
 
 
 @njit(cache=True)

@@ -14,11 +14,9 @@ pure sign law (ideal sliding, with the chattering that sampling causes).
 
 from __future__ import annotations
 
-import math
-
 from numba import njit
 
-from controllers.base import Gain, HeadingLaw
+from controllers.base import Gain, HeadingLaw, switching
 
 __all__ = ["SMC"]
 
@@ -28,7 +26,7 @@ def _smc_kernel(e, e_dot, r_d_dot, f_r, m33, gains, states, rates, N, sigma, per
     for i in range(e.shape[0]):
         lam, K, phi = gains[i, 0], gains[i, 1], gains[i, 2]
         s = e_dot[i] + lam * e[i]
-        switch = min(max(s / phi, -1.0), 1.0) if phi > 0.0 else math.copysign(1.0, s) if s != 0.0 else 0.0
+        switch = switching(s, phi)
         N[i] = m33 * (-f_r[i] + r_d_dot[i] - lam * e_dot[i] - K * switch)
         sigma[i] = s
 

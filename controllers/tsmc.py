@@ -19,7 +19,7 @@ import math
 
 from numba import njit
 
-from controllers.base import Gain, HeadingLaw
+from controllers.base import Gain, HeadingLaw, switching
 
 __all__ = ["TSMC"]
 
@@ -30,7 +30,7 @@ def _tsmc_kernel(e, e_dot, r_d_dot, f_r, m33, gains, states, rates, N, sigma, pe
         beta, K, phi, gamma = gains[i, 0], gains[i, 1], gains[i, 2], gains[i, 3]
         ed = e_dot[i]
         s = e[i] + math.copysign(abs(ed) ** gamma, ed) / beta
-        switch = min(max(s / phi, -1.0), 1.0) if phi > 0.0 else math.copysign(1.0, s) if s != 0.0 else 0.0
+        switch = switching(s, phi)
         N[i] = -m33 * (f_r[i] - r_d_dot[i] + beta / gamma * math.copysign(abs(ed) ** (2.0 - gamma), ed)
                        + K * switch)
         sigma[i] = s
@@ -40,7 +40,8 @@ class TSMC(HeadingLaw):
     name = "tsmc"
     title = "terminal SMC (nonsingular)"
     GAINS = {
-        "beta": Gain(1.0, "rad^(gamma-1)/s^gamma", 1e-3, 100.0, "terminal surface gain: s = e + sig(e_dot)^gamma / beta"),
+        "beta": Gain(1.0, "rad^(gamma-1)/s^gamma", 1e-3, 100.0,
+                     "terminal surface gain: s = e + sig(e_dot)^gamma / beta"),
         "K": Gain(0.5, "rad/s^2", 0.0, 100.0, "switching (hitting) gain"),
     }
     OPTIONS = {
