@@ -137,8 +137,7 @@ def run_study(out: Path, cfg: StudyConfig = FULL, plant: str = "mujoco", executo
     for table, names in TABLES.items():
         tables_md += study.format_markdown([r for r in rows if r["scenario"] in names], paper[table]["title"] + " -- ours")
         tables_md += "\n"
-    study.write_table(rows, out, extra_md="")
-    outputs.atomic_write_bytes(out / "table.md", (header + tables_md + md_rank).encode())
+    study.write_table(rows, out, markdown=header + tables_md + md_rank)
     outputs.write_json(out / "ranking.json", agreement)
     study.write_figures(results, out)
     return {"rows": rows, "agreement": agreement, "wall_s": wall, "markdown": header + tables_md + md_rank,

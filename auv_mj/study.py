@@ -143,10 +143,11 @@ def format_markdown(rows: Sequence[dict], title: str = "") -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_table(rows: Sequence[dict], out: Path, title: str = "", extra_md: str = "") -> None:
-    """``table.md`` (mean ± std) and ``table.csv`` (one column per statistic)."""
+def write_table(rows: Sequence[dict], out: Path, title: str = "", markdown: str | None = None) -> None:
+    """``table.md`` (mean ± std, or the given `markdown`) and ``table.csv`` (one column per statistic)."""
     out = Path(out)
-    outputs.atomic_write_bytes(out / "table.md", (format_markdown(rows, title) + extra_md).encode())
+    md = format_markdown(rows, title) if markdown is None else markdown
+    outputs.atomic_write_bytes(out / "table.md", md.encode())
     keys = list(rows[0]) if rows else []
     lines = [",".join(keys)] + [",".join(_csv_cell(r[k]) for k in keys) for r in rows]
     outputs.atomic_write_bytes(out / "table.csv", ("\n".join(lines) + "\n").encode())
