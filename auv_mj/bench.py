@@ -175,11 +175,13 @@ def memory_benchmark(runs: int = 1000, durations: tuple[float, ...] = (30.0, 60.
 
     code = ("import resource, sys; from auv_mj.scenario import load_scenario; from auv_mj.simulation import simulate;"
             "n, d = int(sys.argv[1]), float(sys.argv[2]);"
-            "simulate([load_scenario('paper-ellipse', [f'duration={d}', f'seed={k}']) for k in range(n)], record=False, nthread=0);"
+            "simulate([load_scenario('paper-ellipse', [f'duration={d}', f'seed={k}']) for k in range(n)],"
+            " record=False, nthread=0);"
             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)")
     out = {"runs": runs}
     for d in durations:
-        res = subprocess.run([sys.executable, "-c", code, str(runs), str(d)], capture_output=True, text=True, check=True)
+        res = subprocess.run([sys.executable, "-c", code, str(runs), str(d)], capture_output=True, text=True,
+                             check=True)
         out[f"peak_rss_mb_{d:g}s"] = float(res.stdout.split()[-1])
     return out
 
@@ -212,7 +214,8 @@ def tuning_benchmark(population: int = 30, iterations: int = 2, duration: float 
     _, bare_b = _bare_rates(model, 1000, population, 1000)
     it = float(np_.median(walls))
     return {
-        "command": f"auv-mj tune paper-ellipse --controller sta-sosmc --population {population} (dt 0.01 s, {duration:g} s missions)",
+        "command": (f"auv-mj tune paper-ellipse --controller sta-sosmc --population {population} "
+                    f"(dt 0.01 s, {duration:g} s missions)"),
         "wall_per_iteration_s": it,
         "projected_50_iterations_s": 50 * it,
         "closed_loop_steps_per_s": steps_iter / it,
@@ -224,7 +227,10 @@ def tuning_benchmark(population: int = 30, iterations: int = 2, duration: float 
     }
 
 
-def run_benchmarks(quick: bool = False, sections: tuple[str, ...] = ("plant", "closed_loop", "memory", "tuning")) -> dict:
+SECTIONS = ("plant", "closed_loop", "memory", "tuning")
+
+
+def run_benchmarks(quick: bool = False, sections: tuple[str, ...] = SECTIONS) -> dict:
     """The benchmark sections; `quick` shortens them (for smoke tests)."""
     scale = 0.1 if quick else 1.0
     report = {

@@ -281,7 +281,8 @@ def cmd_hil(args) -> int:
     print(f"HIL {scenario.name} / {scenario.controller.name}: {scenario.duration:g} s simulated in {h['wall_s']:.1f} s "
           f"(real-time factor {h['realtime_factor_achieved']:.3g}, asked {h['realtime_factor_requested']:g})")
     print(f"  command latency p50 {h['latency_ms_p50']:.3g} ms, p99 {h['latency_ms_p99']:.3g} ms, max "
-          f"{h['latency_ms_max']:.3g} ms; stale periods {h['stale_periods']}, deadline overruns {h['deadline_overruns']}")
+          f"{h['latency_ms_max']:.3g} ms; stale periods {h['stale_periods']}, "
+          f"deadline overruns {h['deadline_overruns']}")
     print(f"  RMSE x_e {m['rmse']['x_e']:.4g} m, y_e {m['rmse']['y_e']:.4g} m")
     print(f"wrote {out}/trajectory.csv, metrics.json, run.rrd")
     return 0
@@ -343,12 +344,11 @@ def cmd_bench(args) -> int:
 
     from auv_mj import bench
 
-    sections = tuple(x.strip() for x in args.only.split(",")) if args.only else (
-        "plant", "closed_loop", "memory", "tuning")
-    unknown = set(sections) - {"plant", "closed_loop", "memory", "tuning"}
+    sections = tuple(x.strip() for x in args.only.split(",")) if args.only else bench.SECTIONS
+    unknown = set(sections) - set(bench.SECTIONS)
     if unknown:
         raise ConfigError(f"--only: unknown section(s) {', '.join(sorted(unknown))} "
-                          f"(plant, closed_loop, memory, tuning)")
+                          f"(allowed: {', '.join(bench.SECTIONS)})")
     report = bench.run_benchmarks(quick=args.quick, sections=sections)
     if args.json:
         from auv_mj.outputs import to_jsonable

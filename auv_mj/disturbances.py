@@ -158,7 +158,8 @@ class Disturbances:
         streams = [np.random.SeedSequence(int(s)).spawn(3) for s in seeds]
         gens = [[np.random.Generator(np.random.PCG64(ss[j])) for ss in streams] for j in range(3)]
         self._force = _Blocks(gens[0], 1, lambda g, shape: g.random(shape)) if self.amplitude.any() else None
-        self._current = _Blocks(gens[1], 2, lambda g, shape: g.standard_normal(shape)) if self.current_sigma.any() else None
+        self._current = (_Blocks(gens[1], 2, lambda g, shape: g.standard_normal(shape))
+                         if self.current_sigma.any() else None)
         self._noise = _Blocks(gens[2], 6, lambda g, shape: g.standard_normal(shape)) if self.noise_sigma.any() else None
         self._gm = np.zeros((self.n, 2))
         self._gm_started = False

@@ -59,7 +59,8 @@ class PathTable:
         s = np.linspace(0.0, length, n + 1)
         pt = path.at_arc_length(s)
         data = np.column_stack([pt.x, pt.y, pt.psi, pt.kappa, pt.dkappa]).astype(float)
-        return cls(np.ascontiguousarray(data), length / n, length, bool(path.closed), float(data[-1, PSI] - data[0, PSI]))
+        turn = float(data[-1, PSI] - data[0, PSI])
+        return cls(np.ascontiguousarray(data), length / n, length, bool(path.closed), turn)
 
     def evaluate(self, s) -> np.ndarray:
         """(..., 5) array of (x, y, psi_F, c_c, dc_c/ds) at arc lengths `s` (any shape)."""

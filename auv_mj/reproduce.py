@@ -93,10 +93,12 @@ def ranking_report(rows: list[dict], paper: dict) -> tuple[str, list[dict]]:
                                   "same_order": a == b, "same_best": a[0] == b[0], "kendall_tau": float(tau)})
         lines.append("")
     lines += ["### Ranking (best first) per column", "",
-              "| scenario | column | ours | paper | same order | same best | Kendall tau |", "|---|---|---|---|---|---|---|"]
+              "| scenario | column | ours | paper | same order | same best | Kendall tau |",
+              "|---|---|---|---|---|---|---|"]
     for a in agreement:
         lines.append(f"| {a['scenario']} | {a['column']} | {' < '.join(a['ours'])} | {' < '.join(a['paper'])} | "
-                     f"{'yes' if a['same_order'] else 'no'} | {'yes' if a['same_best'] else 'no'} | {a['kendall_tau']:.2f} |")
+                     f"{'yes' if a['same_order'] else 'no'} | {'yes' if a['same_best'] else 'no'} | "
+                     f"{a['kendall_tau']:.2f} |")
     n_same = sum(a["same_order"] for a in agreement)
     n_best = sum(a["same_best"] for a in agreement)
     lines += ["", f"Same order in {n_same} of {len(agreement)} columns; same best controller in {n_best} of "
@@ -135,7 +137,8 @@ def run_study(out: Path, cfg: StudyConfig = FULL, plant: str = "mujoco", executo
               f"{scenarios[0].dt:g} s. Wall time of the simulations: {wall:.1f} s.\n\n")
     tables_md = ""
     for table, names in TABLES.items():
-        tables_md += study.format_markdown([r for r in rows if r["scenario"] in names], paper[table]["title"] + " -- ours")
+        tables_md += study.format_markdown([r for r in rows if r["scenario"] in names],
+                                           paper[table]["title"] + " -- ours")
         tables_md += "\n"
     study.write_table(rows, out, markdown=header + tables_md + md_rank)
     outputs.write_json(out / "ranking.json", agreement)

@@ -46,8 +46,8 @@ def test_same_seed_twice_gives_identical_files(tmp_path):
         assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
     # .rrd files carry random chunk ids; Rerun's own comparison checks that the data are identical
     rerun = Path(sys.executable).with_name("rerun")
-    cmp = subprocess.run([str(rerun), "rrd", "compare", str(tmp_path / "a" / "run.rrd"), str(tmp_path / "b" / "run.rrd")],
-                         capture_output=True, text=True)
+    files = [str(tmp_path / d / "run.rrd") for d in ("a", "b")]
+    cmp = subprocess.run([str(rerun), "rrd", "compare", *files], capture_output=True, text=True)
     assert cmp.returncode == 0, cmp.stdout + cmp.stderr
     assert cli.main(["run", "paper-ellipse", *args, "--seed", "1", "--out", str(tmp_path / "c")]) == 0
     assert (tmp_path / "a" / "trajectory.csv").read_bytes() != (tmp_path / "c" / "trajectory.csv").read_bytes()

@@ -108,7 +108,8 @@ def test_r_d_on_a_circle_is_speed_times_curvature():
 
 
 def test_wrap_angle():
-    np.testing.assert_allclose(wrap_angle([0.0, np.pi, -np.pi, 3 * np.pi, 7.0]), [0.0, np.pi, np.pi, np.pi, 7.0 - 2 * np.pi])
+    np.testing.assert_allclose(wrap_angle([0.0, np.pi, -np.pi, 3 * np.pi, 7.0]),
+                               [0.0, np.pi, np.pi, np.pi, 7.0 - 2 * np.pi])
 
 
 @pytest.mark.parametrize("key, value", [("law", "pure-pursuit"), ("speed", 0.0), ("approach_angle", 2.0),

@@ -59,7 +59,8 @@ def _bad(tmp_path, text):
         ('X_u = { value = 70.0, unit = "kg/s"', 'X_u = { value = 70.0, unit = "g/s"', r"unit must be 'kg/s'"),
         ("X_u = { value = 70.0,", 'X_u = { value = "fast",', r"value must be a number"),
         ("lever_arm = { value = 0.3,", "lever_arm = { value = 0.0,", r"thrusters\.lever_arm: value must be > 0"),
-        ("[damping]", "[damping]\nX_vv = { value = 1.0, unit = \"kg/m\", source = \"x\" }", r"damping: unknown keys \['X_vv'\]"),
+        ("[damping]", "[damping]\nX_vv = { value = 1.0, unit = \"kg/m\", source = \"x\" }",
+         r"damping: unknown keys \['X_vv'\]"),
         ("[hull]", "[hulls]", r"unknown keys \['hulls'\]"),
     ],
 )
