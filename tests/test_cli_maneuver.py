@@ -39,6 +39,7 @@ def _run(*args):
     (["maneuver", "zigzag", "--plant", "gazebo"], "invalid choice: 'gazebo'"),
     (["maneuver", "zigzag", "--vehicle", "missing.toml"], "missing.toml: file not found"),
     (["list", "boats"], "invalid choice: 'boats'"),
+    (["bench", "--only", "gpu"], "--only: unknown section(s) gpu"),
 ])
 def test_bad_input_exits_2_with_one_line(tmp_path, args, fragment):
     res = _run(*args, *(["--out", str(tmp_path / "o")] if args[0] == "maneuver" else []))
