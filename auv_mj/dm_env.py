@@ -39,7 +39,7 @@ from dm_control.suite import base  # noqa: E402
 from dm_control.utils import rewards  # noqa: E402
 
 from auv_mj import hydro, model as mjmodel, paths  # noqa: E402
-from auv_mj.path_table import PathTable, lookup  # noqa: E402
+from auv_mj.path_table import PathTable, lookup, path_frame  # noqa: E402
 from auv_mj.vehicle import load_vehicle  # noqa: E402
 
 __all__ = ["Physics", "PathFollowing", "load"]
@@ -87,8 +87,7 @@ class PathFollowing(base.Task):
         x, y, psi, u, v, r = physics.body_state()
         px, py, psi_f, kappa, _ = lookup(self._table.data, self._table.ds, self._table.length,
                                         self._table.closed, self._table.turn, self.s)
-        c, sn = math.cos(psi_f), math.sin(psi_f)
-        s1, y1 = c * (x - px) + sn * (y - py), -sn * (x - px) + c * (y - py)
+        s1, y1 = path_frame(x, y, px, py, psi_f)
         return s1, y1, psi - psi_f, kappa, (u, v, r)
 
     def after_step(self, physics):

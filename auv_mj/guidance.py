@@ -53,7 +53,7 @@ import numpy as np
 from numba import njit
 
 from auv_mj.errors import ConfigError
-from auv_mj.path_table import PathTable, lookup
+from auv_mj.path_table import PathTable, lookup, path_frame
 from auv_mj.vehicle import VehicleParams
 
 __all__ = ["GuidanceConfig", "GuidanceOutput", "Guidance", "LAWS", "wrap_angle", "OUTPUTS"]
@@ -219,14 +219,11 @@ def _guidance_kernel(state, surge_force, s, integral, r_filt, first, data, ds, l
         x, y, psi, u, v, r = state[i, 0], state[i, 1], state[i, 2], state[i, 3], state[i, 4], state[i, 5]
         pt = lookup(data, ds, length, closed, turn, s[i])
         psi_f, kappa = pt[2], pt[3]
-        c, sn = math.cos(psi_f), math.sin(psi_f)
-        dx, dy = x - pt[0], y - pt[1]
-        s1 = c * dx + sn * dy                       # along-track error (path frame)
-        y1 = -sn * dx + c * dy                      # cross-track error, + = left of the path
+        s1, y1 = path_frame(x, y, pt[0], pt[1], psi_f)   # along-track, cross-track (+ = left)
         U = math.hypot(u, v)
         moving = U > MIN_SPEED
         beta = math.atan2(v, u) if moving else 0.0  # sideslip (paper eq. 12 typo: atan2(v, u))
-        psi_tilde = _wrap(psi + beta - psi_f)
+        psi_tilde = wrap(psi + beta - psi_f)
         s_dot = U * math.cos(psi_tilde) + k_s * s1  # virtual-target law
         y1_dot = -kappa * s_dot * s1 + U * math.sin(psi_tilde)
         # sideslip rate from the nominal model (paper eqs. 4-5): (u v_dot - v u_dot) / U^2
@@ -273,5 +270,6 @@ def _guidance_kernel(state, surge_force, s, integral, r_filt, first, data, ds, l
 
 
 @njit(cache=True)
-def _wrap(a):
+def wrap(a):
+    """Wrap a scalar angle to (-pi, pi] (compiled twin of `wrap_angle`)."""
     return math.pi - (math.pi - a) % (2.0 * math.pi)

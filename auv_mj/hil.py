@@ -44,7 +44,7 @@ from auv_mj.allocation import allocate
 from auv_mj.disturbances import Disturbances
 from auv_mj.guidance import Guidance
 from auv_mj.metrics import from_log
-from auv_mj.path_table import PathTable, lookup
+from auv_mj.path_table import PathTable, lookup, path_frame
 from auv_mj.plants import MujocoPlant
 from auv_mj.scenario import Scenario
 
@@ -211,8 +211,7 @@ def run_plant(scenario: Scenario, cfg: HILConfig) -> dict:
             x, y = state[0, 0], state[0, 1]
             if math.isfinite(s):
                 px, py, psi_f, _, _ = lookup(table.data, table.ds, table.length, table.closed, table.turn, s)
-                c, sn = math.cos(psi_f), math.sin(psi_f)
-                x_e, y_e = c * (x - px) + sn * (y - py), -sn * (x - px) + c * (y - py)
+                x_e, y_e = path_frame(x, y, px, py, psi_f)
             else:
                 x_e = y_e = math.nan
             log[k] = (k * scenario.control_period, *state[0], *plant.saturate(cmd)[0], s, x_e, y_e,

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-__all__ = ["PathTable", "lookup", "DEFAULT_DS"]
+__all__ = ["PathTable", "lookup", "path_frame", "DEFAULT_DS"]
 
 DEFAULT_DS = 0.25  # [m]
 X, Y, PSI, KAPPA, DKAPPA = range(5)
@@ -70,6 +70,15 @@ class PathTable:
         for i, si in enumerate(s.ravel()):
             flat[i] = lookup(self.data, self.ds, self.length, self.closed, self.turn, si)
         return out
+
+
+@njit(cache=True)
+def path_frame(x, y, px, py, psi_f):
+    """(s1, y1): the point (x, y) in the path frame at (px, py) with tangent angle psi_F,
+    [s1, y1] = R(psi_F)^T (p - p_path); y1 > 0 to the left of the path (docs/conventions.md)."""
+    c, sn = math.cos(psi_f), math.sin(psi_f)
+    dx, dy = x - px, y - py
+    return c * dx + sn * dy, -sn * dx + c * dy
 
 
 @njit(cache=True)

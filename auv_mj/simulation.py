@@ -37,6 +37,7 @@ from auv_mj.allocation import allocate
 from auv_mj.disturbances import Disturbances
 from auv_mj.guidance import PSI_D, PSI_F, R_D, S, U_D, X_T, Y_T, Guidance
 from auv_mj.metrics import MetricsAccumulator
+from auv_mj.path_table import path_frame
 from auv_mj.plants import make_plant
 from auv_mj.scenario import Scenario, batch_key
 
@@ -211,10 +212,7 @@ def _true_errors(state, g):
     n = state.shape[0]
     s1, y1 = np.empty(n), np.empty(n)
     for i in range(n):
-        c, sn = math.cos(g[i, PSI_F]), math.sin(g[i, PSI_F])
-        dx, dy = state[i, 0] - g[i, X_T], state[i, 1] - g[i, Y_T]
-        s1[i] = c * dx + sn * dy
-        y1[i] = -sn * dx + c * dy
+        s1[i], y1[i] = path_frame(state[i, 0], state[i, 1], g[i, X_T], g[i, Y_T], g[i, PSI_F])
     return s1, y1
 
 

@@ -37,7 +37,7 @@ from numba import njit
 
 from auv_mj.config import check_range
 from auv_mj.errors import ConfigError
-from auv_mj.guidance import GuidanceOutput
+from auv_mj.guidance import GuidanceOutput, wrap
 from auv_mj.vehicle import VehicleParams
 
 __all__ = ["Gain", "HeadingLaw", "SurgeConfig", "SurgeLoop", "Controller", "nominal_vector", "sig", "switching"]
@@ -81,8 +81,7 @@ def _errors(meas, psi_d, r_d, nom, e, e_dot, f_u, f_r):
     m11, m22, m33, X_u, X_uu, N_r, N_rr = nom[0], nom[1], nom[2], nom[3], nom[4], nom[7], nom[8]
     for i in range(meas.shape[0]):
         u, v, r = meas[i, 3], meas[i, 4], meas[i, 5]
-        d = meas[i, 2] - psi_d[i]
-        e[i] = np.pi - (np.pi - d) % (2.0 * np.pi)
+        e[i] = wrap(meas[i, 2] - psi_d[i])
         e_dot[i] = r - r_d[i]
         f_u[i] = (m22 * v * r - X_u * u - X_uu * u * abs(u)) / m11
         f_r[i] = ((m11 - m22) * u * v - N_r * r - N_rr * r * abs(r)) / m33
