@@ -1,4 +1,4 @@
-"""Build the native hydrodynamics callback (auv_mj/_hydro.c) against MuJoCo's headers.
+"""Build the native hydrodynamics callback (auv_mj/physics/_hydro.c) against MuJoCo's headers.
 
 Everything else about the package is in pyproject.toml. The headers come from the ``mujoco-core``
 distribution (a build requirement), located without importing it.
@@ -17,8 +17,8 @@ def mujoco_include_dir() -> str:
 setup(
     ext_modules=[
         Extension(
-            "auv_mj._hydro",
-            sources=["auv_mj/_hydro.c"],
+            "auv_mj.physics._hydro",
+            sources=["auv_mj/physics/_hydro.c"],
             include_dirs=[mujoco_include_dir()],
             extra_compile_args=["-O2", "-std=c99"],
         )

@@ -30,8 +30,10 @@ import mujoco
 import numpy as np
 from mujoco import batch as mj_batch
 
-from auv_mj import hydro, model as mjmodel, plants
-from auv_mj.vehicle import load_vehicle
+from auv_mj.physics import hydro
+from auv_mj.physics import model as mjmodel
+from auv_mj.physics import plants
+from auv_mj.physics.vehicle import load_vehicle
 
 __all__ = ["plant_benchmark", "run_benchmarks", "format_report"]
 
@@ -133,8 +135,8 @@ def _bare_rates(model, steps: int, nsim: int, batch_steps: int) -> tuple[float, 
 
 def closed_loop_benchmark(duration: float = 630.0, batch: int = 64, batch_duration: float = 100.0) -> dict:
     """The 630 s paper-ellipse mission with PD (single run) and a batch of seeds, vs bare stepping."""
-    from auv_mj.scenario import load_scenario
-    from auv_mj.simulation import simulate
+    from auv_mj.loop.scenario import load_scenario
+    from auv_mj.loop.simulation import simulate
 
     s = load_scenario("paper-ellipse", [f"duration={duration}"])
     simulate([load_scenario("paper-ellipse", ["duration=1"])])  # load compiled kernels first
@@ -173,7 +175,7 @@ def memory_benchmark(runs: int = 1000, durations: tuple[float, ...] = (30.0, 60.
     import subprocess
     import sys
 
-    code = ("import resource, sys; from auv_mj.scenario import load_scenario; from auv_mj.simulation import simulate;"
+    code = ("import resource, sys; from auv_mj.loop.scenario import load_scenario; from auv_mj.loop.simulation import simulate;"
             "n, d = int(sys.argv[1]), float(sys.argv[2]);"
             "simulate([load_scenario('paper-ellipse', [f'duration={d}', f'seed={k}']) for k in range(n)],"
             " record=False, nthread=0);"
@@ -192,8 +194,8 @@ def tuning_benchmark(population: int = 30, iterations: int = 2, duration: float 
     the population one run at a time, and the resident memory after each iteration."""
     import numpy as np_
 
-    from auv_mj.scenario import load_scenario
-    from auv_mj.simulation import simulate
+    from auv_mj.loop.scenario import load_scenario
+    from auv_mj.loop.simulation import simulate
     from auv_mj.tuning.baselines import make_optimizer
     from auv_mj.tuning.problem import TuningProblem
 

@@ -38,8 +38,11 @@ def _positive_float(text: str) -> float:
 # -- commands -------------------------------------------------------------------------------------
 
 def cmd_maneuver(args) -> int:
-    from auv_mj import maneuvers, outputs, plants, recording
-    from auv_mj.vehicle import load_vehicle
+    from auv_mj.physics import maneuvers
+    from auv_mj.io import outputs
+    from auv_mj.physics import plants
+    from auv_mj.io import recording
+    from auv_mj.physics.vehicle import load_vehicle
 
     if args.name not in maneuvers.MANEUVERS:
         raise ConfigError(f"unknown manoeuvre '{args.name}' (one of: {', '.join(maneuvers.MANEUVERS)})",
@@ -70,7 +73,7 @@ def cmd_maneuver(args) -> int:
 
 def _scenario_from_args(args, extra: list[str] | None = None):
     """Load SCENARIO with the CLI's shortcuts applied as overrides (--set wins over shortcuts)."""
-    from auv_mj.scenario import load_scenario
+    from auv_mj.loop.scenario import load_scenario
 
     overrides = list(extra or [])
     if getattr(args, "controller", None):
@@ -82,7 +85,7 @@ def _scenario_from_args(args, extra: list[str] | None = None):
     if getattr(args, "duration", None) is not None:
         overrides.append(f"duration={args.duration}")
     if getattr(args, "gains", None):
-        from auv_mj import tuned
+        from auv_mj.experiments import tuned
 
         table = tuned.load_gains(None if args.gains == "tuned" else args.gains)
         name = getattr(args, "controller", None)
@@ -100,8 +103,9 @@ def _scenario_from_args(args, extra: list[str] | None = None):
 def cmd_run(args) -> int:
     import time
 
-    from auv_mj import artifacts, outputs
-    from auv_mj.simulation import simulate
+    from auv_mj.io import artifacts
+    from auv_mj.io import outputs
+    from auv_mj.loop.simulation import simulate
 
     scenario = _scenario_from_args(args)
     t0 = time.perf_counter()
@@ -133,8 +137,11 @@ def _controllers_arg(text: str | None) -> list[str]:
 
 
 def cmd_compare(args) -> int:
-    from auv_mj import artifacts, outputs, study, tuned
-    from auv_mj.scenario import load_scenario
+    from auv_mj.io import artifacts
+    from auv_mj.io import outputs
+    from auv_mj.experiments import study
+    from auv_mj.experiments import tuned
+    from auv_mj.loop.scenario import load_scenario
 
     if args.seeds < 1 or args.seeds > 10_000:
         raise ConfigError(f"--seeds must be in [1, 10000] (got {args.seeds})")
@@ -167,7 +174,8 @@ def cmd_compare(args) -> int:
 def cmd_reproduce(args) -> int:
     from dataclasses import replace
 
-    from auv_mj import outputs, reproduce
+    from auv_mj.io import outputs
+    from auv_mj.experiments import reproduce
 
     cfg = reproduce.QUICK if args.quick else reproduce.FULL
     if args.seeds is not None:
@@ -187,7 +195,7 @@ def cmd_reproduce(args) -> int:
 def cmd_tune(args) -> int:
     import shlex
 
-    from auv_mj import outputs
+    from auv_mj.io import outputs
     from auv_mj.tuning.problem import CostWeights, TuningProblem
     from auv_mj.tuning.session import tune
 
@@ -230,7 +238,9 @@ def cmd_tune(args) -> int:
 def cmd_hil(args) -> int:
     import subprocess
 
-    from auv_mj import hil, outputs, recording
+    from auv_mj.experiments import hil
+    from auv_mj.io import outputs
+    from auv_mj.io import recording
 
     if not 0 < args.realtime_factor <= 1000:
         raise ConfigError(f"--realtime-factor must be in (0, 1000] (got {args.realtime_factor})")
@@ -298,8 +308,8 @@ def _print_summary(summary: dict) -> None:
 
 
 def cmd_list(args) -> int:
-    from auv_mj import maneuvers
-    from auv_mj.vehicle import list_vehicles
+    from auv_mj.physics import maneuvers
+    from auv_mj.physics.vehicle import list_vehicles
 
     what = args.what
     if what == "vehicles":
@@ -317,7 +327,7 @@ def cmd_list(args) -> int:
 
 def _optional_registry(what: str) -> dict[str, str]:
     if what == "scenarios":
-        from auv_mj import scenario
+        from auv_mj.loop import scenario
         return scenario.describe_builtin()
     if what == "controllers":
         import controllers
@@ -351,7 +361,7 @@ def cmd_bench(args) -> int:
                           f"(allowed: {', '.join(bench.SECTIONS)})")
     report = bench.run_benchmarks(quick=args.quick, sections=sections)
     if args.json:
-        from auv_mj.outputs import to_jsonable
+        from auv_mj.io.outputs import to_jsonable
         print(json.dumps(to_jsonable(report), indent=2))
     else:
         print(bench.format_report(report))
@@ -475,7 +485,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"auv-mj: error: {exc}", file=sys.stderr)
         return 2
     except RuntimeError as exc:
-        from auv_mj.hil import HILError
+        from auv_mj.experiments.hil import HILError
 
         if not isinstance(exc, HILError):
             raise

@@ -37,8 +37,8 @@ from numba import njit
 
 from auv_mj.config import check_range
 from auv_mj.errors import ConfigError
-from auv_mj.guidance import GuidanceOutput, wrap
-from auv_mj.vehicle import VehicleParams
+from auv_mj.guidance.laws import GuidanceOutput, wrap
+from auv_mj.physics.vehicle import VehicleParams
 
 __all__ = ["Gain", "HeadingLaw", "SurgeConfig", "SurgeLoop", "Controller", "nominal_vector", "sig", "switching"]
 

@@ -7,8 +7,9 @@ import sys
 import numpy as np
 import pytest
 
-from auv_mj import cli, recording
-from auv_mj.outputs import read_csv
+from auv_mj import cli
+from auv_mj.io import recording
+from auv_mj.io.outputs import read_csv
 
 COLUMNS = ["t", "x", "y", "psi", "u", "v", "r", "thrust_port", "thrust_stbd"]
 

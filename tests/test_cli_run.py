@@ -8,9 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auv_mj import cli, recording
-from auv_mj.outputs import read_csv
-from auv_mj.scenario import builtin_scenarios, load_scenario
+from auv_mj import cli
+from auv_mj.io import recording
+from auv_mj.io.outputs import read_csv
+from auv_mj.loop.scenario import builtin_scenarios, load_scenario
 
 BASE = ["t", "x", "y", "psi", "u", "v", "r", "thrust_port", "thrust_stbd"]
 CLOSED = ["s", "x_e", "y_e", "psi_d", "u_d", "F_u", "N", "sigma"]
@@ -127,7 +128,7 @@ def test_view_rejects_a_missing_file(tmp_path):
 
 
 def test_gains_shortcuts(tmp_path):
-    from auv_mj import tuned
+    from auv_mj.experiments import tuned
 
     defaults = tuned.load_gains("defaults")
     assert set(defaults) == {"pd", "smc", "tsmc", "sta-sosmc"} and defaults["pd"]["k_p"] == 60.0

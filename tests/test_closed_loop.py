@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from auv_mj import metrics as M
-from auv_mj.scenario import load_scenario
-from auv_mj.simulation import simulate
+from auv_mj.loop import metrics as M
+from auv_mj.loop.scenario import load_scenario
+from auv_mj.loop.simulation import simulate
 
 TRANSIENT = ["metrics.transient=60"]
 

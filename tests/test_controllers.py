@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 
 import controllers
-from auv_mj import guidance, plants
-from auv_mj.allocation import allocate
-from auv_mj.scenario import load_scenario
-from auv_mj.simulation import simulate
-from auv_mj.vehicle import load_vehicle
+from auv_mj.guidance import laws as guidance
+from auv_mj.physics import plants
+from auv_mj.loop.allocation import allocate
+from auv_mj.loop.scenario import load_scenario
+from auv_mj.loop.simulation import simulate
+from auv_mj.physics.vehicle import load_vehicle
 from controllers.base import SurgeConfig
 from controllers.sta_sosmc import super_twisting
 

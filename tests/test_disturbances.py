@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from auv_mj import plants
-from auv_mj.disturbances import DisturbanceConfig, Disturbances
+from auv_mj.physics import plants
+from auv_mj.loop.disturbances import DisturbanceConfig, Disturbances
 from auv_mj.errors import ConfigError
-from auv_mj.vehicle import load_vehicle
+from auv_mj.physics.vehicle import load_vehicle
 
 P = load_vehicle()
 T = 0.05
@@ -61,7 +61,7 @@ def test_gauss_markov_current_statistics():
 
 
 def test_measurement_noise_statistics():
-    from auv_mj.disturbances import NoiseConfig
+    from auv_mj.loop.disturbances import NoiseConfig
 
     cfg = DisturbanceConfig(noise=NoiseConfig(position=0.5, heading=0.02, velocity=0.01, yaw_rate=0.001))
     d = _dist(cfg)
@@ -79,7 +79,7 @@ def test_streams_are_per_run_and_per_source():
     np.testing.assert_array_equal(np.array(fa)[:, 0], np.array(fb)[:, 0])   # batch == single
     assert not np.allclose(np.array(fa)[:, 0], np.array(fa)[:, 1])          # seeds differ
     # switching noise on does not change the force sequence
-    from auv_mj.disturbances import NoiseConfig
+    from auv_mj.loop.disturbances import NoiseConfig
 
     c = _dist(DisturbanceConfig(random_amplitude=1.0, noise=NoiseConfig(position=1.0)), seeds=(3,))
     fc = []

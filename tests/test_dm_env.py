@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from auv_mj import dm_env, plants
-from auv_mj.vehicle import load_vehicle
+from auv_mj.envs import dmc as dm_env
+from auv_mj.physics import plants
+from auv_mj.physics.vehicle import load_vehicle
 
 
 def test_specs_follow_the_model():

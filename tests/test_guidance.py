@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from auv_mj import paths
-from auv_mj.guidance import LAWS, Guidance, GuidanceConfig, wrap_angle
-from auv_mj.path_table import PathTable
-from auv_mj.vehicle import load_vehicle
+from auv_mj.guidance import paths
+from auv_mj.guidance.laws import LAWS, Guidance, GuidanceConfig, wrap_angle
+from auv_mj.guidance.path_table import PathTable
+from auv_mj.physics.vehicle import load_vehicle
 
 P = load_vehicle()
 

@@ -7,9 +7,11 @@ import sys
 
 import pytest
 
-from auv_mj import cli, hil, tuned
-from auv_mj.scenario import load_scenario
-from auv_mj.simulation import simulate
+from auv_mj import cli
+from auv_mj.experiments import hil
+from auv_mj.experiments import tuned
+from auv_mj.loop.scenario import load_scenario
+from auv_mj.loop.simulation import simulate
 
 
 def _free_ports(n=2):

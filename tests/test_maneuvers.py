@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from auv_mj import maneuvers, plants
-from auv_mj.vehicle import load_vehicle
+from auv_mj.physics import maneuvers
+from auv_mj.physics import plants
+from auv_mj.physics.vehicle import load_vehicle
 
 P = load_vehicle()
 

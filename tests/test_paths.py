@@ -1,4 +1,4 @@
-"""Geometry tests for auv_mj.paths (tolerances from the math, see each comment)."""
+"""Geometry tests for auv_mj.guidance.paths (tolerances from the math, see each comment)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from scipy.integrate import quad
 from scipy.special import ellipeinc
 
 from auv_mj.errors import ConfigError
-from auv_mj.paths import (
+from auv_mj.guidance.paths import (
     PATHS,
     TWISTED_WAYPOINTS,
     BulbTurn,

@@ -5,8 +5,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from auv_mj import dynamics, hydro, model as mjmodel, plants
-from auv_mj.vehicle import load_vehicle
+from auv_mj.physics import dynamics
+from auv_mj.physics import hydro
+from auv_mj.physics import model as mjmodel
+from auv_mj.physics import plants
+from auv_mj.physics.vehicle import load_vehicle
 
 P = load_vehicle()
 TURN = np.array([[120.0, 60.0]])  # N = b (T_stbd - T_port) = -18 N m: a turn to starboard

@@ -7,9 +7,10 @@ import sys
 import numpy as np
 import pytest
 
-from auv_mj import cli, study
-from auv_mj.scenario import load_scenario
-from auv_mj.simulation import simulate
+from auv_mj import cli
+from auv_mj.experiments import study
+from auv_mj.loop.scenario import load_scenario
+from auv_mj.loop.simulation import simulate
 
 
 def _csv(path):

@@ -6,7 +6,7 @@ import re
 import pytest
 
 from auv_mj.errors import ConfigError
-from auv_mj.vehicle import VEHICLE_DIR, list_vehicles, load_vehicle
+from auv_mj.physics.vehicle import VEHICLE_DIR, list_vehicles, load_vehicle
 
 DEFAULT = (VEHICLE_DIR / "flatfish-185.toml").read_text()
 

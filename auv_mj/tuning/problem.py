@@ -1,7 +1,7 @@
 """The gain-tuning problem: decision variables, bounds, the cost J, and batched evaluation.
 
 Cost of one run (the paper's eq. 28 made concrete, model-and-control.md §4.3), from the run's
-online metrics (`auv_mj.metrics`), control period T, over the whole mission:
+online metrics (`auv_mj.loop.metrics`), control period T, over the whole mission:
 
     J = W1 int sigma^2 dt + W2 int (x_e^2 + y_e^2) dt + W3 int N_dot^2 dt
       = W1 sigma_ise + W2 (ISE x_e + ISE y_e) + W3 sum (N_{k+1} - N_k)^2 / T
@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from auv_mj.errors import ConfigError
-from auv_mj.scenario import Scenario, load_scenario
+from auv_mj.loop.scenario import Scenario, load_scenario
 
 __all__ = ["TUNABLE", "DEFAULT_PARAMS", "CostWeights", "TuningProblem", "run_cost", "SATURATED_THROUGHOUT"]
 
@@ -166,7 +166,7 @@ class TuningProblem:
 
     def evaluate(self, X: np.ndarray, executor: str = "local") -> np.ndarray:
         """Costs (N,) of the population X (N, d): one batched evaluation of all its runs."""
-        from auv_mj.study import run_many
+        from auv_mj.experiments.study import run_many
 
         X = np.atleast_2d(X)
         results = run_many(self.candidate_scenarios(X), plant=self.plant, record=False, executor=executor)

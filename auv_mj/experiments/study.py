@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from auv_mj import outputs
-from auv_mj.scenario import Scenario, batch_key
-from auv_mj.simulation import RunResult, simulate
+from auv_mj.io import outputs
+from auv_mj.loop.scenario import Scenario, batch_key
+from auv_mj.loop.simulation import RunResult, simulate
 
 __all__ = ["Job", "run_job", "run_many", "summarize", "write_table", "write_figures", "METRIC_COLUMNS",
            "format_markdown"]

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from auv_mj.plants import Plant
+from auv_mj.physics.plants import Plant
 
 __all__ = ["MANEUVERS", "ManeuverResult", "run_maneuver", "STATE_COLUMNS"]
 

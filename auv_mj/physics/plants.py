@@ -22,8 +22,10 @@ from numba import njit
 from mujoco import batch as mj_batch
 from scipy.integrate import solve_ivp
 
-from auv_mj import dynamics, hydro, model as mjmodel
-from auv_mj.vehicle import VehicleParams
+from auv_mj.physics import dynamics
+from auv_mj.physics import hydro
+from auv_mj.physics import model as mjmodel
+from auv_mj.physics.vehicle import VehicleParams
 
 __all__ = ["Plant", "MujocoPlant", "AnalyticPlant", "make_plant", "PLANTS"]
 
@@ -111,12 +113,12 @@ class Plant(abc.ABC):
 
 
 class MujocoPlant(Plant):
-    """The MuJoCo plant: ``mujoco.batch.Batch`` over the model of ``auv_mj.model``.
+    """The MuJoCo plant: ``mujoco.batch.Batch`` over the model of ``auv_mj.physics.model``.
 
     The hydrodynamics that MuJoCo does not model come from the native passive callback
-    (``auv_mj/_hydro.c``), which runs in Batch's C threads. Per-vehicle parameters (e.g. for
+    (``auv_mj/physics/_hydro.c``), which runs in Batch's C threads. Per-vehicle parameters (e.g. for
     parameter uncertainty) go into per-simulation copies of the model fields listed by
-    `auv_mj.model.plant_fields`; the current into a per-simulation ``opt.wind``; the disturbance into
+    `auv_mj.physics.model.plant_fields`; the current into a per-simulation ``opt.wind``; the disturbance into
     ``userdata``.
 
     Parameters
@@ -210,7 +212,7 @@ def _body_state(qpos, qvel):
 
 
 class AnalyticPlant(Plant):
-    """The analytic plant: `auv_mj.dynamics.state_derivative` integrated with fixed-step RK4.
+    """The analytic plant: `auv_mj.physics.dynamics.state_derivative` integrated with fixed-step RK4.
 
     Parameters
     ----------

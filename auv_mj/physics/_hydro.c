@@ -1,5 +1,5 @@
 /*
- * auv_mj._hydro: the hydrodynamic forces of the 3-DOF flat-fish model that MuJoCo does not supply
+ * auv_mj.physics._hydro: the hydrodynamic forces of the 3-DOF flat-fish model that MuJoCo does not supply
  * itself, as a native `mjcb_passive` callback.
  *
  * Target model (Fossen 2021, eq. 6.111 with a relative-velocity current; Lakhekar et al. 2024 eqs. 4-7

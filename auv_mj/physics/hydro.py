@@ -1,7 +1,7 @@
-"""Install the native hydrodynamics callback (``auv_mj/_hydro.c``) as MuJoCo's ``mjcb_passive``.
+"""Install the native hydrodynamics callback (``auv_mj/physics/_hydro.c``) as MuJoCo's ``mjcb_passive``.
 
 ``mjcb_passive`` is global to the process. The callback only acts on models whose first custom
-numeric field carries its magic number and enable flag (``auv_mj.model``), so other models
+numeric field carries its magic number and enable flag (``auv_mj.physics.model``), so other models
 simulated in the same process are untouched. It is a C function, so it also runs inside
 ``mujoco.batch.Batch`` and ``mujoco.rollout`` thread pools (a Python callback cannot).
 """
@@ -20,16 +20,16 @@ _callback = None  # keeps the ctypes function object alive while MuJoCo holds it
 
 def _load():
     try:
-        from auv_mj import _hydro
+        from auv_mj.physics import _hydro
     except ImportError as exc:  # pragma: no cover - only without a compiled build
         raise ImportError(
-            "auv_mj._hydro (the native hydrodynamics callback) is not built: install auv-mj with "
+            "auv_mj.physics._hydro (the native hydrodynamics callback) is not built: install auv-mj with "
             "`pip install .` or `pip install -e .` on a machine with a C compiler"
         ) from exc
-    from auv_mj.model import HYDRO_MAGIC
+    from auv_mj.physics.model import HYDRO_MAGIC
 
     if _hydro.MAGIC != HYDRO_MAGIC:
-        raise ImportError("auv_mj._hydro is stale (magic number differs): rebuild with `pip install -e .`")
+        raise ImportError("auv_mj.physics._hydro is stale (magic number differs): rebuild with `pip install -e .`")
     return _CALLBACK_TYPE(_hydro.passive_address)
 
 

@@ -23,7 +23,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from auv_mj.outputs import atomic_write_bytes
+from auv_mj.io.outputs import atomic_write_bytes
 
 __all__ = ["RunRecording", "APP_ID", "read_series"]
 

@@ -2,10 +2,10 @@
 
 Per control update k (t_k = k T, T = control period), for all runs of the batch at once:
 
-    1. measure      state (true) -> measured state (+ noise)             auv_mj.disturbances
-    2. guidance     virtual target, errors s1, y1, psi_d, r_d, u_d         auv_mj.guidance
+    1. measure      state (true) -> measured state (+ noise)             auv_mj.loop.disturbances
+    2. guidance     virtual target, errors s1, y1, psi_d, r_d, u_d         auv_mj.guidance.laws
     3. control      F_u (shared surge loop), N (heading law), sigma       controllers/
-    4. allocation   (F_u, N) -> (T_port, T_stbd), per-thruster saturation  auv_mj.allocation
+    4. allocation   (F_u, N) -> (T_port, T_stbd), per-thruster saturation  auv_mj.loop.allocation
     5. anti-windup  controller integrators frozen for saturated runs
     6. environment  disturbance forces and current for the coming period
     7. metrics/log  sample k (true errors, commanded N, saturation)
@@ -33,13 +33,13 @@ import numpy as np
 from numba import njit
 
 import controllers
-from auv_mj.allocation import allocate
-from auv_mj.disturbances import Disturbances
-from auv_mj.guidance import PSI_D, PSI_F, R_D, S, U_D, X_T, Y_T, Guidance
-from auv_mj.metrics import MetricsAccumulator
-from auv_mj.path_table import path_frame
-from auv_mj.plants import make_plant
-from auv_mj.scenario import Scenario, batch_key
+from auv_mj.loop.allocation import allocate
+from auv_mj.loop.disturbances import Disturbances
+from auv_mj.guidance.laws import PSI_D, PSI_F, R_D, S, U_D, X_T, Y_T, Guidance
+from auv_mj.loop.metrics import MetricsAccumulator
+from auv_mj.guidance.path_table import path_frame
+from auv_mj.physics.plants import make_plant
+from auv_mj.loop.scenario import Scenario, batch_key
 
 __all__ = ["RunResult", "simulate", "LOG_COLUMNS", "MAX_SPEED", "MAX_YAW_RATE"]
 
@@ -61,7 +61,7 @@ class RunResult:
     scenario : Scenario
     plant : str
     status : {"ok", "diverged"}
-    metrics : dict (see auv_mj.metrics)
+    metrics : dict (see auv_mj.loop.metrics)
     log : dict of column -> (K,) array, or None in metrics-only mode
     diverged_at : float or None
         Time of the update at which divergence was detected [s].
@@ -107,7 +107,7 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
         return []
     key = batch_key(runs[0])
     if any(batch_key(s) != key for s in runs[1:]):
-        raise ValueError("scenarios of one batch must share structure and timing (auv_mj.scenario.batch_key)")
+        raise ValueError("scenarios of one batch must share structure and timing (auv_mj.loop.scenario.batch_key)")
     s0 = runs[0]
     n = len(runs)
     T, sub, K = s0.control_period, s0.substeps, s0.updates

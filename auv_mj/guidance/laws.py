@@ -53,8 +53,8 @@ import numpy as np
 from numba import njit
 
 from auv_mj.errors import ConfigError
-from auv_mj.path_table import PathTable, lookup, path_frame
-from auv_mj.vehicle import VehicleParams
+from auv_mj.guidance.path_table import PathTable, lookup, path_frame
+from auv_mj.physics.vehicle import VehicleParams
 
 __all__ = ["GuidanceConfig", "GuidanceOutput", "Guidance", "LAWS", "wrap_angle", "OUTPUTS"]
 
@@ -166,7 +166,7 @@ class Guidance:
 
     Parameters
     ----------
-    path : auv_mj.paths.Path or PathTable
+    path : auv_mj.guidance.paths.Path or PathTable
     config : GuidanceConfig
     nominal : VehicleParams
         The controller's nominal model, for the sideslip rate beta_dot.

@@ -20,7 +20,7 @@ Episode
     Starts on the path at the origin with a random lateral offset (±`INIT_OFFSET` m), heading error
     (±`INIT_HEADING` rad) and the design speed, drawn from the task's seeded ``random``; ends at
     `time_limit`. The virtual target advances with the Lapierre-Soetanto law
-    s_dot = U cos(psi + beta - psi_F) + k_s s1 (auv_mj.guidance), integrated at the control step.
+    s_dot = U cos(psi + beta - psi_F) + k_s s1 (auv_mj.guidance.laws), integrated at the control step.
 """
 
 from __future__ import annotations
@@ -38,9 +38,11 @@ from dm_control.rl import control  # noqa: E402
 from dm_control.suite import base  # noqa: E402
 from dm_control.utils import rewards  # noqa: E402
 
-from auv_mj import hydro, model as mjmodel, paths  # noqa: E402
-from auv_mj.path_table import PathTable, lookup, path_frame  # noqa: E402
-from auv_mj.vehicle import load_vehicle  # noqa: E402
+from auv_mj.physics import hydro  # noqa: E402
+from auv_mj.physics import model as mjmodel
+from auv_mj.guidance import paths
+from auv_mj.guidance.path_table import PathTable, lookup, path_frame  # noqa: E402
+from auv_mj.physics.vehicle import load_vehicle  # noqa: E402
 
 __all__ = ["Physics", "PathFollowing", "load"]
 
@@ -116,7 +118,7 @@ class PathFollowing(base.Task):
 
 def load(path: str = "paper-ellipse", vehicle: str = "flatfish-185", speed: float = 1.0,
          time_limit: float = _DEFAULT_TIME_LIMIT, random=None) -> control.Environment:
-    """The path-following environment on a built-in path (or a `auv_mj.paths.Path`)."""
+    """The path-following environment on a built-in path (or a `auv_mj.guidance.paths.Path`)."""
     hydro.install()
     model = mjmodel.build_model(load_vehicle(vehicle))
     physics = Physics.from_model(dm_wrapper.MjModel(model))

@@ -5,7 +5,7 @@ writes every physical number from a `VehicleParams`, so changing a parameter fil
 model. After compilation it overwrites the fluid geom's virtual masses with the vehicle's identified
 added-mass derivatives, which MuJoCo would otherwise compute from the ellipsoid's geometry.
 
-Term by term (details in ``auv_mj/_hydro.c``):
+Term by term (details in ``auv_mj/physics/_hydro.c``):
 
 ==========================  ==================================================================
 rigid body m, I_z           ``<inertial>`` of the hull body
@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 
 from auv_mj import assets
-from auv_mj.vehicle import VehicleParams
+from auv_mj.physics.vehicle import VehicleParams
 
 __all__ = [
     "HULL", "THRUSTERS", "INTEGRATORS", "DEFAULT_DT", "FLUID_DENSITY",

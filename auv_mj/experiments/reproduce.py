@@ -2,7 +2,7 @@
 
 Table 1: ``paper-ellipse`` ("circular") and ``sinusoid`` ("nonlinear") and Table 2: ``bulb-turn``,
 each for PD, SMC, TSMC and STA-SOSMC, under the paper's disturbance set (true plant +20 %, bias
-forces 0.1 m_ii, delta_d sin(0.01 t); `auv_mj.disturbances`), over several seeds. All controllers
+forces 0.1 m_ii, delta_d sin(0.01 t); `auv_mj.loop.disturbances`), over several seeds. All controllers
 use the same guidance, surge loop and allocation, and the gains in ``auv_mj/data/tuned_gains.toml``
 (every controller tuned by the same procedure with the same budget).
 
@@ -16,13 +16,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from auv_mj import artifacts, outputs, study, tuned
+from auv_mj.io import artifacts
+from auv_mj.io import outputs
+from auv_mj.experiments import study
+from auv_mj.experiments import tuned
 from auv_mj.config import read_toml
-from auv_mj.scenario import load_scenario
+from auv_mj.loop.scenario import load_scenario
 
 __all__ = ["StudyConfig", "FULL", "QUICK", "run_study", "PAPER_TABLES_FILE", "load_paper_tables"]
 
-PAPER_TABLES_FILE = Path(__file__).parent / "data" / "paper_tables.toml"
+PAPER_TABLES_FILE = Path(__file__).parent.parent / "data" / "paper_tables.toml"
 CONTROLLERS = ("pd", "smc", "tsmc", "sta-sosmc")
 TABLES = {"table1": ("paper-ellipse", "sinusoid"), "table2": ("bulb-turn",)}
 TRANSIENT = 60.0  # [s] start of the "after the transient" RMSE column (the paper's metrics use the whole run)

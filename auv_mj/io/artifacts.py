@@ -9,8 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from auv_mj import outputs, recording
-from auv_mj.simulation import LOG_COLUMNS, RunResult
+from auv_mj.io import outputs
+from auv_mj.io import recording
+from auv_mj.loop.simulation import LOG_COLUMNS, RunResult
 
 __all__ = ["write_run", "run_recording", "TRAJECTORY_COLUMNS"]
 

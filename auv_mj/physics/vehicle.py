@@ -23,7 +23,7 @@ from auv_mj.errors import ConfigError
 
 __all__ = ["VehicleParams", "load_vehicle", "list_vehicles", "DEFAULT_VEHICLE", "VEHICLE_DIR"]
 
-VEHICLE_DIR = Path(__file__).parent / "vehicles"
+VEHICLE_DIR = Path(__file__).parent.parent / "vehicles"
 DEFAULT_VEHICLE = "flatfish-185"
 
 # (section, key) -> (field name, unit, check). check: "pos" > 0, "nonneg" >= 0, "nonpos" <= 0, "any".

@@ -13,7 +13,7 @@ The interpolation error of the position is at most ds^4/384 max|p''''(s)| (de Bo
 with the default ds = 0.25 m and the built-in paths' curvatures (< 0.04 1/m) that is below 1e-9 m,
 which a test checks against the analytic `Path.evaluate`. Closed paths wrap around (psi_F gains the
 path's net turning, 2 pi for a simple counter-clockwise loop, per lap); open paths extend straight
-along their end tangents, as `auv_mj.paths` does.
+along their end tangents, as `auv_mj.guidance.paths` does.
 """
 
 from __future__ import annotations

@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from auv_mj.vehicle import VehicleParams
+from auv_mj.physics.vehicle import VehicleParams
 
 __all__ = [
     "NPARAM", "param_vector", "mass_matrix", "coriolis_matrix", "damping_matrix", "rotation",

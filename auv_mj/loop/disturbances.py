@@ -41,7 +41,7 @@ import numpy as np
 
 from auv_mj.config import check_range
 from auv_mj.errors import ConfigError
-from auv_mj.vehicle import VehicleParams
+from auv_mj.physics.vehicle import VehicleParams
 
 __all__ = ["NoiseConfig", "DisturbanceConfig", "Disturbances", "PAPER", "BLOCK"]
 

@@ -6,7 +6,7 @@ scenario's sensor noise and sends the measured state; it applies each thrust com
 physics step after the one in which the command arrives (so the controller's computation and the
 network delay act as real latency), and holds the last command until a newer one comes (a stale
 command is counted). Disturbance forces and the current are applied by the plant, as in
-`auv_mj.simulation`.
+`auv_mj.loop.simulation`.
 
 The **controller** process (guidance + heading law + surge loop + allocation, the same code as the
 offline runner) waits for a state, computes the thrusts and answers with a command. It can run on
@@ -40,13 +40,13 @@ from dataclasses import dataclass
 import numpy as np
 
 import controllers
-from auv_mj.allocation import allocate
-from auv_mj.disturbances import Disturbances
-from auv_mj.guidance import Guidance
-from auv_mj.metrics import from_log
-from auv_mj.path_table import PathTable, lookup, path_frame
-from auv_mj.plants import MujocoPlant
-from auv_mj.scenario import Scenario
+from auv_mj.loop.allocation import allocate
+from auv_mj.loop.disturbances import Disturbances
+from auv_mj.guidance.laws import Guidance
+from auv_mj.loop.metrics import from_log
+from auv_mj.guidance.path_table import PathTable, lookup, path_frame
+from auv_mj.physics.plants import MujocoPlant
+from auv_mj.loop.scenario import Scenario
 
 __all__ = ["HILError", "HILConfig", "run_plant", "run_controller", "STATE", "COMMAND", "STOP_SEQ"]
 

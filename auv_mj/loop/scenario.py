@@ -15,11 +15,11 @@ A scenario file (or a built-in one, ``auv_mj/scenarios/<name>.toml``)::
     path = "paper-ellipse"          # a built-in path name, or a table:
     # [path]  type = "circle"  radius = 30      |  type = "waypoints"  points = [[0,0], ...] or csv = "f.csv"
 
-    [guidance]     law, speed, k_s, approach_angle, k_delta, lookahead, ...   (auv_mj.guidance)
+    [guidance]     law, speed, k_s, approach_angle, k_delta, lookahead, ...   (auv_mj.guidance.laws)
     [controller]   name = "pd", allocation = "yaw-priority"
     [controller.gains]   the law's gains (controllers/<name>.py); missing ones take their defaults
     [controller.surge]   k_p, k_i
-    [disturbance]  preset, uncertainty, bias, random_amplitude, current, ... (auv_mj.disturbances)
+    [disturbance]  preset, uncertainty, bias, random_amplitude, current, ... (auv_mj.loop.disturbances)
     [disturbance.noise]  position, heading, velocity, yaw_rate
     [metrics]      transient, settling_band, divergence_distance
 
@@ -36,18 +36,19 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from auv_mj import allocation, config as cfg
+from auv_mj import config as cfg
+from auv_mj.loop import allocation
 from auv_mj.config import check_range
-from auv_mj.disturbances import DisturbanceConfig
+from auv_mj.loop.disturbances import DisturbanceConfig
 from auv_mj.errors import ConfigError
-from auv_mj.guidance import GuidanceConfig
-from auv_mj.metrics import MetricsConfig
-from auv_mj.model import INTEGRATORS
+from auv_mj.guidance.laws import GuidanceConfig
+from auv_mj.loop.metrics import MetricsConfig
+from auv_mj.physics.model import INTEGRATORS
 
 __all__ = ["Scenario", "ControllerConfig", "load_scenario", "builtin_scenarios", "describe_builtin",
            "SCENARIO_DIR", "resolve_path", "batch_key"]
 
-SCENARIO_DIR = Path(__file__).parent / "scenarios"
+SCENARIO_DIR = Path(__file__).parent.parent / "scenarios"
 
 
 @dataclass(frozen=True)
@@ -135,7 +136,7 @@ class Scenario:
         return d
 
     def vehicle_params(self):
-        from auv_mj.vehicle import load_vehicle
+        from auv_mj.physics.vehicle import load_vehicle
 
         v = self.vehicle
         if v.endswith(".toml") and not Path(v).is_absolute() and self.base_dir:
@@ -153,7 +154,7 @@ def _freeze(obj):
 @functools.lru_cache(maxsize=32)
 def resolve_path(path_spec: str, base_dir: str = ""):
     """Build (and cache) the Path object of a scenario's ``path`` entry."""
-    from auv_mj import paths
+    from auv_mj.guidance import paths
 
     if path_spec.startswith("{"):
         return paths.path_from_config(json.loads(path_spec), base_dir or None)

@@ -1,0 +1,1 @@
+"""Input/output: output folders, trajectory/metrics files and Rerun recordings."""
