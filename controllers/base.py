@@ -1,4 +1,4 @@
-"""The controller interface: a heading law behind a shared surge loop (model-and-control.md §3.7).
+"""The controller interface: a heading law behind a shared surge loop (docs/model.md §3.7).
 
 The twin-thruster hull has two inputs, the surge force F_u and the yaw moment N; sway is reached
 only through heading. Every controller therefore has the same structure, and only the heading law

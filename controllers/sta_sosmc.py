@@ -1,6 +1,6 @@
 """Adaptive super-twisting second-order sliding-mode heading controller (STA-SOSMC).
 
-The paper's eqs. 19-26 made consistent (model-and-control.md §3.7 and §3.8 items 10-14): heading
+The paper's eqs. 19-26 made consistent (docs/model.md §3.7 and §3.8 items 10-14): heading
 error e = wrap(psi - psi_d) (the paper's e_c = eta_c - eta flips every sign), a SISO heading loop
 e_ddot = f_r + N/m33 + d - psi_d_ddot (the paper writes the loop in eta-space with tau = [F_u, F_v],
 which the twin-thruster hull cannot produce).

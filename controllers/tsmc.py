@@ -9,7 +9,7 @@ with sig^a(x) = |x|^a sign(x). Then s_dot = (1/beta) gamma |e_dot|^(gamma-1) (De
 so for K > |Delta| the surface is reached, and on it e_dot = -sig(beta e)^(1/gamma): finite-time
 convergence of e (a terminal attractor). No negative power of e or e_dot appears, hence no
 singularity at e = 0 (the singularity of the original TSM, Man et al. 1994). The boundary layer Phi
-(model-and-control.md §3.2: "NTSM with p/q = 5/3 and a boundary layer") limits chattering;
+(docs/model.md §3.2: "NTSM with p/q = 5/3 and a boundary layer") limits chattering;
 ``boundary_layer = 0`` gives the sign law.
 """
 

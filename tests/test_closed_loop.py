@@ -52,7 +52,7 @@ def test_metrics_from_the_log_equal_the_online_accumulator(pd_runs):
                 r.metrics["after_transient"][key][e], rel=1e-12)
     for key in ("control_tv", "saturation_fraction", "settling_time", "control_rate_ise"):
         assert recomputed[key] == pytest.approx(r.metrics[key], rel=1e-12)
-    # RMSE = sqrt(ISE / T) and the Cauchy-Schwarz bound T >= IAE^2 / ISE (model-and-control.md §5.2)
+    # RMSE = sqrt(ISE / T) and the Cauchy-Schwarz bound T >= IAE^2 / ISE (docs/model.md §5.2)
     T = len(log["t"]) * r.scenario.control_period
     for e in ("x_e", "y_e"):
         assert r.metrics["rmse"][e] == pytest.approx(np.sqrt(r.metrics["ise"][e] / T), rel=1e-12)

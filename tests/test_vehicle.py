@@ -14,7 +14,7 @@ DEFAULT = (VEHICLE_DIR / "flatfish-185.toml").read_text()
 def test_default_vehicle_is_the_185kg_flatfish_set():
     p = load_vehicle()
     assert (p.mass, p.inertia_z) == (185.0, 50.0)
-    assert (p.m11, p.m22, p.m33) == (215.0, 265.0, 80.0)  # model-and-control.md §1.2
+    assert (p.m11, p.m22, p.m33) == (215.0, 265.0, 80.0)  # docs/model.md §1.2
     assert (p.X_u, p.X_uu, p.Y_v, p.Y_vv, p.N_r, p.N_rr) == (70, 100, 100, 200, 50, 100)
     assert (p.lever_arm, p.thrust_min, p.thrust_max) == (0.3, -150.0, 150.0)
 

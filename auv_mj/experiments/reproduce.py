@@ -8,7 +8,7 @@ use the same guidance, surge loop and allocation, and the gains in ``auv_mj/data
 
 The published values stand beside ours, but only the *ranking* can be compared: the paper's
 tables are internally inconsistent (RMSE^2 T = ISE fails for every entry) and leave the horizon,
-the sampling and the error definitions unstated (model-and-control.md §5.2).
+the sampling and the error definitions unstated (docs/model.md §5.2).
 """
 
 from __future__ import annotations
@@ -105,7 +105,7 @@ def ranking_report(rows: list[dict], paper: dict) -> tuple[str, list[dict]]:
     n_same = sum(a["same_order"] for a in agreement)
     n_best = sum(a["same_best"] for a in agreement)
     lines += ["", f"Same order in {n_same} of {len(agreement)} columns; same best controller in {n_best} of "
-              f"{len(agreement)}. The paper's tables are internally inconsistent (model-and-control.md §5.2), "
+              f"{len(agreement)}. The paper's tables are internally inconsistent (docs/model.md §5.2), "
               "so the ranking is the only comparable quantity.", ""]
     return "\n".join(lines), agreement
 

@@ -1,6 +1,6 @@
 """Path-following guidance: a Serret-Frenet virtual target and the heading it asks for.
 
-All laws share the **virtual target** of Lapierre & Soetanto (2007), model-and-control.md §2.1: a
+All laws share the **virtual target** of Lapierre & Soetanto (2007), docs/model.md §2.1: a
 point p(s) on the path that moves with
 
     s_dot = U cos(psi_tilde) + k_s s1                                  (target law; k_s > 0)

@@ -20,7 +20,7 @@ The guidance integrates the virtual target in θ (``θ̇ = ṡ / ‖p′(θ)‖`
 evaluation in θ is exact and cheap; arc length ``s(θ)`` and its inverse are
 available through :meth:`Path.arc_length` and :meth:`Path.theta_at`.
 
-Geometry (model-and-control.md §2.3), with primes denoting d/dθ::
+Geometry (docs/model.md §2.3), with primes denoting d/dθ::
 
     ψ_F     = atan2(y′, x′)                                   tangent angle [rad]
     c_c     = (x′y″ − y′x″) / ‖p′‖³                          curvature [1/m], > 0 turning left
@@ -670,7 +670,7 @@ class Circle(Path):
 class Ellipse(Path):
     """Ellipse ``x = a sin θ, y = b (1 − cos θ)``, θ ∈ [0, 2π) [rad], closed, CCW.
 
-    The paper's "circular" reference, typo-corrected (model-and-control.md
+    The paper's "circular" reference, typo-corrected (docs/model.md
     §3.8 item 19): it starts at the origin heading +x, centre (0, b).
     Curvature ``c_c = ab / (a² cos²θ + b² sin²θ)^{3/2}``; for a = 80, b = 50
     m it spans [0.0078, 0.032] 1/m (minimum radius 31.25 m).  Arc length is
@@ -703,7 +703,7 @@ class Ellipse(Path):
 class Sinusoid(Path):
     """Sinusoid ``x = θ, y = A sin(2πθ/λ)``, θ = x ∈ [0, x_length] [m], open.
 
-    The "nonlinear" path of model-and-control.md §3.8.  Starts at the origin
+    The "nonlinear" path of docs/model.md §3.8.  Starts at the origin
     with ψ_F = atan(Aω), ω = 2π/λ; curvature
     ``c_c = −Aω² sin(ωθ) / (1 + A²ω² cos²(ωθ))^{3/2}``, max |c_c| = Aω² at
     the crests.  Arc length is tabulated.
@@ -1219,7 +1219,7 @@ def _paper_line(*, length: float = PAPER_LINE_LENGTH) -> Path:
     """The paper's *literal* reference x_d = 80 sin(0.01t), y_d = 50 sin(0.01t).
 
     Both coordinates share sin(0.01t), so y_d = (5/8) x_d: the "circular"
-    reference of the paper (model-and-control.md §3.8 item 19) literally
+    reference of the paper (docs/model.md §3.8 item 19) literally
     traces a straight segment through the origin at heading atan2(50, 80) ≈
     32.0°, back and forth.  Modelled as a :class:`Line` from the origin at
     that heading, 800 m long by default, traversed once.

@@ -9,7 +9,7 @@ With the thrusters at body y = +b (port) and -b (starboard), both pushing along 
 Each thruster is limited to [T_min, T_max]. Two ways to respect the limits:
 
 ``clip``
-    Saturate each thruster independently (model-and-control.md §1.4). A surge demand near the limit
+    Saturate each thruster independently (docs/model.md §1.4). A surge demand near the limit
     then eats into the yaw moment.
 ``yaw-priority`` (default)
     Keep the differential thrust (the yaw moment) and move the common mode (surge) into the

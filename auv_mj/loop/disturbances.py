@@ -12,7 +12,7 @@ uncertainty
     The true plant's inertias and damping are the nominal ones times ``1 + uncertainty`` (the paper's
     "+20 %" is 0.2); the controllers keep the nominal model (`VehicleParams.scaled`).
 bias, random_amplitude, random_frequency, random_distribution
-    Body-frame forces of the paper (§4; model-and-control.md §3.8 item 22):
+    Body-frame forces of the paper (§4; docs/model.md §3.8 item 22):
     ``tau_E,i = bias * m_ii,true + delta_d(t) sin(random_frequency * t)`` for surge, sway and yaw,
     with ``delta_d ~ U(0, random_amplitude)`` drawn once per control period and shared by the three
     axes (MATLAB's ``0.0707*rand(1, length(t))``, which the paper calls Gaussian; ``"gaussian"``

@@ -1,4 +1,4 @@
-"""Performance metrics of a closed-loop run (model-and-control.md §5.1), accumulated online.
+"""Performance metrics of a closed-loop run (docs/model.md §5.1), accumulated online.
 
 For the along-track error x_e = s1 and the cross-track error y_e = y1, sampled at the control
 updates t_k = k T (T the control period, K samples, horizon K T):

@@ -3,7 +3,7 @@
  * itself, as a native `mjcb_passive` callback.
  *
  * Target model (Fossen 2021, eq. 6.111 with a relative-velocity current; Lakhekar et al. 2024 eqs. 4-7
- * typo-corrected, model-and-control.md section 1.1), body frame (x fwd, y port, z up):
+ * typo-corrected, docs/model.md §1.1), body frame (x fwd, y port, z up):
  *
  *     M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r) nu_r + D(nu_r) nu_r = tau
  *

@@ -5,7 +5,7 @@ MuJoCo's fluid model), so that comparing the two plants checks both. Pure functi
 python-control's ``f(t, x, u, params)``, compiled with Numba: the per-vehicle functions work on one
 vehicle's vectors in matrix form, the ``batch_*`` functions loop over vehicles.
 
-Model (Lakhekar et al. 2024 eqs. 4-7 with the typos of model-and-control.md §3.8 items 1-5 fixed;
+Model (Lakhekar et al. 2024 eqs. 4-7 with the typos of docs/model.md §3.8 items 1-5 fixed;
 Fossen 2021 §6.5 and §10.3 for the current), body frame x forward, y to port, z up:
 
     M nu_r_dot + C(nu_r) nu_r + D(nu_r) nu_r = tau + tau_E            (relative-velocity form)

@@ -18,7 +18,7 @@ surge-step
     From rest, a step of ``T0`` on both thrusters. Summary: steady speed, the analytic steady speed
     (positive root of X_u u + X_uu u|u| = F_u), the 63 % time constant and the 10-90 % rise time.
 
-The 185 kg flat-fish set is directionally unstable above about 0.68 m/s (model-and-control.md
+The 185 kg flat-fish set is directionally unstable above about 0.68 m/s (docs/model.md
 §1.2): even a small differential thrust gives a tight steady turn, and the zig-zag overshoots are
 large. That is the model, not a bug; it is why the heading loop must stabilise the vehicle.
 """

@@ -30,7 +30,7 @@ from auv_mj.physics.vehicle import VehicleParams
 __all__ = ["Plant", "MujocoPlant", "AnalyticPlant", "make_plant", "PLANTS"]
 
 PLANTS = ("mujoco", "analytic")
-BATCH_THREADING_MIN = 16   # below this many vehicles one thread is faster (ecosystem.md §3)
+BATCH_THREADING_MIN = 16   # below this many vehicles one thread is faster (docs/architecture.md)
 
 
 def _as_param_list(params: VehicleParams | Sequence[VehicleParams], n: int) -> list[VehicleParams]:

@@ -1,13 +1,13 @@
 """The gain-tuning problem: decision variables, bounds, the cost J, and batched evaluation.
 
-Cost of one run (the paper's eq. 28 made concrete, model-and-control.md §4.3), from the run's
+Cost of one run (the paper's eq. 28 made concrete, docs/model.md §4.3), from the run's
 online metrics (`auv_mj.loop.metrics`), control period T, over the whole mission:
 
     J = W1 int sigma^2 dt + W2 int (x_e^2 + y_e^2) dt + W3 int N_dot^2 dt
       = W1 sigma_ise + W2 (ISE x_e + ISE y_e) + W3 sum (N_{k+1} - N_k)^2 / T
 
 Default weights: W1 = 0, W2 = 10, W3 = 1e-4. The paper weights the controller's own sliding
-variable sigma (W1 = 1 in model-and-control.md §4.3); sigma means something different in each
+variable sigma (W1 = 1 in docs/model.md §4.3); sigma means something different in each
 controller (PD has none), so a cost that compares controllers fairly leaves it out by default; set
 ``--weights 1,10,1e-4`` for the paper's form. W3 is the chattering penalty.
 
@@ -31,7 +31,7 @@ from auv_mj.loop.scenario import Scenario, load_scenario
 
 __all__ = ["TUNABLE", "DEFAULT_PARAMS", "CostWeights", "TuningProblem", "run_cost", "SATURATED_THROUGHOUT"]
 
-#: tunable gains and their search bounds (documented ranges; model-and-control.md §4.3 for STA)
+#: tunable gains and their search bounds (documented ranges; docs/model.md §4.3 for STA)
 TUNABLE: dict[str, dict[str, tuple[float, float]]] = {
     "pd": {"k_p": (1.0, 500.0), "k_d": (1.0, 1000.0)},                      # [N m/rad], [N m s/rad]
     "smc": {"lam": (0.05, 3.0), "K": (0.01, 5.0), "boundary_layer": (0.001, 1.0)},
