@@ -140,7 +140,7 @@ def run_plant(scenario: Scenario, cfg: HILConfig) -> dict:
     p_nom = scenario.vehicle_params()
     true = scenario.disturbance.true_params(p_nom)
     plant = MujocoPlant(true, dt=scenario.dt, integrator=scenario.integrator)
-    plant.reset(np.array([scenario.initial_state]))
+    plant.reset(np.array([scenario.initial()]))
     dist = Disturbances([scenario.disturbance], [scenario.seed], [true], scenario.control_period)
     table = PathTable.from_path(scenario.make_path())
     sub, K = scenario.substeps, scenario.updates

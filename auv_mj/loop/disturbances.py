@@ -1,16 +1,25 @@
-"""Disturbances, parameter uncertainty and measurement noise, seeded and composable.
+"""Disturbances, parameter uncertainty, thruster faults and measurement noise, seeded per run.
 
-Each run draws from its own seeded generators (``numpy.random.SeedSequence(seed).spawn(3)``: one
-stream each for the random force, the current and the noise), so a run's numbers do not depend on
-which other runs share its batch, and switching one source on does not change the others' draws.
-Draws are made in blocks of `BLOCK` control periods per run (not per step), which keeps a batch
-fast without changing the sequences.
+Each run draws from its own seeded generators, ``numpy.random.SeedSequence(seed).spawn(6)``: one
+stream each for the random force, the Gauss-Markov current, the noise, the true parameters, the
+current vector and the thruster fault. A run's numbers therefore depend only on its seed and its
+configuration (not on which other runs share its batch, nor on the controller: runs of different
+controllers on one seed meet the same plant, current, fault and noise, which is what makes paired
+comparisons possible), and switching one source on does not change the others' draws. Time series
+are drawn in blocks of `BLOCK` control periods per run (not per step), which keeps a batch fast
+without changing the sequences. `draw` makes a run's once-per-run draws (`Draws`), which
+``metrics.json`` records under ``draws``.
 
-Sources (a scenario's ``[disturbance]`` table; all default to off):
+Sources (a scenario's ``[disturbance]`` table; all default to off; each switchable on its own):
 
-uncertainty
-    The true plant's inertias and damping are the nominal ones times ``1 + uncertainty`` (the paper's
-    "+20 %" is 0.2); the controllers keep the nominal model (`VehicleParams.scaled`).
+uncertainty, uncertainty_distribution, uncertainty_thrust
+    The true plant differs from the controllers' nominal model. ``"fixed"`` (the paper's "+20 %"):
+    every inertia and damping coefficient times ``1 + uncertainty``. ``"uniform"``: each of the 11
+    coefficients m, I_z, X_udot, Y_vdot, N_rdot, X_u, X_uu, Y_v, Y_vv, N_r, N_rr times its own
+    factor ``U(1 - w, 1 + w)``, w = `uncertainty`; ``"normal"``: ``N(1, w)`` clipped to
+    ``[1 - 3w, 1 + 3w]`` (and to >= 0.05). With `uncertainty_thrust` (random distributions only)
+    each thruster's effectiveness (delivered / commanded thrust) is drawn the same way; the
+    delivered thrust stays within the thruster's limits (`effective_thrust`).
 bias, random_amplitude, random_frequency, random_distribution
     Body-frame forces of the paper (§4; docs/model.md §3.8 item 22):
     ``tau_E,i = bias * m_ii,true + delta_d(t) sin(random_frequency * t)`` for surge, sway and yaw,
@@ -18,78 +27,129 @@ bias, random_amplitude, random_frequency, random_distribution
     axes (MATLAB's ``0.0707*rand(1, length(t))``, which the paper calls Gaussian; ``"gaussian"``
     draws ``|N(0, random_amplitude)|`` instead). The paper's values: bias = 0.1 m/s^2 (a 25.8 N
     surge, 31.8 N sway and 9.6 N m yaw bias on the +20 % plant), random_amplitude = 0.0707 N.
-current, current_sigma, current_tau
-    Inertial-frame ocean current: a constant (V_x, V_y) plus, per component, a first-order
-    Gauss-Markov process with stationary standard deviation `current_sigma` and correlation time
-    `current_tau`, sampled exactly at the control period:
+current, current_max, current_sigma, current_tau
+    Inertial-frame ocean current: the constant `current` (V_x, V_y), plus a constant of random
+    direction ``U(0, 2 pi)`` and magnitude ``U(0, current_max)`` drawn per run, plus, per
+    component, a first-order Gauss-Markov process with stationary standard deviation
+    `current_sigma` and correlation time `current_tau`, sampled exactly at the control period:
     ``w_{k+1} = a w_k + current_sigma sqrt(1 - a^2) n_k``, ``a = exp(-T / current_tau)``.
+fault_fraction, fault_window
+    Partial thruster failure: one thruster (port or starboard, equally likely) loses a fraction
+    ``U(0, fault_fraction)`` of its effectiveness from a time ``U(t0, t1)``, with (t0, t1) =
+    `fault_window` times the run's duration; from the first control update at or after that time
+    the applied thrust of that thruster is the commanded one times ``1 - fraction`` (both plants).
 noise
     Zero-mean Gaussian noise on what the controller measures, per state: position [m], heading
     [rad], velocity (u, v) [m/s] and yaw_rate [rad/s], drawn once per control period.
-preset = "paper"
-    Shorthand for the paper's set: uncertainty 0.2, bias 0.1, random_amplitude 0.0707 (fields
-    given explicitly win).
+
+Presets (explicitly given fields win; ``[disturbance.noise]`` fields likewise):
+
+``paper``
+    Exactly the paper's set (Tables 1-2): uncertainty 0.2 "fixed", bias 0.1, random_amplitude
+    0.0707; no current, noise or fault.
+``robust``
+    Everything at once, drawn per seed: uncertainty 0.2 "uniform" including the thrust
+    effectiveness, the paper's bias and delta_d, a current of random direction up to 0.3 m/s plus
+    Gauss-Markov variation (0.05 m/s, 300 s), a thruster losing up to 30 % at a random time, and
+    sensor noise at the levels of `ROBUST_NOISE`: compass/AHRS heading 0.5 deg, DVL velocity
+    0.01 m/s, gyro yaw rate 0.1 deg/s, position fixes (a navigation solution) 0.1 m, per 20 Hz
+    sample.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from numba import njit
 
 from auv_mj.config import check_range
 from auv_mj.errors import ConfigError
 from auv_mj.physics.vehicle import VehicleParams
 
-__all__ = ["NoiseConfig", "DisturbanceConfig", "Disturbances", "PAPER", "BLOCK"]
+__all__ = ["NoiseConfig", "DisturbanceConfig", "Disturbances", "Draws", "draw", "effective_thrust",
+           "PRESETS", "PAPER", "ROBUST", "ROBUST_NOISE", "BLOCK", "COEFFICIENTS", "THRUSTERS"]
 
 BLOCK = 512  # control periods drawn at a time per run and stream
-PAPER = {"uncertainty": 0.2, "bias": 0.1, "random_amplitude": 0.0707}
+#: the coefficients that parameter uncertainty varies (VehicleParams field names)
+COEFFICIENTS = ("mass", "inertia_z", "X_udot", "Y_vdot", "N_rdot", "X_u", "X_uu", "Y_v", "Y_vv", "N_r", "N_rr")
+THRUSTERS = ("port", "stbd")
+DISTRIBUTIONS = ("fixed", "uniform", "normal")
+#: stream numbers of SeedSequence(seed).spawn(N_STREAMS)
+FORCE, CURRENT_GM, NOISE, PARAMETERS, CURRENT, FAULT = range(6)
+N_STREAMS = 6
+
+_OFF = {"uncertainty": 0.0, "uncertainty_distribution": "fixed", "uncertainty_thrust": False, "bias": 0.0,
+        "random_amplitude": 0.0, "current_max": 0.0, "current_sigma": 0.0, "fault_fraction": 0.0}
+PAPER = {**_OFF, "uncertainty": 0.2, "bias": 0.1, "random_amplitude": 0.0707}
+ROBUST_NOISE = {"position": 0.1, "heading": math.radians(0.5), "velocity": 0.01, "yaw_rate": math.radians(0.1)}
+ROBUST = {**PAPER, "uncertainty_distribution": "uniform", "uncertainty_thrust": True, "current_max": 0.3,
+          "current_sigma": 0.05, "fault_fraction": 0.3}
+PRESETS = {"none": (_OFF, {}), "paper": (PAPER, {}), "robust": (ROBUST, ROBUST_NOISE)}
 
 
 @dataclass(frozen=True)
 class NoiseConfig:
-    """Standard deviations of the measurement noise (0 = exact measurement)."""
+    """Standard deviations of the measurement noise (0 = exact measurement; None = the preset's)."""
 
-    position: float = 0.0   # [m], on x and y
-    heading: float = 0.0    # [rad]
-    velocity: float = 0.0   # [m/s], on u and v
-    yaw_rate: float = 0.0   # [rad/s]
+    position: float | None = None   # [m], on x and y
+    heading: float | None = None    # [rad]
+    velocity: float | None = None   # [m/s], on u and v
+    yaw_rate: float | None = None   # [rad/s]
 
     def __post_init__(self):
         for name, hi in (("position", 100.0), ("heading", 1.0), ("velocity", 10.0), ("yaw_rate", 10.0)):
-            check_range(f"disturbance.noise.{name}", getattr(self, name), 0.0, hi)
+            if getattr(self, name) is not None:
+                check_range(f"disturbance.noise.{name}", getattr(self, name), 0.0, hi)
+
+    def resolved(self, defaults: dict) -> NoiseConfig:
+        return replace(self, **{k: defaults.get(k, 0.0) for k in ("position", "heading", "velocity", "yaw_rate")
+                                if getattr(self, k) is None})
 
     @property
     def sigmas(self) -> np.ndarray:
-        return np.array([self.position, self.position, self.heading, self.velocity, self.velocity, self.yaw_rate])
+        return np.array([self.position, self.position, self.heading, self.velocity, self.velocity,
+                         self.yaw_rate], dtype=float)
 
 
 @dataclass(frozen=True)
 class DisturbanceConfig:
-    """See the module docstring for each field's meaning and units."""
+    """See the module docstring for each field's meaning and units (None = the preset's value)."""
 
     preset: str = "none"
-    uncertainty: float | None = None          # relative change of the true plant [-]
+    uncertainty: float | None = None          # relative width of the true plant's variation [-]
+    uncertainty_distribution: str | None = None   # "fixed" | "uniform" | "normal"
+    uncertainty_thrust: bool | None = None    # also draw the thrust effectiveness
     bias: float | None = None                 # bias acceleration [m/s^2]
     random_amplitude: float | None = None     # delta_d upper bound [N] / std for gaussian
     random_frequency: float = 0.01            # [rad/s]
     random_distribution: str = "uniform"
     current: tuple[float, float] = (0.0, 0.0)  # [m/s], inertial frame
-    current_sigma: float = 0.0                # [m/s]
+    current_max: float | None = None          # [m/s] largest magnitude of the random constant current
+    current_sigma: float | None = None        # [m/s]
     current_tau: float = 300.0                # [s]
+    fault_fraction: float | None = None       # largest fractional loss of one thruster [-]
+    fault_window: tuple[float, float] = (0.0, 1.0)  # fault time window, fractions of the duration
     noise: NoiseConfig = field(default_factory=NoiseConfig)
 
     def __post_init__(self):
-        if self.preset not in ("none", "paper"):
-            raise ConfigError(f"must be 'none' or 'paper' (got {self.preset!r})", key="disturbance.preset")
-        base = PAPER if self.preset == "paper" else {"uncertainty": 0.0, "bias": 0.0, "random_amplitude": 0.0}
-        for name, value in base.items():  # resolve the preset into explicit numbers
+        if self.preset not in PRESETS:
+            raise ConfigError(f"must be one of {', '.join(PRESETS)} (got {self.preset!r})", key="disturbance.preset")
+        base, noise = PRESETS[self.preset]
+        for name, value in base.items():  # resolve the preset into explicit values
             if getattr(self, name) is None:
                 object.__setattr__(self, name, value)
-        check_range("disturbance.uncertainty", self.uncertainty, -0.9, 5.0)
+        object.__setattr__(self, "noise", self.noise.resolved(noise))
+        lo = -0.9 if self.uncertainty_distribution == "fixed" else 0.0
+        hi = 5.0 if self.uncertainty_distribution == "fixed" else (0.9 if self.uncertainty_distribution == "uniform"
+                                                                   else 0.3)
+        if self.uncertainty_distribution not in DISTRIBUTIONS:
+            raise ConfigError(f"must be one of {', '.join(DISTRIBUTIONS)} (got {self.uncertainty_distribution!r})",
+                              key="disturbance.uncertainty_distribution")
+        check_range("disturbance.uncertainty", self.uncertainty, lo, hi)
         check_range("disturbance.bias", self.bias, -2.0, 2.0, unit="m/s^2")
         check_range("disturbance.random_amplitude", self.random_amplitude, 0.0, 1e4, unit="N")
         check_range("disturbance.random_frequency", self.random_frequency, 0.0, 1e3, unit="rad/s")
@@ -98,16 +158,126 @@ class DisturbanceConfig:
                               key="disturbance.random_distribution")
         for i, c in enumerate(self.current):
             check_range(f"disturbance.current[{i}]", c, -5.0, 5.0, unit="m/s")
+        check_range("disturbance.current_max", self.current_max, 0.0, 5.0, unit="m/s")
         check_range("disturbance.current_sigma", self.current_sigma, 0.0, 5.0, unit="m/s")
         check_range("disturbance.current_tau", self.current_tau, 0.0, 1e6, lo_open=True, unit="s")
+        check_range("disturbance.fault_fraction", self.fault_fraction, 0.0, 1.0)
+        for i, w in enumerate(self.fault_window):
+            check_range(f"disturbance.fault_window[{i}]", w, 0.0, 1.0)
+        if self.fault_window[0] > self.fault_window[1]:
+            raise ConfigError(f"must be [t0, t1] with t0 <= t1 (got {list(self.fault_window)})",
+                              key="disturbance.fault_window")
 
-    def true_params(self, nominal: VehicleParams) -> VehicleParams:
+    def true_params(self, nominal: VehicleParams, seed: int = 0) -> VehicleParams:
         """The plant the run simulates: the nominal vehicle with the uncertainty applied."""
-        return nominal if self.uncertainty == 0 else nominal.scaled(1.0 + self.uncertainty)
+        return draw(self, seed, nominal, 1.0).true_params
 
     @property
     def has_random_force(self) -> bool:
         return self.random_amplitude > 0
+
+
+@dataclass(frozen=True)
+class Draws:
+    """A run's once-per-run random draws (recorded in ``metrics.json`` under ``draws``).
+
+    Attributes
+    ----------
+    factors : dict
+        True / nominal value of each coefficient of `COEFFICIENTS`.
+    true_params : VehicleParams
+        The true plant (the nominal one with `factors` applied).
+    thrust_gain : (2,) array
+        Effectiveness of the (port, starboard) thruster: delivered / commanded thrust.
+    current : (2,) array
+        The constant part of the current (V_x, V_y) [m/s] (fixed + random).
+    fault_thruster : int
+        0 port, 1 starboard, -1 no fault.
+    fault_time : float
+        Time from which the fault acts [s] (inf: no fault).
+    fault_fraction : float
+        Fraction of the thruster's effectiveness lost.
+    """
+
+    factors: dict
+    true_params: VehicleParams
+    thrust_gain: np.ndarray
+    current: np.ndarray
+    fault_thruster: int = -1
+    fault_time: float = math.inf
+    fault_fraction: float = 0.0
+
+    def to_dict(self) -> dict:
+        p = self.true_params
+        return {"parameter_factors": {k: float(v) for k, v in self.factors.items()},
+                "true_parameters": {k: float(getattr(p, k)) for k in COEFFICIENTS},
+                "thrust_effectiveness": {t: float(g) for t, g in zip(THRUSTERS, self.thrust_gain)},
+                "current": [float(c) for c in self.current],
+                "current_speed": float(np.hypot(*self.current)),
+                "fault": None if self.fault_thruster < 0 else {
+                    "thruster": THRUSTERS[self.fault_thruster], "time": float(self.fault_time),
+                    "fraction": float(self.fault_fraction)}}
+
+
+def _stream(seed: int, which: int) -> np.random.Generator:
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(int(seed)).spawn(N_STREAMS)[which]))
+
+
+def _factors(g: np.random.Generator, distribution: str, width: float, k: int) -> np.ndarray:
+    if distribution == "uniform":
+        return g.uniform(1.0 - width, 1.0 + width, k)
+    lo = max(1.0 - 3.0 * width, 0.05)
+    return np.clip(g.normal(1.0, width, k), lo, 1.0 + 3.0 * width)
+
+
+def draw(config: DisturbanceConfig, seed: int, nominal: VehicleParams, duration: float) -> Draws:
+    """The once-per-run draws of `config` for `seed` (module docstring; duration [s] for the fault)."""
+    c = config
+    k = len(COEFFICIENTS)
+    if c.uncertainty == 0:
+        factors, gain = np.ones(k), np.ones(2)
+    elif c.uncertainty_distribution == "fixed":
+        factors, gain = np.full(k, 1.0 + c.uncertainty), np.ones(2)
+    else:
+        values = _factors(_stream(seed, PARAMETERS), c.uncertainty_distribution, c.uncertainty, k + 2)
+        factors, gain = values[:k], (values[k:] if c.uncertainty_thrust else np.ones(2))
+    true = nominal
+    if not np.all(factors == 1.0):
+        scale = dict(zip(COEFFICIENTS, factors))
+        true = dataclasses.replace(nominal, name=f"{nominal.name}*uncertain",
+                                   **{n: getattr(nominal, n) * f for n, f in scale.items()})
+        _check_true(true)
+    current = np.array(c.current, dtype=float)
+    if c.current_max > 0:
+        g = _stream(seed, CURRENT)
+        speed, direction = g.uniform(0.0, c.current_max), g.uniform(0.0, 2.0 * math.pi)
+        current = current + speed * np.array([math.cos(direction), math.sin(direction)])
+    fault = (-1, math.inf, 0.0)
+    if c.fault_fraction > 0:
+        g = _stream(seed, FAULT)
+        thruster = int(g.integers(0, 2))
+        t0, t1 = c.fault_window
+        fault = (thruster, float(g.uniform(t0, t1) * duration), float(g.uniform(0.0, c.fault_fraction)))
+    return Draws(dict(zip(COEFFICIENTS, factors)), true, gain, current, *fault)
+
+
+def _check_true(p: VehicleParams) -> None:
+    if not (p.m11 > 0 and p.m22 > 0 and p.m33 > 0):
+        raise ConfigError(f"the drawn true plant has a non-positive inertia (m11, m22, m33 = {p.m11:.4g}, "
+                          f"{p.m22:.4g}, {p.m33:.4g}); reduce the width", key="disturbance.uncertainty")
+
+
+@njit(cache=True)
+def effective_thrust(thrust, t, gain, fault_thruster, fault_time, fault_fraction, t_min, t_max, out):
+    """Delivered thrust (n, 2): the commanded (saturated) `thrust` times each thruster's effectiveness
+    `gain` and, from `fault_time` on, times 1 - `fault_fraction` on `fault_thruster`; kept within
+    the thruster limits [t_min, t_max] (a thruster cannot deliver more than its rated thrust)."""
+    for i in range(thrust.shape[0]):
+        for j in range(2):
+            g = gain[i, j]
+            if j == fault_thruster[i] and t >= fault_time[i] - 1e-9:
+                g *= 1.0 - fault_fraction[i]
+            out[i, j] = min(max(g * thrust[i, j], t_min), t_max)
 
 
 class _Blocks:
@@ -138,10 +308,13 @@ class Disturbances:
         Each run's true plant (for the bias forces bias * m_ii).
     period : float
         Control period [s].
+    draws : sequence of Draws, optional
+        Each run's once-per-run draws (`draw`); they give the constant current and the thruster
+        effectiveness and fault. Without them: the configured constant current, ideal thrusters.
     """
 
     def __init__(self, configs: Sequence[DisturbanceConfig], seeds: Sequence[int],
-                 true_params: Sequence[VehicleParams], period: float):
+                 true_params: Sequence[VehicleParams], period: float, draws: Sequence[Draws] | None = None):
         self.n = len(configs)
         self.period = float(period)
         cfg = list(configs)
@@ -151,16 +324,29 @@ class Disturbances:
         self.amplitude = arr(lambda c: c.random_amplitude)
         self.frequency = arr(lambda c: c.random_frequency)
         self.gaussian = np.array([c.random_distribution == "gaussian" for c in cfg])
-        self.current0 = np.array([c.current for c in cfg], dtype=float)      # (n, 2)
+        if draws is None:
+            self.current0 = np.array([c.current for c in cfg], dtype=float)  # (n, 2)
+            self.thrust_gain = np.ones((self.n, 2))
+            self.fault_thruster = np.full(self.n, -1, dtype=np.int64)
+            self.fault_time = np.full(self.n, np.inf)
+            self.fault_fraction = np.zeros(self.n)
+        else:
+            self.current0 = np.array([d.current for d in draws], dtype=float)
+            self.thrust_gain = np.array([d.thrust_gain for d in draws], dtype=float)
+            self.fault_thruster = np.array([d.fault_thruster for d in draws], dtype=np.int64)
+            self.fault_time = np.array([d.fault_time for d in draws], dtype=float)
+            self.fault_fraction = np.array([d.fault_fraction for d in draws], dtype=float)
+        self.has_thrust_change = bool((self.thrust_gain != 1.0).any() or (self.fault_thruster >= 0).any())
         self.current_sigma = arr(lambda c: c.current_sigma)
         self.current_a = np.exp(-self.period / arr(lambda c: c.current_tau))
         self.noise_sigma = np.array([c.noise.sigmas for c in cfg])          # (n, 6)
-        streams = [np.random.SeedSequence(int(s)).spawn(3) for s in seeds]
+        streams = [np.random.SeedSequence(int(s)).spawn(N_STREAMS) for s in seeds]
         gens = [[np.random.Generator(np.random.PCG64(ss[j])) for ss in streams] for j in range(3)]
-        self._force = _Blocks(gens[0], 1, lambda g, shape: g.random(shape)) if self.amplitude.any() else None
-        self._current = (_Blocks(gens[1], 2, lambda g, shape: g.standard_normal(shape))
+        self._force = _Blocks(gens[FORCE], 1, lambda g, shape: g.random(shape)) if self.amplitude.any() else None
+        self._current = (_Blocks(gens[CURRENT_GM], 2, lambda g, shape: g.standard_normal(shape))
                          if self.current_sigma.any() else None)
-        self._noise = _Blocks(gens[2], 6, lambda g, shape: g.standard_normal(shape)) if self.noise_sigma.any() else None
+        self._noise = (_Blocks(gens[NOISE], 6, lambda g, shape: g.standard_normal(shape))
+                       if self.noise_sigma.any() else None)
         self._gm = np.zeros((self.n, 2))
         self._gm_started = False
         self.last_delta = np.zeros(self.n)
@@ -198,6 +384,15 @@ class Disturbances:
         if self._noise is None:
             return state
         return state + self.noise_sigma * self._noise.next()
+
+    def thrust(self, thrust: np.ndarray, t: float, t_min: float, t_max: float) -> np.ndarray:
+        """The thrust the plant delivers for the commanded (saturated) `thrust` (n, 2) at time `t`."""
+        if not self.has_thrust_change:
+            return thrust
+        out = np.empty_like(thrust)
+        effective_thrust(thrust, float(t), self.thrust_gain, self.fault_thruster, self.fault_time,
+                         self.fault_fraction, float(t_min), float(t_max), out)
+        return out
 
 
 def _half_normal_ppf(u: np.ndarray) -> np.ndarray:

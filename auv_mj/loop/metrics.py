@@ -15,6 +15,10 @@ over the whole run and, optionally, over t_k >= `transient` only. Also
                            requested (F_u, N)
     settling_time        = first time after which |y_e| stays within `settling_band` to the end
                            (inf if it never settles)
+    reaching_time        = first entry into the band max(|x_e|, |y_e|) <= `settling_band` that is
+                           never left again (inf if it is left at the end; 0 if never left). In
+                           path following x_e is held near zero by the virtual target, so this is
+                           the settling time of y_e; in trajectory tracking both errors count.
 
 The same accumulator runs in both modes: with the full log kept, and in the metrics-only mode used
 by tuning and large studies, which keeps no per-step history. `from_log` recomputes the metrics
@@ -52,7 +56,8 @@ class MetricsConfig:
 
 # accumulator columns
 (SQ_X, SQ_Y, AB_X, AB_Y, SQA_X, SQA_Y, ABA_X, ABA_Y, COUNT, COUNT_A, TV, SAT, SIGMA_SQ, DN_SQ,
- LAST_OUT, T_END, N_PREV, HAVE_PREV) = range(18)
+ LAST_OUT, T_END, N_PREV, HAVE_PREV, LAST_OUT_XY) = range(19)
+NACC = 19
 
 
 @njit(cache=True)
@@ -86,6 +91,8 @@ def _accumulate(acc, t, s1, y1, N, sigma, saturated, active, T, transient, band)
             a[SIGMA_SQ] += sigma[i] * sigma[i] * T
         if abs(ey) > band:
             a[LAST_OUT] = t
+        if abs(ey) > band or abs(ex) > band:
+            a[LAST_OUT_XY] = t
         a[T_END] = t
 
 
@@ -94,8 +101,9 @@ class MetricsAccumulator:
 
     def __init__(self, n: int, period: float, config: MetricsConfig):
         self.n, self.T, self.cfg = n, float(period), config
-        self.acc = np.zeros((n, 18))
+        self.acc = np.zeros((n, NACC))
         self.acc[:, LAST_OUT] = -np.inf
+        self.acc[:, LAST_OUT_XY] = -np.inf
 
     def update(self, t: float, s1: np.ndarray, y1: np.ndarray, N: np.ndarray, sigma: np.ndarray,
                saturated: np.ndarray, active: np.ndarray) -> None:
@@ -123,17 +131,20 @@ class MetricsAccumulator:
             "control_tv": float(a[TV]),
             "saturation_fraction": float(a[SAT] / K) if K else float("nan"),
         }
-        last = a[LAST_OUT]
-        if last == -np.inf:
-            settling = 0.0
-        elif last >= a[T_END] - 1e-12:
-            settling = float("inf")
-        else:
-            settling = float(last + T)
-        out["settling_time"] = settling
+        out["settling_time"] = _first_entry(a[LAST_OUT], a[T_END], T)
+        out["reaching_time"] = _first_entry(a[LAST_OUT_XY], a[T_END], T)
         out["sigma_ise"] = float(a[SIGMA_SQ])
         out["control_rate_ise"] = float(a[DN_SQ])
         return out
+
+
+def _first_entry(last_out: float, t_end: float, T: float) -> float:
+    """Time of the first sample after the last one outside the band (0: never out; inf: out at the end)."""
+    if last_out == -np.inf:
+        return 0.0
+    if last_out >= t_end - 1e-12:
+        return float("inf")
+    return float(last_out + T)
 
 
 def infinite_metrics() -> dict:
@@ -141,7 +152,7 @@ def infinite_metrics() -> dict:
     both = {e: inf for e in ERRORS}
     return {"ise": dict(both), "iae": dict(both), "rmse": dict(both),
             "after_transient": {"from_s": None, "ise": dict(both), "iae": dict(both), "rmse": dict(both)},
-            "control_tv": inf, "saturation_fraction": inf, "settling_time": inf,
+            "control_tv": inf, "saturation_fraction": inf, "settling_time": inf, "reaching_time": inf,
             "sigma_ise": inf, "control_rate_ise": inf}
 
 
@@ -162,13 +173,15 @@ def from_log(t: np.ndarray, x_e: np.ndarray, y_e: np.ndarray, N: np.ndarray, sat
         out["after_transient"]["rmse"][name] = float(np.sqrt(np.mean(ea**2))) if ea.size else float("nan")
     out["control_tv"] = float(np.sum(np.abs(np.diff(N))))
     out["saturation_fraction"] = float(np.mean(saturated))
-    outside = np.flatnonzero(np.abs(y_e) > config.settling_band)
-    if outside.size == 0:
-        out["settling_time"] = 0.0
-    elif outside[-1] == len(t) - 1:
-        out["settling_time"] = float("inf")
-    else:
-        out["settling_time"] = float(t[outside[-1]] + T)
+    for key, bad in (("settling_time", np.abs(y_e) > config.settling_band),
+                     ("reaching_time", np.maximum(np.abs(x_e), np.abs(y_e)) > config.settling_band)):
+        outside = np.flatnonzero(bad)
+        if outside.size == 0:
+            out[key] = 0.0
+        elif outside[-1] == len(t) - 1:
+            out[key] = float("inf")
+        else:
+            out[key] = float(t[outside[-1]] + T)
     if sigma is not None:
         out["sigma_ise"] = float(np.sum(np.nan_to_num(sigma) ** 2) * T)
     out["control_rate_ise"] = float(np.sum(np.diff(N) ** 2) / T)

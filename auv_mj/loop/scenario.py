@@ -10,7 +10,9 @@ A scenario file (or a built-in one, ``auv_mj/scenarios/<name>.toml``)::
     control_period = 0.05           # controller period [s] (zero-order hold), a multiple of dt
     seed = 0
     integrator = "RK4"
-    initial_state = [0, 0, 0, 0, 0, 0]   # x, y, psi, u, v, r
+    initial_state = [0, 0, 0, 0, 0, 0]   # x, y, psi, u, v, r (the paper's: at rest at the origin)
+    # or, relative to the path's start (a reaching case), instead of initial_state:
+    # [start]  cross_track = 10.0 (m, + = left of the path), heading_error_deg = 45.0, speed = 0.0
 
     path = "paper-ellipse"          # a built-in path name, or a table:
     # [path]  type = "circle"  radius = 30      |  type = "waypoints"  points = [[0,0], ...] or csv = "f.csv"
@@ -45,7 +47,7 @@ from auv_mj.guidance.laws import GuidanceConfig
 from auv_mj.loop.metrics import MetricsConfig
 from auv_mj.physics.model import INTEGRATORS
 
-__all__ = ["Scenario", "ControllerConfig", "load_scenario", "builtin_scenarios", "describe_builtin",
+__all__ = ["Scenario", "ControllerConfig", "StartConfig", "load_scenario", "builtin_scenarios", "describe_builtin",
            "SCENARIO_DIR", "resolve_path", "batch_key"]
 
 SCENARIO_DIR = Path(__file__).parent.parent / "scenarios"
@@ -78,6 +80,31 @@ class ControllerConfig:
 
 
 @dataclass(frozen=True)
+class StartConfig:
+    """``[start]``: the initial state relative to the path's start (a reaching phase).
+
+    The vehicle starts at ``p(0) + cross_track * n(0)`` (n the path's left normal, so + = left of
+    the path), with heading ``psi_F(0) + heading_error`` and surge speed `speed` (sway and yaw
+    rate zero).
+    """
+
+    cross_track: float = 0.0          # [m]
+    heading_error_deg: float = 0.0    # [deg]
+    speed: float = 0.0                # [m/s]
+
+    def __post_init__(self):
+        check_range("start.cross_track", self.cross_track, -1e4, 1e4, unit="m")
+        check_range("start.heading_error_deg", self.heading_error_deg, -180.0, 180.0, unit="deg")
+        check_range("start.speed", self.speed, 0.0, 5.0, unit="m/s")
+
+    def state(self, path) -> tuple[float, ...]:
+        p = path.at_arc_length(0.0)
+        x0, y0, psi0 = float(p.x), float(p.y), float(p.psi)
+        return (x0 - self.cross_track * math.sin(psi0), y0 + self.cross_track * math.cos(psi0),
+                psi0 + math.radians(self.heading_error_deg), self.speed, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A complete, validated closed-loop experiment (see the module docstring)."""
 
@@ -91,6 +118,7 @@ class Scenario:
     seed: int = 0
     integrator: str = "RK4"
     initial_state: tuple[float, float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    start: StartConfig | None = None
     guidance: GuidanceConfig = field(default_factory=GuidanceConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
@@ -114,6 +142,8 @@ class Scenario:
             raise ConfigError(f"must be in [0, 2^63) (got {self.seed})", key="seed")
         for i, v in enumerate(self.initial_state):
             check_range(f"initial_state[{i}]", v, -1e6, 1e6)
+        if self.start is not None and any(self.initial_state):
+            raise ConfigError("give either initial_state or a [start] table, not both", key="start")
         if not isinstance(self.path, (str, dict)):
             raise ConfigError("must be a built-in path name or a table with a 'type' key", key="path")
 
@@ -126,6 +156,13 @@ class Scenario:
     def updates(self) -> int:
         """Control updates in the run."""
         return int(math.floor(self.duration / self.control_period + 1e-9))
+
+    def initial(self) -> tuple[float, ...]:
+        """The initial state (x, y, psi, u, v, r): `start` relative to the path if given, else
+        `initial_state`."""
+        if self.start is None:
+            return tuple(self.initial_state)
+        return self.start.state(self.make_path())
 
     def with_changes(self, **changes) -> Scenario:
         return replace(self, **changes)

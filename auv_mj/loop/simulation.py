@@ -34,7 +34,7 @@ from numba import njit
 
 import controllers
 from auv_mj.loop.allocation import allocate
-from auv_mj.loop.disturbances import Disturbances
+from auv_mj.loop.disturbances import Disturbances, draw
 from auv_mj.guidance.laws import PSI_D, PSI_F, R_D, S, U_D, X_T, Y_T, Guidance
 from auv_mj.loop.metrics import MetricsAccumulator
 from auv_mj.guidance.path_table import path_frame
@@ -66,6 +66,8 @@ class RunResult:
     diverged_at : float or None
         Time of the update at which divergence was detected [s].
     reason : str
+    draws : dict or None
+        The run's random draws (true parameters, current, thruster fault; `Draws.to_dict`).
     """
 
     scenario: Scenario
@@ -75,6 +77,7 @@ class RunResult:
     log: dict | None
     diverged_at: float | None = None
     reason: str = ""
+    draws: dict | None = None
 
     def metrics_document(self) -> dict:
         """``metrics.json`` content (contracts): identification, status, metrics, configuration."""
@@ -82,7 +85,7 @@ class RunResult:
         return {"scenario": s.name, "controller": s.controller.name, "plant": self.plant, "seed": s.seed,
                 "status": self.status, "diverged_at": self.diverged_at, "reason": self.reason,
                 "duration": s.duration, "dt": s.dt, "control_period": s.control_period,
-                **self.metrics, "config": s.to_dict()}
+                **self.metrics, "draws": self.draws, "config": s.to_dict()}
 
 
 def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool | Sequence[bool] = True,
@@ -113,14 +116,15 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
     T, sub, K = s0.control_period, s0.substeps, s0.updates
     nominal = s0.vehicle_params()
     path = s0.make_path()
-    true_params = [s.disturbance.true_params(nominal) for s in runs]
+    draws = [draw(s.disturbance, s.seed, nominal, s.duration) for s in runs]
+    true_params = [d.true_params for d in draws]
     options = {"integrator": s0.integrator, "nthread": nthread} if plant == "mujoco" else {}
     pl = make_plant(plant, true_params, n=n, dt=s0.dt, **options)
-    pl.reset(np.array([s.initial_state for s in runs], dtype=float))
+    pl.reset(np.array([s.initial() for s in runs], dtype=float))
     guidance = Guidance(path, s0.guidance, nominal, n, T)
     ctrl = controllers.make_controller(s0.controller.name, [s.controller.gains for s in runs],
                                        [s.controller.surge for s in runs], nominal, T)
-    dist = Disturbances([s.disturbance for s in runs], [s.seed for s in runs], true_params, T)
+    dist = Disturbances([s.disturbance for s in runs], [s.seed for s in runs], true_params, T, draws)
     acc = MetricsAccumulator(n, T, s0.metrics)
     noisy = dist.noise_sigma.any()
     b, t_min, t_max = nominal.lever_arm, nominal.thrust_min, nominal.thrust_max
@@ -159,6 +163,7 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
         F_u, N, sigma, e = ctrl.command(ref, meas)
         thrust, F_u_applied, N_applied, sat = allocate(F_u, N, b, t_min, t_max, s0.controller.allocation)
         ctrl.commit(sat)
+        thrust = dist.thrust(thrust, t, t_min, t_max)   # thrust effectiveness and thruster fault
         tau_e = dist.forces(t)
         pl.set_disturbance(tau_e)
         current = no_current
@@ -186,7 +191,7 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
             last = K if not div else int(round(diverged_at[i] / T))
             run_log = {c: log[slot[i], :last, j].copy() for j, c in enumerate(LOG_COLUMNS)}
         results.append(RunResult(s, plant, "diverged" if div else "ok", acc.result(i, div), run_log,
-                                 float(diverged_at[i]) if div else None, reasons[i]))
+                                 float(diverged_at[i]) if div else None, reasons[i], draws[i].to_dict()))
     return results
 
 
