@@ -1,0 +1,247 @@
+"""Statistics over seeds: summaries with bootstrap confidence intervals, paired tests, rankings.
+
+For each (study, scenario, controller, metric) the runs over seeds give a sample x_1..x_n of one
+metric (every metric here is "lower is better"). `summarize` reports
+
+    n          runs with a finite value of the metric (diverged runs have none)
+    median, mean, iqr (q75 - q25), p95 (95th percentile), worst (the largest value)
+    ci_low, ci_high   95 % percentile-bootstrap confidence interval of the median
+                      (`BOOTSTRAP_RESAMPLES` resamples, seeded: the same numbers every time)
+    failures   runs that diverged or whose thrusters saturated for more than
+               `SATURATION_FAILURE` of the run
+
+Controllers are compared **paired on common seeds** (seed k of every controller met the same
+plant, current, fault and noise; `auv_mj.loop.disturbances`): for each pair the Wilcoxon
+signed-rank test (`scipy.stats.wilcoxon`, two-sided) on the per-seed differences, Holm-corrected
+over the pairs of one (study, scenario, metric) family (`holm`). A difference is significant when
+the corrected p < `ALPHA`; otherwise the pair is **tied**. `ranking` orders the controllers by
+median and joins neighbours that are tied with ``~``.
+
+Output: ``stats.csv`` with exactly the columns `STATS_COLUMNS` (contracts), ``comparisons.csv``
+(one row per pair) and markdown tables (`stats_markdown`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from collections.abc import Sequence
+from dataclasses import dataclass
+from itertools import combinations
+from pathlib import Path
+
+import numpy as np
+
+from auv_mj.io import outputs
+
+__all__ = ["STATS_COLUMNS", "COMPARISON_COLUMNS", "METRICS", "Sample", "describe", "bootstrap_median_ci",
+           "wilcoxon_p", "holm", "compare", "ranking", "summarize", "write_stats", "stats_markdown",
+           "SATURATION_FAILURE", "ALPHA", "metric_value"]
+
+STATS_COLUMNS = ("study", "scenario", "controller", "metric", "n", "median", "mean", "iqr", "ci_low", "ci_high",
+                 "p95", "worst", "failures")
+COMPARISON_COLUMNS = ("study", "scenario", "metric", "a", "b", "n", "median_diff", "p", "p_holm", "verdict")
+SATURATION_FAILURE = 0.2     # a run saturated for more than this fraction of its updates has failed
+ALPHA = 0.05
+BOOTSTRAP_RESAMPLES = 2000
+
+#: metric name -> (metrics.json path, unit)
+METRICS = {
+    "rmse_y": (("rmse", "y_e"), "m"), "rmse_x": (("rmse", "x_e"), "m"),
+    "rmse_y_after": (("after_transient", "rmse", "y_e"), "m"), "rmse_x_after": (("after_transient", "rmse", "x_e"), "m"),
+    "iae_y": (("iae", "y_e"), "m s"), "iae_x": (("iae", "x_e"), "m s"),
+    "ise_y": (("ise", "y_e"), "m^2 s"), "ise_x": (("ise", "x_e"), "m^2 s"),
+    "reaching_time": (("reaching_time",), "s"), "control_tv": (("control_tv",), "N m"),
+    "saturation": (("saturation_fraction",), "-"),
+}
+
+
+def metric_value(metrics: dict, name: str) -> float:
+    """The value of metric `name` (a `METRICS` key) in a run's metrics dict."""
+    node = metrics
+    for k in METRICS[name][0]:
+        node = node[k]
+    return float(node)
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One run as the statistics see it."""
+
+    study: str
+    scenario: str
+    controller: str
+    seed: int
+    metrics: dict
+    failed: bool
+
+
+def bootstrap_median_ci(x: np.ndarray, rng: np.random.Generator, level: float = 0.95,
+                        resamples: int = BOOTSTRAP_RESAMPLES) -> tuple[float, float]:
+    """Percentile-bootstrap confidence interval of the median of `x` (scipy.stats.bootstrap)."""
+    from scipy.stats import bootstrap
+
+    x = np.asarray(x, dtype=float)
+    if x.size == 0:
+        return math.nan, math.nan
+    if x.size == 1 or np.all(x == x[0]):
+        return float(x[0]), float(x[0])
+    if not np.all(np.isfinite(x)):   # e.g. never-reached runs (inf): order statistics still work
+        med = np.sort(np.quantile(x[rng.integers(0, x.size, (resamples, x.size))], 0.5, axis=1,
+                                  method="inverted_cdf"))
+        a = (1.0 - level) / 2.0
+        return float(med[int(math.floor(a * (resamples - 1)))]), float(med[int(math.ceil((1 - a) * (resamples - 1)))])
+    res = bootstrap((x,), np.median, confidence_level=level, n_resamples=resamples, method="percentile",
+                    vectorized=True, rng=rng)
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def describe(x: Sequence[float], failures: int, rng: np.random.Generator) -> dict:
+    """n, median, mean, iqr, ci_low, ci_high, p95, worst, failures of the values of `x`.
+
+    Diverged runs (every metric inf) are left out of n and counted in `failures`; an infinite
+    value of a finished run (a reaching time that never came) stays in the sample.
+    """
+    v = np.asarray(x, dtype=float)
+    v = v[~np.isnan(v)]
+    if v.size and np.isinf(v).all():
+        v = v[:0]
+    if v.size == 0:
+        nan = math.nan
+        return {"n": 0, "median": nan, "mean": nan, "iqr": nan, "ci_low": nan, "ci_high": nan, "p95": nan,
+                "worst": nan, "failures": int(failures)}
+    lo, hi = bootstrap_median_ci(v, rng)
+    method = "inverted_cdf" if np.isinf(v).any() else "linear"
+    q25, q50, q75, q95 = np.quantile(v, [0.25, 0.5, 0.75, 0.95], method=method)
+    return {"n": int(v.size), "median": float(q50), "mean": float(np.mean(v)), "iqr": float(q75 - q25),
+            "ci_low": lo, "ci_high": hi, "p95": float(q95), "worst": float(np.max(v)), "failures": int(failures)}
+
+
+def wilcoxon_p(a: np.ndarray, b: np.ndarray) -> float:
+    """Two-sided p of the Wilcoxon signed-rank test of the paired samples (1 if identical)."""
+    from scipy.stats import wilcoxon
+
+    d = np.asarray(a, float) - np.asarray(b, float)
+    d = d[np.isfinite(d)]
+    if d.size == 0 or np.all(d == 0):
+        return 1.0
+    return float(wilcoxon(d).pvalue)
+
+
+def holm(p: Sequence[float]) -> np.ndarray:
+    """Holm-Bonferroni adjusted p-values (step-down; monotone, capped at 1)."""
+    p = np.asarray(p, dtype=float)
+    m = p.size
+    order = np.argsort(p)
+    adj = np.empty(m)
+    running = 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p[i]))
+        adj[i] = running
+    return adj
+
+
+def compare(values: dict[str, dict[int, float]]) -> list[dict]:
+    """Paired comparisons of every pair of controllers on their common seeds, Holm-corrected.
+
+    `values` maps controller -> {seed: metric value} (diverged runs as inf). Returns one dict per
+    pair: a, b, n (common seeds with finite differences), median_diff (median of a - b), p,
+    p_holm and verdict ("a" or "b" = that one is better, i.e. lower, or "tied").
+    """
+    rows = []
+    for a, b in combinations(sorted(values), 2):
+        seeds = sorted(set(values[a]) & set(values[b]))
+        x = np.array([values[a][s] for s in seeds], dtype=float)
+        y = np.array([values[b][s] for s in seeds], dtype=float)
+        d = x - y
+        ok = np.isfinite(d)
+        rows.append({"a": a, "b": b, "n": int(ok.sum()),
+                     "median_diff": float(np.median(d[ok])) if ok.any() else math.nan,
+                     "p": wilcoxon_p(x, y)})
+    for r, ph in zip(rows, holm([r["p"] for r in rows]) if rows else []):
+        r["p_holm"] = float(ph)
+        r["verdict"] = "tied" if not ph < ALPHA or r["median_diff"] == 0 else (r["a"] if r["median_diff"] < 0 else r["b"])
+    return rows
+
+
+def ranking(medians: dict[str, float], comparisons: list[dict]) -> str:
+    """Controllers best first by median, neighbours joined by ``<`` (significant) or ``~`` (tied)."""
+    tied = {frozenset((c["a"], c["b"])) for c in comparisons if c["verdict"] == "tied"}
+    order = sorted(medians, key=lambda c: (medians[c], c))
+    text = order[0] if order else ""
+    for prev, cur in zip(order, order[1:]):
+        text += (" ~ " if frozenset((prev, cur)) in tied else " < ") + cur
+    return text
+
+
+def summarize(samples: Sequence[Sample], metrics: Sequence[str] = tuple(METRICS), seed: int = 0):
+    """(stats rows, comparison rows, rankings) over `samples` (see the module docstring).
+
+    rankings maps (study, scenario, metric) -> the `ranking` string.
+    """
+    rng = np.random.default_rng(seed)
+    groups: dict[tuple, list[Sample]] = defaultdict(list)
+    for s in samples:
+        groups[s.study, s.scenario, s.controller].append(s)
+    stats = []
+    for (study, scenario, controller), runs in groups.items():
+        failures = sum(r.failed for r in runs)
+        for m in metrics:
+            vals = [metric_value(r.metrics, m) for r in runs]
+            stats.append({"study": study, "scenario": scenario, "controller": controller, "metric": m,
+                          **describe(vals, failures, rng)})
+    families: dict[tuple, dict[str, dict[int, float]]] = defaultdict(lambda: defaultdict(dict))
+    for s in samples:
+        for m in metrics:
+            families[s.study, s.scenario, m][s.controller][s.seed] = metric_value(s.metrics, m)
+    comparisons, rankings = [], {}
+    medians = {(r["study"], r["scenario"], r["metric"], r["controller"]): r["median"] for r in stats}
+    for (study, scenario, m), values in families.items():
+        rows = compare(values)
+        comparisons += [{"study": study, "scenario": scenario, "metric": m, **r} for r in rows]
+        rankings[study, scenario, m] = ranking({c: medians[study, scenario, m, c] for c in values}, rows)
+    return stats, comparisons, rankings
+
+
+def _cell(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return str(v)
+
+
+def write_stats(stats: list[dict], comparisons: list[dict], out: Path) -> None:
+    """``stats.csv`` (`STATS_COLUMNS`) and ``comparisons.csv`` (`COMPARISON_COLUMNS`) in `out`."""
+    for name, cols, rows in (("stats.csv", STATS_COLUMNS, stats), ("comparisons.csv", COMPARISON_COLUMNS,
+                                                                     comparisons)):
+        lines = [",".join(cols)] + [",".join(_cell(r[c]) for c in cols) for r in rows]
+        outputs.atomic_write_bytes(Path(out) / name, ("\n".join(lines) + "\n").encode())
+
+
+def fmt_ci(r: dict) -> str:
+    """``median [ci_low, ci_high]`` with 3 significant digits."""
+    if r["n"] == 0:
+        return "diverged"
+    return f"{r['median']:.3g} [{r['ci_low']:.3g}, {r['ci_high']:.3g}]"
+
+
+def stats_markdown(stats: list[dict], rankings: dict, study: str, metrics: Sequence[str]) -> str:
+    """One markdown table per scenario: median [95 % CI] per controller and metric, the failures,
+    and the paired-test ranking per metric."""
+    rows = [r for r in stats if r["study"] == study]
+    by = {(r["scenario"], r["controller"], r["metric"]): r for r in rows}
+    scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
+    lines = []
+    for sc in scenarios:
+        ctrls = list(dict.fromkeys(r["controller"] for r in rows if r["scenario"] == sc))
+        head = ["controller"] + [f"{m} [{METRICS[m][1]}]" for m in metrics] + ["n", "failures"]
+        lines += [f"#### {sc}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for c in ctrls:
+            cells = [c] + [fmt_ci(by[sc, c, m]) for m in metrics]
+            first = by[sc, c, metrics[0]]
+            cells += [str(max(by[sc, c, m]["n"] for m in metrics)), str(first["failures"])]
+            lines.append("| " + " | ".join(cells) + " |")
+        lines += ["", "Ranking (best first; `<` significant, `~` tied: Wilcoxon signed-rank on common seeds, "
+                  f"Holm-corrected, alpha = {ALPHA}):", ""]
+        lines += [f"- {m}: {rankings[study, sc, m]}" for m in metrics if (study, sc, m) in rankings]
+        lines.append("")
+    return "\n".join(lines)
