@@ -1,4 +1,4 @@
-"""The ``auv-mj`` command line (contracts: shared/contracts.md).
+"""The ``auv-mj`` command line (commands, options and output files: README.md; design: docs/architecture.md).
 
 Exit codes: 0 done; 2 bad input or usage (one line on stderr, no traceback, nothing half-written);
 1 an internal failure (with a traceback). A diverged simulation is a result, not a failure.

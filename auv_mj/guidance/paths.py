@@ -703,7 +703,7 @@ class Ellipse(Path):
 class Sinusoid(Path):
     """Sinusoid ``x = θ, y = A sin(2πθ/λ)``, θ = x ∈ [0, x_length] [m], open.
 
-    The "nonlinear" path of docs/model.md §3.8.  Starts at the origin
+    The "nonlinear" path of docs/model.md §3.8 item 20.  Starts at the origin
     with ψ_F = atan(Aω), ω = 2π/λ; curvature
     ``c_c = −Aω² sin(ωθ) / (1 + A²ω² cos²(ωθ))^{3/2}``, max |c_c| = Aω² at
     the crests.  Arc length is tabulated.

@@ -1,4 +1,4 @@
-"""A closed-loop run's files: ``trajectory.csv``, ``metrics.json`` and ``run.rrd`` (contracts.md).
+"""A closed-loop run's files: ``trajectory.csv``, ``metrics.json`` and ``run.rrd`` (columns and keys: README.md).
 
 Every file is written atomically (temp name, then rename), so a folder never holds half a file.
 """

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -104,10 +104,6 @@ class DisturbanceConfig:
     def true_params(self, nominal: VehicleParams) -> VehicleParams:
         """The plant the run simulates: the nominal vehicle with the uncertainty applied."""
         return nominal if self.uncertainty == 0 else nominal.scaled(1.0 + self.uncertainty)
-
-    @property
-    def has_random_force(self) -> bool:
-        return self.random_amplitude > 0
 
 
 class _Blocks:
@@ -206,7 +202,3 @@ def _half_normal_ppf(u: np.ndarray) -> np.ndarray:
 
     return math.sqrt(2.0) * erfinv(np.clip(u, 0.0, 1.0 - 1e-16))
 
-
-def paper_config(**changes) -> DisturbanceConfig:
-    """The paper's disturbance set as a config (with optional changes)."""
-    return replace(DisturbanceConfig(preset="paper"), **changes)

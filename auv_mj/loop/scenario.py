@@ -32,7 +32,7 @@ from __future__ import annotations
 import functools
 import json
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -126,9 +126,6 @@ class Scenario:
     def updates(self) -> int:
         """Control updates in the run."""
         return int(math.floor(self.duration / self.control_period + 1e-9))
-
-    def with_changes(self, **changes) -> Scenario:
-        return replace(self, **changes)
 
     def to_dict(self) -> dict:
         d = cfg.to_dict(self)

@@ -1,0 +1,108 @@
+"""Every ``docs/model.md §X.Y`` citation in the repository lands on a section of docs/model.md."""
+
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+MODEL = ROOT / "docs" / "model.md"
+SKIP_DIRS = {".git", ".venv", "build", "dist", "runs", "__pycache__", ".pytest_cache", ".ruff_cache"}
+SUFFIXES = {".py", ".c", ".h", ".md", ".toml", ".xml", ".txt", ".cfg", ".ini"}
+
+# "docs/model.md" then one or more references: §1.2, §5.3-5.4, §1-§2, "§3.7 and §3.8 items 10-14"
+_NUM = r"\d+(?:\.\d+)?"
+_REF = rf"§{_NUM}(?:\s*[-–]\s*§?{_NUM})?(?:\s+items?\s+\d+(?:\s*[-–]\s*\d+)?(?:\s*(?:,|and)\s*\d+)*)?"
+CITATION = re.compile(rf"docs/model\.md((?:\s*(?:,|and|;)?\s*{_REF})+)")
+REF = re.compile(rf"§({_NUM})(?:\s*[-–]\s*§?({_NUM}))?(?:\s+items?\s+(\d+(?:\s*[-–]\s*\d+)?(?:\s*(?:,|and)\s*\d+)*))?")
+
+
+def _sections() -> set[str]:
+    out = set()
+    for line in MODEL.read_text(encoding="utf-8").splitlines():
+        m = re.match(r"^#{2,4}\s+(\d+(?:\.\d+)*)\.?\s", line)
+        if m:
+            out.add(m.group(1))
+    return out
+
+
+def _corrections() -> set[int]:
+    """Item numbers of the §3.8 table (rows "| N | ...")."""
+    text = MODEL.read_text(encoding="utf-8")
+    body = text.split("### 3.8", 1)[1].split("\n## ", 1)[0]
+    return {int(m) for m in re.findall(r"^\|\s*(\d+)\s*\|", body, flags=re.M)}
+
+
+def _expand(first: str, last: str | None) -> list[str]:
+    if last is None:
+        return [first]
+    a, b = first.split("."), last.split(".")
+    if len(a) == len(b) == 1:
+        return [str(k) for k in range(int(a[0]), int(b[0]) + 1)]
+    if len(a) == len(b) == 2 and a[0] == b[0]:
+        return [f"{a[0]}.{k}" for k in range(int(a[1]), int(b[1]) + 1)]
+    return [first, last]
+
+
+def _items(text: str) -> list[int]:
+    out = []
+    for part in re.split(r"\s*(?:,|and)\s*", text.strip()):
+        lo, _, hi = part.partition("-") if "-" in part else part.partition("–")
+        out.extend(range(int(lo), int(hi or lo) + 1))
+    return out
+
+
+def _citations():
+    for dirpath, dirnames, filenames in os.walk(ROOT):
+        dirnames[:] = [d for d in dirnames if d not in SKIP_DIRS and not d.endswith(".egg-info")]
+        for name in filenames:
+            path = Path(dirpath) / name
+            if path.suffix not in SUFFIXES or path == Path(__file__).resolve():
+                continue
+            text = path.read_text(encoding="utf-8", errors="replace")
+            for m in CITATION.finditer(text):
+                line = text.count("\n", 0, m.start()) + 1
+                yield path.relative_to(ROOT), line, m.group(1)
+
+
+def test_every_model_citation_resolves():
+    sections, items = _sections(), _corrections()
+    assert {"1.1", "1.2", "1.4", "2.1", "2.3", "3.2", "3.7", "3.8", "4.3", "5.1", "5.2", "7"} <= sections
+    assert items == set(range(1, 24))
+    found, dangling = 0, []
+    for path, line, refs in _citations():
+        for m in REF.finditer(refs):
+            found += 1
+            for sec in _expand(m.group(1), m.group(2)):
+                if sec not in sections:
+                    dangling.append(f"{path}:{line}: §{sec}")
+            if m.group(3):
+                for k in _items(m.group(3)):
+                    if k not in items:
+                        dangling.append(f"{path}:{line}: §{m.group(1)} item {k}")
+    assert found > 30, "the citation pattern no longer matches the code's citations"
+    assert not dangling, "citations of sections docs/model.md does not have:\n" + "\n".join(dangling)
+
+
+def test_the_checker_rejects_a_dangling_citation():
+    sections = _sections()
+    refs = CITATION.search("see docs/model.md §9.9 and §3.8 items 30-31").group(1)
+    bad = [s for m in REF.finditer(refs) for s in _expand(m.group(1), m.group(2)) if s not in sections]
+    assert bad == ["9.9"]
+    assert [k for m in REF.finditer(refs) if m.group(3) for k in _items(m.group(3))] == [30, 31]
+
+
+def test_no_code_cites_files_outside_the_repository():
+    offenders = []
+    for dirpath, dirnames, filenames in os.walk(ROOT):
+        dirnames[:] = [d for d in dirnames if d not in SKIP_DIRS and not d.endswith(".egg-info")]
+        for name in filenames:
+            path = Path(dirpath) / name
+            if path.suffix not in SUFFIXES or path == Path(__file__).resolve():
+                continue
+            text = path.read_text(encoding="utf-8", errors="replace")
+            for word in ("shared/contracts.md", "model-and-control.md", "mujoco-hydrodynamics.md", "../shared"):
+                if word in text:
+                    offenders.append(f"{path.relative_to(ROOT)}: {word}")
+    assert not offenders, offenders
