@@ -172,10 +172,6 @@ class DisturbanceConfig:
         """The plant the run simulates: the nominal vehicle with the uncertainty applied."""
         return draw(self, seed, nominal, 1.0).true_params
 
-    @property
-    def has_random_force(self) -> bool:
-        return self.random_amplitude > 0
-
 
 @dataclass(frozen=True)
 class Draws:
@@ -401,7 +397,3 @@ def _half_normal_ppf(u: np.ndarray) -> np.ndarray:
 
     return math.sqrt(2.0) * erfinv(np.clip(u, 0.0, 1.0 - 1e-16))
 
-
-def paper_config(**changes) -> DisturbanceConfig:
-    """The paper's disturbance set as a config (with optional changes)."""
-    return replace(DisturbanceConfig(preset="paper"), **changes)

@@ -34,7 +34,7 @@ from __future__ import annotations
 import functools
 import json
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -163,9 +163,6 @@ class Scenario:
         if self.start is None:
             return tuple(self.initial_state)
         return self.start.state(self.make_path())
-
-    def with_changes(self, **changes) -> Scenario:
-        return replace(self, **changes)
 
     def to_dict(self) -> dict:
         d = cfg.to_dict(self)
