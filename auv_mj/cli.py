@@ -177,18 +177,23 @@ def cmd_reproduce(args) -> int:
     from auv_mj.io import outputs
     from auv_mj.experiments import reproduce
 
-    cfg = reproduce.QUICK if args.quick else reproduce.FULL
+    cfg = reproduce.SMOKE if args.smoke else reproduce.QUICK if args.quick else reproduce.FULL
     if args.seeds is not None:
-        if args.seeds < 1:
-            raise ConfigError(f"--seeds must be >= 1 (got {args.seeds})")
+        if not 1 <= args.seeds <= 100_000:
+            raise ConfigError(f"--seeds must be in [1, 100000] (got {args.seeds})")
         cfg = replace(cfg, seeds=args.seeds)
-    if args.full_rate_all:
-        cfg = replace(cfg, record="all")
+    if args.plant is not None:
+        cfg = replace(cfg, plant=args.plant)
+    if args.dt is not None:
+        if not 1e-3 <= args.dt <= 0.05:
+            raise ConfigError(f"--dt must be in [0.001, 0.05] s and divide the 0.05 s control period (got {args.dt})")
+        cfg = replace(cfg, dt=args.dt)
     out = outputs.output_dir(args.out, "reproduce-quick" if args.quick else "reproduce")
-    summary = reproduce.run_study(out, cfg, plant=args.plant, executor=args.executor, gains_file=args.gains)
+    summary = reproduce.run_study(out, cfg, executor=args.executor, gains_file=args.gains)
     print(summary["markdown"])
-    print(f"{summary['runs']} runs ({summary['diverged']} diverged) in {summary['wall_s']:.1f} s; "
-          f"wrote {out}/table.md, table.csv, ranking.json, figures/, runs/")
+    print(f"{summary['runs']} runs ({summary['diverged']} diverged): {summary['wall_s']:.1f} s of simulation "
+          f"({summary['steps_per_s']:.3g} physics steps/s), {summary['total_s']:.1f} s in all; "
+          f"wrote {out}/table.md, stats.csv, comparisons.csv, table.csv, checks.json, figures/, runs/")
     return 0
 
 
@@ -409,15 +414,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None)
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("reproduce", help="the paper's study: Tables 1-2, ranking, figures")
-    p.add_argument("--quick", action="store_true", help="2 seeds, 150 s horizon (under a minute)")
-    p.add_argument("--seeds", type=int, default=None, help="seeds per scenario and controller (default 10)")
-    p.add_argument("--plant", choices=["mujoco", "analytic"], default="mujoco")
+    p = sub.add_parser("reproduce", help="(a) the paper's Tables 1-2 and (b) the robustness study")
+    p.add_argument("--quick", action="store_true", help="10 seeds, 150 s horizons (about a minute)")
+    p.add_argument("--smoke", action="store_true", help=argparse.SUPPRESS)   # tests: 3 seeds, 30 s
+    p.add_argument("--seeds", type=int, default=None,
+                   help="seeds per scenario and controller of the robustness study (default 100)")
+    p.add_argument("--plant", choices=["mujoco", "analytic"], default=None,
+                   help="plant of the study (default analytic; part (a) is re-run on MuJoCo to compare)")
+    p.add_argument("--dt", type=_positive_float, default=None, help="physics step [s] (default 0.05)")
     p.add_argument("--executor", default="local", help="local | serial | dask-local | dask://HOST:PORT")
     p.add_argument("--gains", default=None,
                    help="gains file (default: the shipped tuned gains; 'defaults': the hand-tuned defaults)")
-    p.add_argument("--full-rate-all", action="store_true",
-                   help="keep trajectory.csv and run.rrd of every run (default: seed 0 only)")
     p.add_argument("--out", default=None)
     p.set_defaults(func=cmd_reproduce)
 

@@ -98,7 +98,7 @@ def run_controller(scenario: Scenario, cfg: HILConfig) -> dict:
     """The controller side: answer every state with a command until the plant says stop."""
     T = scenario.control_period
     nominal = scenario.vehicle_params()
-    guidance = Guidance(scenario.make_path(), scenario.guidance, nominal, 1, T)
+    guidance = Guidance(scenario.make_path(), scenario.guidance, nominal, 1, T, updates=scenario.updates)
     ctrl = controllers.make_controller(scenario.controller.name, [scenario.controller.gains],
                                        [scenario.controller.surge], nominal, T)
     sock = _socket(cfg.controller_port, cfg.timeout)

@@ -57,7 +57,7 @@ METRICS = {
 
 
 def metric_value(metrics: dict, name: str) -> float:
-    """The value of metric `name` (a `METRICS` key) in a run's metrics dict."""
+    """The value of metric `name` (a `METRICS` key) in a run's metrics dict (inf for a diverged run)."""
     node = metrics
     for k in METRICS[name][0]:
         node = node[k]
@@ -99,13 +99,11 @@ def bootstrap_median_ci(x: np.ndarray, rng: np.random.Generator, level: float = 
 def describe(x: Sequence[float], failures: int, rng: np.random.Generator) -> dict:
     """n, median, mean, iqr, ci_low, ci_high, p95, worst, failures of the values of `x`.
 
-    Diverged runs (every metric inf) are left out of n and counted in `failures`; an infinite
-    value of a finished run (a reaching time that never came) stays in the sample.
+    NaN values (diverged runs, see `summarize`) are left out of n (`failures` counts them); an
+    infinite value of a finished run (a reaching time that never came) stays in the sample.
     """
     v = np.asarray(x, dtype=float)
     v = v[~np.isnan(v)]
-    if v.size and np.isinf(v).all():
-        v = v[:0]
     if v.size == 0:
         nan = math.nan
         return {"n": 0, "median": nan, "mean": nan, "iqr": nan, "ci_low": nan, "ci_high": nan, "p95": nan,
@@ -113,7 +111,8 @@ def describe(x: Sequence[float], failures: int, rng: np.random.Generator) -> dic
     lo, hi = bootstrap_median_ci(v, rng)
     method = "inverted_cdf" if np.isinf(v).any() else "linear"
     q25, q50, q75, q95 = np.quantile(v, [0.25, 0.5, 0.75, 0.95], method=method)
-    return {"n": int(v.size), "median": float(q50), "mean": float(np.mean(v)), "iqr": float(q75 - q25),
+    iqr = float(q75 - q25) if np.isfinite(q75) else math.inf
+    return {"n": int(v.size), "median": float(q50), "mean": float(np.mean(v)), "iqr": iqr,
             "ci_low": lo, "ci_high": hi, "p95": float(q95), "worst": float(np.max(v)), "failures": int(failures)}
 
 
@@ -121,8 +120,9 @@ def wilcoxon_p(a: np.ndarray, b: np.ndarray) -> float:
     """Two-sided p of the Wilcoxon signed-rank test of the paired samples (1 if identical)."""
     from scipy.stats import wilcoxon
 
-    d = np.asarray(a, float) - np.asarray(b, float)
-    d = d[np.isfinite(d)]
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    ok = np.isfinite(a) & np.isfinite(b)
+    d = a[ok] - b[ok]
     if d.size == 0 or np.all(d == 0):
         return 1.0
     return float(wilcoxon(d).pvalue)
@@ -144,7 +144,8 @@ def holm(p: Sequence[float]) -> np.ndarray:
 def compare(values: dict[str, dict[int, float]]) -> list[dict]:
     """Paired comparisons of every pair of controllers on their common seeds, Holm-corrected.
 
-    `values` maps controller -> {seed: metric value} (diverged runs as inf). Returns one dict per
+    `values` maps controller -> {seed: metric value}; seeds where either run diverged (inf) are
+    left out of the pair (they are counted as failures in the summaries). Returns one dict per
     pair: a, b, n (common seeds with finite differences), median_diff (median of a - b), p,
     p_holm and verdict ("a" or "b" = that one is better, i.e. lower, or "tied").
     """
@@ -153,8 +154,8 @@ def compare(values: dict[str, dict[int, float]]) -> list[dict]:
         seeds = sorted(set(values[a]) & set(values[b]))
         x = np.array([values[a][s] for s in seeds], dtype=float)
         y = np.array([values[b][s] for s in seeds], dtype=float)
-        d = x - y
-        ok = np.isfinite(d)
+        ok = np.isfinite(x) & np.isfinite(y)
+        d = np.where(ok, x - np.where(ok, y, 0.0), np.nan)
         rows.append({"a": a, "b": b, "n": int(ok.sum()),
                      "median_diff": float(np.median(d[ok])) if ok.any() else math.nan,
                      "p": wilcoxon_p(x, y)})
@@ -187,7 +188,7 @@ def summarize(samples: Sequence[Sample], metrics: Sequence[str] = tuple(METRICS)
     for (study, scenario, controller), runs in groups.items():
         failures = sum(r.failed for r in runs)
         for m in metrics:
-            vals = [metric_value(r.metrics, m) for r in runs]
+            vals = [metric_value(r.metrics, m) if not _diverged(r) else math.nan for r in runs]
             stats.append({"study": study, "scenario": scenario, "controller": controller, "metric": m,
                           **describe(vals, failures, rng)})
     families: dict[tuple, dict[str, dict[int, float]]] = defaultdict(lambda: defaultdict(dict))
@@ -201,6 +202,10 @@ def summarize(samples: Sequence[Sample], metrics: Sequence[str] = tuple(METRICS)
         comparisons += [{"study": study, "scenario": scenario, "metric": m, **r} for r in rows]
         rankings[study, scenario, m] = ranking({c: medians[study, scenario, m, c] for c in values}, rows)
     return stats, comparisons, rankings
+
+
+def _diverged(s: Sample) -> bool:
+    return math.isinf(metric_value(s.metrics, "rmse_y"))
 
 
 def _cell(v) -> str:

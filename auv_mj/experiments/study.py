@@ -39,17 +39,24 @@ class Job:
     plant: str = "mujoco"
     record: tuple[bool, ...] = ()
     nthread: int | None = 1
+    decimate: int = 1
 
 
 def run_job(job: Job) -> list[RunResult]:
-    """Simulate one job (top-level so that executors can send it by reference)."""
+    """Simulate one job (top-level so that executors can send it by reference); logs are thinned
+    to every `decimate`-th update before they travel back."""
     record = job.record if job.record else False
-    return simulate(list(job.scenarios), plant=job.plant, record=list(record) if job.record else record,
-                    nthread=job.nthread)
+    results = simulate(list(job.scenarios), plant=job.plant, record=list(record) if job.record else record,
+                       nthread=job.nthread)
+    if job.decimate > 1:
+        for r in results:
+            if r.log is not None:
+                r.log = {k: v[:: job.decimate] for k, v in r.log.items()}
+    return results
 
 
 def make_jobs(scenarios: Sequence[Scenario], plant: str, record: Sequence[bool], workers: int,
-              nthread: int | None, max_batch: int = 256) -> tuple[list[Job], list[list[int]]]:
+              nthread: int | None, max_batch: int = 256, decimate: int = 1) -> tuple[list[Job], list[list[int]]]:
     """Group scenarios by batch key and split each group into about `workers` jobs.
 
     Returns the jobs and, for each job, the input indices of its runs.
@@ -65,14 +72,15 @@ def make_jobs(scenarios: Sequence[Scenario], plant: str, record: Sequence[bool],
             if chunk.size:
                 ids = chunk.tolist()
                 jobs.append(Job(tuple(scenarios[i] for i in ids), plant, tuple(bool(record[i]) for i in ids),
-                                nthread))
+                                nthread, decimate))
                 index.append(ids)
     return jobs, index
 
 
 def run_many(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool | Sequence[bool] = False,
-             executor: str = "local", desc: str | None = None) -> list[RunResult]:
-    """Simulate all `scenarios` through the executor `executor` (see auv_mj.tuning.executors)."""
+             executor: str = "local", desc: str | None = None, decimate: int = 1) -> list[RunResult]:
+    """Simulate all `scenarios` through the executor `executor` (see auv_mj.tuning.executors);
+    logs of recorded runs keep every `decimate`-th update."""
     from auv_mj.tuning.executors import available_cores, map_ordered, parse_executor
 
     scenarios = list(scenarios)
@@ -80,7 +88,7 @@ def run_many(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
     context = parse_executor(executor)
     workers = context.workers or available_cores() if context.kind != "serial" else 1
     nthread = 0 if context.kind == "serial" else 1
-    jobs, index = make_jobs(scenarios, plant, rec, workers, nthread)
+    jobs, index = make_jobs(scenarios, plant, rec, workers, nthread, decimate=decimate)
     with context as ex:
         parts = map_ordered(run_job, jobs, ex, desc=desc)
     out: list[RunResult | None] = [None] * len(scenarios)

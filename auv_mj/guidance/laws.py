@@ -54,6 +54,7 @@ from numba import njit
 
 from auv_mj.errors import ConfigError
 from auv_mj.guidance.path_table import PathTable, lookup, path_frame
+from auv_mj.guidance.trajectory import MODES, TIME_LAWS, tracking_frame, tracking_speed
 from auv_mj.physics.vehicle import VehicleParams
 
 __all__ = ["GuidanceConfig", "GuidanceOutput", "Guidance", "LAWS", "wrap_angle", "OUTPUTS"]
@@ -97,6 +98,22 @@ class GuidanceConfig:
         (sway time constant m22/Y_v = 2.7 s).
     derivative_filter : float
         Time constant of the dirty derivative that gives psi_d_ddot [s].
+    mode : {"path-following", "trajectory-tracking"}
+        Path following: the virtual target above, constant u_d = speed. Trajectory tracking: the
+        reference point moves in time by `time_law` and the surge loop closes the along-track
+        error (`auv_mj.guidance.trajectory`, docs/model.md §2.5).
+    time_law : {"speed", "parameter", "sine"}
+        Trajectory tracking: how the reference point moves (`auv_mj.guidance.trajectory`).
+    speed_ramp : float
+        ``speed`` law: ramp time of the reference speed from 0 [s] (0 = none).
+    omega : float
+        ``parameter`` law: d theta / dt [native units/s]; ``sine`` law: angular frequency [rad/s].
+    amplitude : float
+        ``sine`` law: s_r = amplitude sin(omega t) [m].
+    k_x : float
+        Trajectory tracking: along-track gain [1/s].
+    speed_margin : float
+        Trajectory tracking: largest speed correction for the along-track error [m/s].
     """
 
     law: str = "serret-frenet"
@@ -110,6 +127,13 @@ class GuidanceConfig:
     sideslip: bool = True
     sideslip_rate: bool = False
     derivative_filter: float = 0.5
+    mode: str = "path-following"
+    time_law: str = "speed"
+    speed_ramp: float = 0.0
+    omega: float = 0.01
+    amplitude: float = 94.33981132056603   # hypot(80, 50): the paper's literal reference
+    k_x: float = 0.2
+    speed_margin: float = 0.4
 
     def __post_init__(self):
         checks = [
@@ -122,6 +146,13 @@ class GuidanceConfig:
             ("ilos_kappa", 0 <= self.ilos_kappa <= 10, "in [0, 10]"),
             ("alos_gamma", 0 <= self.alos_gamma <= 1, "in [0, 1] 1/s"),
             ("derivative_filter", 0 < self.derivative_filter <= 10, "in (0, 10] s"),
+            ("mode", self.mode in MODES, f"one of {', '.join(MODES)}"),
+            ("time_law", self.time_law in TIME_LAWS, f"one of {', '.join(TIME_LAWS)}"),
+            ("speed_ramp", 0 <= self.speed_ramp <= 1e4, "in [0, 1e4] s"),
+            ("omega", 0 < self.omega <= 100, "in (0, 100]"),
+            ("amplitude", 0 < self.amplitude <= 1e6, "in (0, 1e6] m"),
+            ("k_x", 0 < self.k_x <= 10, "in (0, 10] 1/s"),
+            ("speed_margin", 0 <= self.speed_margin <= 5, "in [0, 5] m/s"),
         ]
         for key, ok, allowed in checks:
             if not ok:
@@ -132,7 +163,12 @@ class GuidanceConfig:
         """The numeric parameters in the order the kernel reads them."""
         return np.array([LAWS.index(self.law), self.speed, self.k_s, self.approach_angle, self.k_delta,
                          self.lookahead, self.ilos_kappa, self.alos_gamma, float(self.sideslip),
-                         self.derivative_filter, float(self.sideslip_rate)])
+                         self.derivative_filter, float(self.sideslip_rate), MODES.index(self.mode),
+                         self.k_x, self.speed_margin])
+
+    @property
+    def tracking(self) -> bool:
+        return self.mode == "trajectory-tracking"
 
 
 #: columns of the guidance output array, one row per run
@@ -173,10 +209,20 @@ class Guidance:
     n : int
     period : float
         Control period [s]: the target and the law's integrators advance by this much per update.
+    updates : int, optional
+        Trajectory tracking: the number of updates of the run (the reference is tabulated for them).
     """
 
-    def __init__(self, path, config: GuidanceConfig, nominal: VehicleParams, n: int, period: float):
+    def __init__(self, path, config: GuidanceConfig, nominal: VehicleParams, n: int, period: float,
+                 updates: int | None = None):
         self.table = path if isinstance(path, PathTable) else PathTable.from_path(path)
+        self.timing = None   # (K, 3): s_r, U_r, dU_r/dt per update (trajectory tracking)
+        if config.tracking:
+            if isinstance(path, PathTable) or updates is None:
+                raise ValueError("trajectory tracking needs the Path and the number of updates")
+            from auv_mj.guidance.trajectory import reference_timing
+
+            self.timing = reference_timing(path, config, period, int(updates) + 1)
         self.cfg, self.n, self.period = config, int(n), float(period)
         self._prm = config.vector()
         p = nominal
@@ -188,6 +234,7 @@ class Guidance:
         self.integral = np.zeros(self.n)   # ILOS y_int [m] or ALOS beta_hat [rad]
         self.r_filt = np.zeros(self.n)     # dirty-derivative state [rad/s]
         self._started = False
+        self._k = 0
 
     def update(self, state: np.ndarray, surge_force: np.ndarray) -> GuidanceOutput:
         """Guidance output for the measured `state` (n, 6), then advance the target by one period.
@@ -199,32 +246,46 @@ class Guidance:
         """
         out = np.empty((self.n, len(OUTPUTS)))
         t = self.table
+        ref = self.timing[min(self._k, len(self.timing) - 1)] if self.timing is not None else _NO_REF
         _guidance_kernel(np.ascontiguousarray(state), surge_force, self.s, self.integral, self.r_filt,
                          not self._started, t.data, t.ds, t.length, t.closed, t.turn, self._prm,
-                         self._nominal, self.period, out)
+                         self._nominal, self.period, ref, out)
         self._started = True
+        self._k += 1
         return GuidanceOutput(out)
+
+
+_NO_REF = np.zeros(3)
 
 
 @njit(cache=True)
 def _guidance_kernel(state, surge_force, s, integral, r_filt, first, data, ds, length, closed, turn,
-                     prm, nom, period, out):
+                     prm, nom, period, ref, out):
     """One guidance update of every run (formulas in the module docstring); advances s, integral and
-    r_filt in place and writes the `OUTPUTS` columns into `out`."""
+    r_filt in place and writes the `OUTPUTS` columns into `out`. In trajectory tracking `ref` =
+    (s_r, U_r, dU_r/dt) of this update places the reference point (auv_mj.guidance.trajectory)."""
     law = int(prm[0])
+    tracking = int(prm[11]) == 1
+    k_x, margin = prm[12], prm[13]
     speed, k_s, theta_a, k_delta, lookahead = prm[1], prm[2], prm[3], prm[4], prm[5]
     ilos_kappa, alos_gamma, sideslip, tau_f, slip_rate = prm[6], prm[7], prm[8] > 0.5, prm[9], prm[10] > 0.5
     m11, m22, X_u, X_uu, Y_v, Y_vv = nom[0], nom[1], nom[2], nom[3], nom[4], nom[5]
     for i in range(state.shape[0]):
         x, y, psi, u, v, r = state[i, 0], state[i, 1], state[i, 2], state[i, 3], state[i, 4], state[i, 5]
+        if tracking:
+            s[i] = ref[0]
         pt = lookup(data, ds, length, closed, turn, s[i])
         psi_f, kappa = pt[2], pt[3]
+        U_r, a_r = 0.0, 0.0
+        if tracking:  # the frame of the reference's motion (turned by pi when it moves backwards)
+            psi_f, kappa, U_r, a_r = tracking_frame(psi_f, kappa, ref[1], ref[2])
         s1, y1 = path_frame(x, y, pt[0], pt[1], psi_f)   # along-track, cross-track (+ = left)
         U = math.hypot(u, v)
         moving = U > MIN_SPEED
         beta = math.atan2(v, u) if moving else 0.0  # sideslip (paper eq. 12 typo: atan2(v, u))
         psi_tilde = wrap(psi + beta - psi_f)
-        s_dot = U * math.cos(psi_tilde) + k_s * s1  # virtual-target law
+        # virtual-target law (path following) or the reference's own speed (trajectory tracking)
+        s_dot = U_r if tracking else U * math.cos(psi_tilde) + k_s * s1
         y1_dot = -kappa * s_dot * s1 + U * math.sin(psi_tilde)
         # sideslip rate from the nominal model (paper eqs. 4-5): (u v_dot - v u_dot) / U^2
         u_dot = (surge_force[i] + m22 * v * r - X_u * u - X_uu * u * abs(u)) / m11
@@ -262,9 +323,13 @@ def _guidance_kernel(state, surge_force, s, integral, r_filt, first, data, ds, l
         o = out[i]
         o[0], o[1], o[2], o[3], o[4] = s[i], pt[0], pt[1], psi_f, kappa
         o[5], o[6], o[7], o[8], o[9], o[10] = s1, y1, s_dot, psi_d, r_d, r_d_dot
-        o[11], o[12] = speed, 0.0
+        if tracking:   # the surge loop closes the along-track error (trajectory.tracking_speed)
+            o[11], o[12] = tracking_speed(s1, offset, U_r, k_x, margin), a_r
+        else:
+            o[11], o[12] = speed, 0.0
         # advance the target, the law's integrator and the derivative filter (explicit Euler)
-        s[i] += period * s_dot
+        if not tracking:
+            s[i] += period * s_dot
         integral[i] += period * integ_dot
         r_filt[i] += period * r_d_dot
 

@@ -121,7 +121,7 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
     options = {"integrator": s0.integrator, "nthread": nthread} if plant == "mujoco" else {}
     pl = make_plant(plant, true_params, n=n, dt=s0.dt, **options)
     pl.reset(np.array([s.initial() for s in runs], dtype=float))
-    guidance = Guidance(path, s0.guidance, nominal, n, T)
+    guidance = Guidance(path, s0.guidance, nominal, n, T, updates=K)
     ctrl = controllers.make_controller(s0.controller.name, [s.controller.gains for s in runs],
                                        [s.controller.surge for s in runs], nominal, T)
     dist = Disturbances([s.disturbance for s in runs], [s.seed for s in runs], true_params, T, draws)
