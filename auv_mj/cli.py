@@ -38,6 +38,7 @@ def _positive_float(text: str) -> float:
 # -- commands -------------------------------------------------------------------------------------
 
 def cmd_maneuver(args) -> int:
+    from auv_mj.io import artifacts
     from auv_mj.physics import maneuvers
     from auv_mj.io import outputs
     from auv_mj.physics import plants
@@ -59,12 +60,16 @@ def cmd_maneuver(args) -> int:
     outputs.write_csv(out / "trajectory.csv", result.columns)
     outputs.write_json(out / "summary.json", result.summary)
     c = result.columns
-    rec = recording.RunRecording(f"{args.name}-{args.plant}")
+    rid = recording.recording_id("maneuver", {"maneuver": args.name, "vehicle": artifacts.vehicle_config(params),
+                                              "plant": args.plant, "dt": args.dt, "duration": duration})
+    rec = recording.RunRecording(rid, f"{args.name} / {params.name} / {args.plant}")
     rec.vehicle(c["t"], c["x"], c["y"], c["psi"], params.semi_axes)
-    rec.series("position", c["t"], {"x": c["x"], "y": c["y"]})
-    rec.series("heading", c["t"], {"psi": c["psi"]})
-    rec.series("velocity", c["t"], {"u": c["u"], "v": c["v"], "r": c["r"]})
-    rec.series("thrust", c["t"], {"thrust_port": c["thrust_port"], "thrust_stbd": c["thrust_stbd"]})
+    rec.thrusters(c["t"], c["thrust_port"], c["thrust_stbd"], params.lever_arm, params.thruster_x, params.thrust_max)
+    u = artifacts.LOG_UNITS
+    rec.series("position", c["t"], {"x": c["x"], "y": c["y"]}, u)
+    rec.series("heading", c["t"], {"psi": c["psi"]}, u)
+    rec.series("velocity", c["t"], {"u": c["u"], "v": c["v"], "r": c["r"]}, u)
+    rec.series("thrust", c["t"], {"thrust_port": c["thrust_port"], "thrust_stbd": c["thrust_stbd"]}, u)
     rec.save(out / "run.rrd")
     _print_summary(result.summary)
     print(f"wrote {out}/trajectory.csv, summary.json, run.rrd")
@@ -166,8 +171,9 @@ def cmd_compare(args) -> int:
     rows = study.summarize(results)
     study.write_table(rows, out, title=f"auv-mj compare ({args.plant}, {args.seeds} seed(s), mean ± std)")
     study.write_figures(results, out)
+    combined = artifacts.write_combined(results, out)
     print(study.format_markdown(rows))
-    print(f"wrote {out}/table.md, table.csv, figures/, and one folder per run")
+    print(f"wrote {out}/table.md, table.csv, figures/, {'combined.rrd, ' if combined else ''}and one folder per run")
     return 0
 
 
@@ -188,7 +194,7 @@ def cmd_reproduce(args) -> int:
     summary = reproduce.run_study(out, cfg, plant=args.plant, executor=args.executor, gains_file=args.gains)
     print(summary["markdown"])
     print(f"{summary['runs']} runs ({summary['diverged']} diverged) in {summary['wall_s']:.1f} s; "
-          f"wrote {out}/table.md, table.csv, ranking.json, figures/, runs/")
+          f"wrote {out}/table.md, table.csv, ranking.json, figures/, combined.rrd, runs/")
     return 0
 
 
@@ -239,6 +245,7 @@ def cmd_hil(args) -> int:
     import subprocess
 
     from auv_mj.experiments import hil
+    from auv_mj.io import artifacts
     from auv_mj.io import outputs
     from auv_mj.io import recording
 
@@ -279,13 +286,18 @@ def cmd_hil(args) -> int:
                                               "duration": scenario.duration, "dt": scenario.dt, **res["metrics"],
                                               "hil": res["hil"], "config": scenario.to_dict()})
     c = res["columns"]
-    rec = recording.RunRecording(f"hil-{scenario.name}-{scenario.controller.name}")
+    params = scenario.vehicle_params()
+    rid = recording.recording_id("hil", {"scenario": scenario.to_dict(), "vehicle": artifacts.vehicle_config(params),
+                                         "realtime_factor": args.realtime_factor, "timeout": args.timeout})
+    rec = recording.RunRecording(rid, f"HIL {scenario.name} / {scenario.controller.name} / seed {scenario.seed}")
     rec.reference_path(scenario.make_path().sample(ds=1.0))
-    rec.vehicle(c["t"], c["x"], c["y"], c["psi"], scenario.vehicle_params().semi_axes)
-    rec.series("path_errors", c["t"], {"x_e": c["x_e"], "y_e": c["y_e"]})
-    rec.series("heading", c["t"], {"psi": c["psi"], "psi_d": c["psi_d"]})
-    rec.series("thrust", c["t"], {"thrust_port": c["thrust_port"], "thrust_stbd": c["thrust_stbd"]})
-    rec.series("latency", c["t"], {"command_age_ms": c["command_age_ms"]})
+    rec.vehicle(c["t"], c["x"], c["y"], c["psi"], params.semi_axes)
+    rec.thrusters(c["t"], c["thrust_port"], c["thrust_stbd"], params.lever_arm, params.thruster_x, params.thrust_max)
+    u = artifacts.LOG_UNITS
+    rec.series("path_errors", c["t"], {"x_e": c["x_e"], "y_e": c["y_e"]}, u)
+    rec.series("heading", c["t"], {"psi": c["psi"], "psi_d": c["psi_d"]}, u)
+    rec.series("thrust", c["t"], {"thrust_port": c["thrust_port"], "thrust_stbd": c["thrust_stbd"]}, u)
+    rec.series("latency", c["t"], {"command_age_ms": c["command_age_ms"]}, u)
     rec.save(out / "run.rrd")
     h, m = res["hil"], res["metrics"]
     print(f"HIL {scenario.name} / {scenario.controller.name}: {scenario.duration:g} s simulated in {h['wall_s']:.1f} s "
@@ -335,14 +347,39 @@ def _optional_registry(what: str) -> dict[str, str]:
     raise ConfigError(f"unknown list '{what}'")
 
 
+def web_viewer_url(host: str, web_port: int, grpc_port: int) -> str:
+    """The address of Rerun's web viewer showing the recordings served on `grpc_port`."""
+    from urllib.parse import quote
+
+    return f"http://{host}:{web_port}/?url=" + quote(f"rerun+http://{host}:{grpc_port}/proxy", safe="")
+
+
 def cmd_view(args) -> int:
+    import socket
     import subprocess
 
     for f in args.files:
         if not Path(f).is_file():
             raise ConfigError("file not found", source=f)
+    for name in ("web_port", "grpc_port"):
+        if not 1 <= getattr(args, name) <= 65535:
+            raise ConfigError(f"--{name.replace('_', '-')} must be in [1, 65535] (got {getattr(args, name)})")
+    if not args.web and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
+                                                                   or os.environ.get("WAYLAND_DISPLAY")):
+        raise ConfigError("no display (DISPLAY and WAYLAND_DISPLAY are unset); use `auv-mj view --web FILE.rrd` "
+                          "and open the address it prints in a browser")
     exe = Path(sys.executable).with_name("rerun")
-    cmd = [str(exe) if exe.exists() else "rerun", *args.files]
+    cmd = [str(exe) if exe.exists() else "rerun"]
+    if args.web:
+        # --serve-web: Rerun hosts its web viewer over HTTP and the recordings on a gRPC proxy; no browser
+        # is started on this machine (the viewer runs in the user's browser, wherever it is).
+        cmd += ["--serve-web", "--bind", args.bind, "--web-viewer-port", str(args.web_port),
+                "--port", str(args.grpc_port)]
+        host = socket.gethostname() if args.bind in ("0.0.0.0", "::") else args.bind
+        print(f"serving {len(args.files)} recording(s); open {web_viewer_url(host, args.web_port, args.grpc_port)} "
+              f"in a browser (from another machine: ssh -L {args.web_port}:localhost:{args.web_port} "
+              f"-L {args.grpc_port}:localhost:{args.grpc_port} THIS_HOST); Ctrl-C stops", flush=True)
+    cmd += list(args.files)
     try:
         return subprocess.call(cmd)
     except FileNotFoundError:
@@ -464,8 +501,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("what", choices=["scenarios", "controllers", "vehicles", "maneuvers"])
     p.set_defaults(func=cmd_list)
 
-    p = sub.add_parser("view", help="open .rrd files in the Rerun viewer")
+    p = sub.add_parser("view", help="open .rrd files in the Rerun viewer (--web: serve it to a browser)")
     p.add_argument("files", nargs="+", metavar="FILE.rrd")
+    p.add_argument("--web", "--serve", dest="web", action="store_true",
+                   help="headless machines: serve Rerun's web viewer and print the address to open")
+    p.add_argument("--bind", default="127.0.0.1",
+                   help="with --web: address to listen on (default: 127.0.0.1; 0.0.0.0 = every interface)")
+    p.add_argument("--web-port", type=int, default=9090, help="with --web: HTTP port of the viewer (default: 9090)")
+    p.add_argument("--grpc-port", type=int, default=9876,
+                   help="with --web: port serving the recordings to the viewer (default: 9876)")
     p.set_defaults(func=cmd_view)
 
     p = sub.add_parser("bench", help="performance figures, as ratios measured in one run")

@@ -25,7 +25,7 @@ def test_maneuver_writes_trajectory_summary_and_recording(tmp_path):
     # the recording holds the same thrusts as the CSV (read back with Rerun's own reader)
     t, thrust = recording.read_series(out / "run.rrd", "thrust")
     np.testing.assert_allclose(t, traj["t"], atol=1e-9)
-    np.testing.assert_allclose(thrust["thrust_port"], traj["thrust_port"])
+    np.testing.assert_allclose(thrust["thrust_port [N]"], traj["thrust_port"])
     assert not list(out.glob("*.tmp")) and not list(out.glob(".*"))
 
 

@@ -35,7 +35,7 @@ def test_run_writes_the_contract_files(tmp_path):
     assert m["config"]["controller"]["gains"]["k_p"] == 60.0
     assert set(m["rmse"]) == {"x_e", "y_e"}
     t, errs = recording.read_series(out / "run.rrd", "path_errors")
-    np.testing.assert_allclose(errs["y_e"], traj["y_e"], atol=1e-12)
+    np.testing.assert_allclose(errs["y_e [m]"], traj["y_e"], atol=1e-12)
     np.testing.assert_allclose(t, traj["t"], atol=1e-9)
 
 

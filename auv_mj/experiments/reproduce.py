@@ -129,6 +129,7 @@ def run_study(out: Path, cfg: StudyConfig = FULL, plant: str = "mujoco", executo
         if r.log is not None and cfg.decimate > 1:
             r.log = {k: v[:: cfg.decimate] for k, v in r.log.items()}
         artifacts.write_run(r, folder)
+    artifacts.write_combined(results, out)   # every controller on one map and in each plot
     rows = study.summarize(results)
     paper = load_paper_tables()
     md_rank, agreement = ranking_report(rows, paper)

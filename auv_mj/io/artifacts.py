@@ -1,10 +1,13 @@
-"""A closed-loop run's files: ``trajectory.csv``, ``metrics.json`` and ``run.rrd`` (contracts.md).
+"""A closed-loop run's files: ``trajectory.csv``, ``metrics.json`` and ``run.rrd`` (contracts.md), and
+the combined recording of a study (``combined.rrd``: every controller on one map and in each plot).
 
 Every file is written atomically (temp name, then rename), so a folder never holds half a file.
 """
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -13,13 +16,44 @@ from auv_mj.io import outputs
 from auv_mj.io import recording
 from auv_mj.loop.simulation import LOG_COLUMNS, RunResult
 
-__all__ = ["write_run", "run_recording", "TRAJECTORY_COLUMNS"]
+__all__ = ["write_run", "run_recording", "run_recording_id", "write_combined", "combined_recording",
+           "TRAJECTORY_COLUMNS", "LOG_UNITS"]
 
 #: trajectory.csv columns: the contract's base and closed-loop columns first, then extras
 TRAJECTORY_COLUMNS = LOG_COLUMNS
 
+#: unit of each logged quantity (docs/conventions.md); every recorded series name carries it
+LOG_UNITS = {"t": "s", "x": "m", "y": "m", "psi": "rad", "u": "m/s", "v": "m/s", "r": "rad/s",
+             "thrust_port": "N", "thrust_stbd": "N", "s": "m", "x_e": "m", "y_e": "m", "psi_d": "rad",
+             "u_d": "m/s", "F_u": "N", "N": "N·m", "N_applied": "N·m", "sigma": "rad/s", "x_t": "m", "y_t": "m",
+             "e_psi": "rad", "command_age_ms": "ms"}
 
-def run_recording(result: RunResult, recording_id: str, decimate: int = 1) -> recording.RunRecording:
+
+def vehicle_config(params) -> dict:
+    """The vehicle parameters that determine a run (without the file they were read from)."""
+    d = dataclasses.asdict(params)
+    d.pop("source", None)
+    return d
+
+
+def run_recording_id(result: RunResult, decimate: int = 1) -> str:
+    """Recording id of a run: a hash of its resolved configuration (with the seed), the resolved vehicle
+    parameters, the plant, the decimation and the auv-mj version (:func:`recording.recording_id`)."""
+    s = result.scenario
+    return recording.recording_id("run", {"scenario": s.to_dict(), "vehicle": vehicle_config(s.vehicle_params()),
+                                          "plant": result.plant, "decimate": max(int(decimate), 1)})
+
+
+def _name(result: RunResult) -> str:
+    s = result.scenario
+    return f"{s.name} / {s.controller.name} / {result.plant} / seed {s.seed}"
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (np.asarray(a, float) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def run_recording(result: RunResult, recording_id: str | None = None, decimate: int = 1) -> recording.RunRecording:
     """The Rerun recording of a logged run (every `decimate`-th control update)."""
     log = result.log
     if log is None:
@@ -28,17 +62,20 @@ def run_recording(result: RunResult, recording_id: str, decimate: int = 1) -> re
     sl = slice(None, None, max(int(decimate), 1))
     c = {k: v[sl] for k, v in log.items()}
     t = c["t"]
-    rec = recording.RunRecording(recording_id)
+    params = s.vehicle_params()
+    rec = recording.RunRecording(recording_id or run_recording_id(result, decimate), _name(result))
     rec.reference_path(s.make_path().sample(ds=1.0))
-    rec.vehicle(t, c["x"], c["y"], c["psi"], s.vehicle_params().semi_axes)
+    rec.vehicle(t, c["x"], c["y"], c["psi"], params.semi_axes)
+    rec.thrusters(t, c["thrust_port"], c["thrust_stbd"], params.lever_arm, params.thruster_x, params.thrust_max)
     rec.target(t, c["x_t"], c["y_t"])
-    rec.series("path_errors", t, {"x_e": c["x_e"], "y_e": c["y_e"]})
-    rec.series("heading", t, {"psi": c["psi"], "psi_d": c["psi_d"]})
-    rec.series("speed", t, {"u": c["u"], "u_d": c["u_d"], "v": c["v"]})
-    rec.series("thrust", t, {"thrust_port": c["thrust_port"], "thrust_stbd": c["thrust_stbd"]})
-    rec.series("yaw_moment", t, {"N": c["N"], "N_applied": c["N_applied"]})
+    u = LOG_UNITS
+    rec.series("path_errors", t, {"x_e": c["x_e"], "y_e": c["y_e"]}, u)
+    rec.series("heading", t, {"psi": c["psi"], "psi_d": c["psi_d"]}, u)
+    rec.series("speed", t, {"u": c["u"], "u_d": c["u_d"], "v": c["v"]}, u)
+    rec.series("thrust", t, {"thrust_port": c["thrust_port"], "thrust_stbd": c["thrust_stbd"]}, u)
+    rec.series("yaw_moment", t, {"N": c["N"], "N_applied": c["N_applied"]}, u)
     if np.isfinite(c["sigma"]).any():
-        rec.series("sigma", t, {"sigma": c["sigma"]})
+        rec.series("sigma", t, {"sigma": c["sigma"]}, u)
     return rec
 
 
@@ -51,7 +88,44 @@ def write_run(result: RunResult, out: Path, *, recording_id: str | None = None, 
         outputs.write_csv(out / "trajectory.csv", {k: result.log[k] for k in TRAJECTORY_COLUMNS})
     outputs.write_json(out / "metrics.json", result.metrics_document())
     if rrd and result.log is not None:
-        s = result.scenario
-        rid = recording_id or f"{s.name}-{s.controller.name}-{result.plant}-seed{s.seed}"
-        run_recording(result, rid, decimate).save(out / "run.rrd")
+        run_recording(result, recording_id, decimate).save(out / "run.rrd")
     return out
+
+
+def combined_recording(results: Sequence[RunResult], decimate: int = 1) -> recording.ComparisonRecording | None:
+    """One recording of a study's logged runs: per scenario, every controller on one map and in each
+    plot (cross-track, along-track and heading error, surge speed, yaw moment), one colour per controller.
+
+    Of several logged seeds of one (scenario, controller) pair, the lowest seed is shown. Returns None
+    when no run has a log.
+    """
+    first: dict[tuple[str, str], RunResult] = {}
+    for r in results:
+        if r.log is None:
+            continue
+        key = (r.scenario.name, r.scenario.controller.name)
+        if key not in first or r.scenario.seed < first[key].scenario.seed:
+            first[key] = r
+    if not first:
+        return None
+    sl = slice(None, None, max(int(decimate), 1))
+    runs, ids = [], []
+    for r in first.values():
+        c = {k: v[sl] for k, v in r.log.items()}
+        s = r.scenario
+        runs.append(recording.ComparedRun(
+            scenario=s.name, controller=s.controller.name, path_xy=s.make_path().sample(ds=1.0), t=c["t"],
+            x=c["x"], y=c["y"], psi=c["psi"], semi_axes=tuple(s.vehicle_params().semi_axes),
+            signals={"y_e": c["y_e"], "x_e": c["x_e"], "e_psi": _wrap(c["psi"] - c["psi_d"]), "u": c["u"],
+                     "N": c["N"]}))
+        ids.append(run_recording_id(r, decimate))
+    rid = recording.recording_id("comparison", {"runs": ids})
+    scen = sorted({r.scenario for r in runs})
+    name = f"comparison: {', '.join(scen)} ({len(runs)} runs)"
+    return recording.ComparisonRecording(runs, rid, name)
+
+
+def write_combined(results: Sequence[RunResult], out: Path, decimate: int = 1) -> Path | None:
+    """Write ``combined.rrd`` (see :func:`combined_recording`) into `out`; None when no run was logged."""
+    rec = combined_recording(results, decimate)
+    return None if rec is None else rec.save(Path(out) / "combined.rrd")

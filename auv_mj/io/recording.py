@@ -1,14 +1,31 @@
 """Rerun recordings of runs and manoeuvres, written in bulk (``send_columns``) to ``.rrd`` files.
 
-Entity layout (timeline ``sim_time``, seconds):
+Frame (docs/conventions.md): one 3D scene, ``/world``, in the inertial frame with x, y horizontal and
+z up (``ViewCoordinates.RIGHT_HAND_Z_UP``), so y is to the left of +x and the heading ψ turns
+counter-clockwise seen from above. The map is a view of that scene from straight above with +y up
+the screen (Rerun's 2D views always put image y down, which would mirror the map). Entity layout
+(timeline ``sim_time``, seconds):
 
-====================  ==============================================================================
-``/map``              top-down 2D map: ``path`` (reference, static), ``track`` (the whole track,
-                      static), ``hull`` (position and heading arrow over time), ``target`` (virtual
-                      target over time)
-``/world``            3D scene: ``path``, ``track``, and ``hull`` (pose over time) with its ellipsoid
-``/plots/<group>``    time series, one entity per group holding several named series
-====================  ==============================================================================
+=========================  =========================================================================
+``/world``                 view coordinates; ``axes`` (labelled +x, +y arrows), ``path`` (reference,
+                           static), ``track`` (the whole track, static), ``target`` (virtual target
+                           over time)
+``/world/hull``            hull pose over time (``Transform3D``, body frame: x bow, y port, z up);
+                           children in body coordinates: ``shape`` (ellipsoid), ``heading`` (arrow
+                           along body +x), ``thrusters`` (one arrow per stern thruster at body
+                           (x_T, ±b), along body +x, length proportional to its thrust; port red,
+                           starboard green)
+``/plots/<group>``         time series, one entity per group holding several named series; every
+                           series name carries its unit, e.g. ``y_e [m]``
+=========================  =========================================================================
+
+A comparison (:class:`ComparisonRecording`) puts several controllers' runs into one recording:
+``/<scenario>/world/<controller>/...`` on one map per scenario and
+``/<scenario>/plots/<quantity>/<controller>`` in each plot, one colour per controller.
+
+Recording ids (:func:`recording_id`) are UUIDs derived from a hash of everything that determines the
+recorded data (the resolved configuration, seed, plant and auv-mj version): the same run always gets
+the same id, and ``rerun rrd merge`` never fuses two different runs into one recording.
 
 The recording is buffered in memory and written once; the file appears under its final name only
 when complete (temp file, then rename).
@@ -16,99 +33,164 @@ when complete (temp file, then rename).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import json
+import uuid
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from auv_mj.io.outputs import atomic_write_bytes
+from auv_mj.io.outputs import atomic_write_bytes, to_jsonable
 
-__all__ = ["RunRecording", "APP_ID", "read_series"]
+__all__ = ["RunRecording", "ComparisonRecording", "ComparedRun", "APP_ID", "TIMELINE", "recording_id",
+           "read_series", "series_name", "map_eye", "CONTROLLER_COLORS"]
 
 APP_ID = "auv-mj"
 TIMELINE = "sim_time"
-_COLORS = {"path": (120, 190, 255), "track": (255, 200, 40), "hull": (255, 120, 40), "target": (80, 255, 120)}
+_COLORS = {"path": (120, 190, 255), "track": (255, 200, 40), "hull": (255, 120, 40), "target": (80, 255, 120),
+           "port": (230, 40, 40), "stbd": (40, 200, 70), "axes": (200, 200, 200)}
+#: one colour per controller in comparisons (cycled in order of appearance)
+CONTROLLER_COLORS = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
+                     (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207))
+_NAMESPACE = uuid.UUID("5a0c3e1e-6f0b-4c55-9d0c-9a1f3b0a7e21")   # fixed: ids stay stable across releases
 
 
-class RunRecording:
-    """Collects one run's data and writes it as a ``.rrd`` file.
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("auv-mj")
+    except PackageNotFoundError:   # a source tree that was never installed
+        return "unknown"
+
+
+def recording_id(kind: str, config: Mapping) -> str:
+    """The recording id of a run: a UUID (version 5) of a hash of its resolved configuration.
 
     Parameters
     ----------
-    recording_id : str
-        Stable id of the run (a fixed id keeps identical runs byte-comparable).
+    kind : str
+        What is recorded (``"run"``, ``"maneuver"``, ``"hil"``, ``"comparison"``).
+    config : mapping
+        Everything that determines the recorded data (resolved scenario with its seed, vehicle
+        parameters, plant, decimation...). Serialised as canonical JSON (sorted keys) together with
+        `kind` and the auv-mj version, so any differing value gives a different id and equal
+        configurations give equal ids.
+    """
+    doc = {"kind": kind, "auv_mj": _version(), "config": to_jsonable(dict(config))}
+    return str(uuid.uuid5(_NAMESPACE, json.dumps(doc, sort_keys=True, separators=(",", ":"))))
+
+
+def series_name(name: str, unit: str) -> str:
+    """A series name with its unit, ``"name [unit]"`` (``"-"`` for dimensionless)."""
+    if not unit:
+        raise ValueError(f"series {name!r}: give its unit ('-' if dimensionless)")
+    return f"{name} [{unit}]"
+
+
+def _extent(xy: np.ndarray) -> tuple[np.ndarray, float]:
+    xy = np.asarray(xy, float).reshape(-1, 2)
+    xy = xy[np.isfinite(xy).all(axis=1)]
+    if not len(xy):
+        return np.zeros(2), 10.0
+    lo, hi = xy.min(axis=0), xy.max(axis=0)
+    return 0.5 * (lo + hi), float(max(hi[0] - lo[0], hi[1] - lo[1], 10.0))
+
+
+def map_eye(xy: np.ndarray) -> dict:
+    """Camera of the top-down map over points `xy` (N, 2) [m]: above the centre, looking down, +y up.
+
+    With the eye on +z looking along -z and ``eye_up = +y``, the screen's right is
+    ``(look - eye) x up = (0, 0, -1) x (0, 1, 0) = +x``: +x right, +y up, counter-clockwise ψ.
+    """
+    c, ext = _extent(xy)
+    return {"position": (float(c[0]), float(c[1]), 1.2 * ext), "look_target": (float(c[0]), float(c[1]), 0.0),
+            "eye_up": (0.0, 1.0, 0.0)}
+
+
+def _glyph_length(ext: float, semi_axis: float) -> float:
+    """Heading-arrow length [m]: twice the hull's semi-axis, at least 1/25 of the map, so it shows."""
+    return max(2.0 * semi_axis, ext / 25.0)
+
+
+def _time_index(t) -> list:
+    return [rr.TimeColumn(TIMELINE, duration=np.asarray(t, float))]
+
+
+def _quat_z(psi: np.ndarray) -> np.ndarray:
+    """Rotation about inertial +z by ψ as quaternions (x, y, z, w), Rerun's order."""
+    half = 0.5 * np.asarray(psi, float)
+    return np.column_stack([np.zeros_like(half), np.zeros_like(half), np.sin(half), np.cos(half)])
+
+
+def _log_frame(rec: rr.RecordingStream, world: str, xy_extent: np.ndarray) -> None:
+    """View coordinates (z up) and labelled +x/+y axes at the lower-left corner of the map."""
+    rec.log(world, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    xy_extent = np.asarray(xy_extent, float).reshape(-1, 2)
+    c, ext = _extent(xy_extent)
+    lo = c - 0.5 * ext
+    n = 0.15 * ext
+    rec.log(f"{world}/axes", rr.Arrows3D(origins=[[lo[0], lo[1], 0.0]] * 2, vectors=[[n, 0, 0], [0, n, 0]],
+                                         labels=["+x [m] (ψ = 0)", "+y [m] (ψ = +90°, to port of +x)"],
+                                         colors=[_COLORS["axes"]], radii=0.01 * ext, show_labels=True),
+            static=True)
+
+
+def _log_pose(rec: rr.RecordingStream, hull: str, t, x, y, psi, semi_axes, color, glyph: float) -> None:
+    """Hull pose over time with its ellipsoid and a heading arrow (children in body coordinates)."""
+    xyz = np.column_stack([x, y, np.zeros(len(t))])
+    rec.send_columns(hull, indexes=_time_index(t),
+                     columns=rr.Transform3D.columns(translation=xyz, quaternion=_quat_z(psi)))
+    rec.log(f"{hull}/shape", rr.Ellipsoids3D(half_sizes=[semi_axes], colors=[color], fill_mode="solid"),
+            static=True)
+    rec.log(f"{hull}/heading", rr.Arrows3D(vectors=[[glyph, 0.0, 0.0]], colors=[color], radii=0.04 * glyph),
+            static=True)
+
+
+@dataclass(frozen=True)
+class ComparedRun:
+    """One controller's run in a comparison (all arrays per control update).
+
+    ``signals`` maps a quantity (a key of :data:`ComparisonRecording.QUANTITIES`) to its values.
     """
 
-    def __init__(self, recording_id: str):
+    scenario: str
+    controller: str
+    path_xy: np.ndarray
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    psi: np.ndarray
+    semi_axes: tuple
+    signals: Mapping[str, np.ndarray]
+
+
+class _Recording:
+    def __init__(self, recording_id: str, name: str | None):
         self.rec = rr.RecordingStream(APP_ID, recording_id=recording_id, send_properties=False)
         self._memory = self.rec.memory_recording()
-        self._groups: list[str] = []
+        if name:
+            self.rec.send_recording_name(name)
 
-    # -- static geometry -------------------------------------------------------------------------
-    def reference_path(self, xy: np.ndarray) -> None:
-        """The reference path as a polyline (N, 2) [m]."""
-        xy = np.asarray(xy, float)
-        self.rec.log("map/path", rr.LineStrips2D([xy], colors=[_COLORS["path"]], radii=0.15), static=True)
-        xyz = np.column_stack([xy, np.zeros(len(xy))])
-        self.rec.log("world/path", rr.LineStrips3D([xyz], colors=[_COLORS["path"]], radii=0.08), static=True)
+    def blueprint(self) -> rrb.Blueprint:  # pragma: no cover - overridden
+        raise NotImplementedError
 
-    # -- time-indexed data ----------------------------------------------------------------------
-    def vehicle(self, t: np.ndarray, x: np.ndarray, y: np.ndarray, psi: np.ndarray,
-                semi_axes=(1.0, 0.4, 0.15)) -> None:
-        """Hull pose over time, the track, and the hull shape."""
-        t = np.asarray(t, float)
-        idx = [rr.TimeColumn(TIMELINE, duration=t)]
-        xy = np.column_stack([x, y])
-        self.rec.log("map/track", rr.LineStrips2D([xy], colors=[_COLORS["track"]], radii=0.08), static=True)
-        heading = 2.0 * semi_axes[0] * np.column_stack([np.cos(psi), np.sin(psi)])
-        self.rec.send_columns("map/hull", indexes=idx,
-                              columns=rr.Arrows2D.columns(origins=xy, vectors=heading))
-        self.rec.log("map/hull", rr.Arrows2D.from_fields(colors=[_COLORS["hull"]], radii=0.12), static=True)
-        xyz = np.column_stack([xy, np.zeros(len(t))])
-        self.rec.log("world/track", rr.LineStrips3D([xyz], colors=[_COLORS["track"]], radii=0.04), static=True)
-        half = 0.5 * np.asarray(psi, float)
-        quat_xyzw = np.column_stack([np.zeros_like(half), np.zeros_like(half), np.sin(half), np.cos(half)])
-        self.rec.send_columns("world/hull", indexes=idx,
-                              columns=rr.Transform3D.columns(translation=xyz, quaternion=quat_xyzw))
-        self.rec.log("world/hull/shape", rr.Ellipsoids3D(half_sizes=[semi_axes], colors=[_COLORS["hull"]],
-                                                          fill_mode="solid"), static=True)
+    def _finish(self) -> None:
+        """Log what depends on all the data (the map's frame and axes)."""
 
-    def target(self, t: np.ndarray, x: np.ndarray, y: np.ndarray) -> None:
-        """The virtual target (the guidance's point on the path) over time."""
-        idx = [rr.TimeColumn(TIMELINE, duration=np.asarray(t, float))]
-        self.rec.send_columns("map/target", indexes=idx, columns=rr.Points2D.columns(positions=np.column_stack([x, y])))
-        self.rec.log("map/target", rr.Points2D.from_fields(colors=[_COLORS["target"]], radii=0.5), static=True)
-
-    def series(self, group: str, t: np.ndarray, signals: Mapping[str, np.ndarray]) -> None:
-        """Named time series in one plot group (``/plots/<group>``)."""
-        names = list(signals)
-        values = np.column_stack([np.asarray(signals[n], float) for n in names])
-        entity = f"plots/{group}"
-        self.rec.log(entity, rr.SeriesLines(names=names), static=True)
-        self.rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(t, float))],
-                              columns=rr.Scalars.columns(scalars=values))
-        self._groups.append(group)
-
-    # -- output -----------------------------------------------------------------------------------
-    def blueprint(self) -> rrb.Blueprint:
-        """Default layout: the map on the left, one plot per group on the right, 3D in a tab."""
-        plots = [rrb.TimeSeriesView(origin=f"/plots/{g}", name=g.replace("_", " ")) for g in self._groups]
-        return rrb.Blueprint(
-            rrb.Horizontal(
-                rrb.Tabs(rrb.Spatial2DView(origin="/map", name="map (top-down)"),
-                         rrb.Spatial3DView(origin="/world", name="3D")),
-                rrb.Vertical(*plots) if plots else rrb.TextDocumentView(origin="/"),
-                column_shares=[3, 2],
-            ),
-            rrb.TimePanel(state="collapsed"),
-            collapse_panels=True,
-        )
+    @staticmethod
+    def _panels() -> tuple:
+        """Blueprint, selection and time panels open (a first-time user sees every control)."""
+        return (rrb.BlueprintPanel(state="expanded"), rrb.SelectionPanel(state="expanded"),
+                rrb.TimePanel(state="expanded"))
 
     def save(self, path: str | Path) -> Path:
         """Write the ``.rrd`` file atomically (temp name, then rename); returns its path."""
         path = Path(path)
+        self._finish()
         self.rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)
         self.rec.flush()
         atomic_write_bytes(path, self._memory.drain_as_bytes())
@@ -116,10 +198,183 @@ class RunRecording:
         return path
 
 
+class RunRecording(_Recording):
+    """Collects one run's data and writes it as a ``.rrd`` file.
+
+    Parameters
+    ----------
+    recording_id : str
+        Id of the run, from :func:`recording_id` (equal for identical runs, different otherwise).
+    name : str, optional
+        Human-readable recording name shown in the viewer.
+    """
+
+    def __init__(self, recording_id: str, name: str | None = None):
+        super().__init__(recording_id, name)
+        self._groups: list[str] = []
+        self._xy = np.zeros((0, 2))
+        self._semi_axes = (1.0, 0.4, 0.15)
+        self._frame_logged = False
+
+    def _frame(self, xy: np.ndarray) -> None:
+        self._xy = np.vstack([self._xy, np.asarray(xy, float).reshape(-1, 2)])
+
+    def _finish(self) -> None:
+        _log_frame(self.rec, "world", self._xy)
+
+    def _glyph(self) -> float:
+        return _glyph_length(_extent(self._xy)[1], self._semi_axes[0])
+
+    # -- static geometry -------------------------------------------------------------------------
+    def reference_path(self, xy: np.ndarray) -> None:
+        """The reference path as a polyline (N, 2) [m], inertial frame."""
+        xy = np.asarray(xy, float)
+        self._frame(xy)
+        xyz = np.column_stack([xy, np.zeros(len(xy))])
+        self.rec.log("world/path", rr.LineStrips3D([xyz], colors=[_COLORS["path"]], radii=0.004 * _extent(xy)[1]),
+                     static=True)
+
+    # -- time-indexed data ----------------------------------------------------------------------
+    def vehicle(self, t: np.ndarray, x: np.ndarray, y: np.ndarray, psi: np.ndarray,
+                semi_axes=(1.0, 0.4, 0.15)) -> None:
+        """Hull pose over time (inertial x, y [m], heading ψ [rad]), the track, and the hull shape."""
+        t = np.asarray(t, float)
+        self._semi_axes = tuple(semi_axes)
+        xy = np.column_stack([x, y])
+        self._frame(xy)
+        xyz = np.column_stack([xy, np.zeros(len(t))])
+        self.rec.log("world/track", rr.LineStrips3D([xyz], colors=[_COLORS["track"]],
+                                                    radii=0.002 * _extent(self._xy)[1]), static=True)
+        _log_pose(self.rec, "world/hull", t, x, y, psi, self._semi_axes, _COLORS["hull"], self._glyph())
+
+    def thrusters(self, t: np.ndarray, port: np.ndarray, stbd: np.ndarray, lever_arm: float, x_position: float,
+                  thrust_max: float) -> None:
+        """The two stern thrusters with their force: arrows at body (x_T, +b) (port) and (x_T, -b)
+        (starboard) along body +x, of length ``T / thrust_max`` times the heading arrow [N]."""
+        scale = self._glyph() / max(float(thrust_max), 1e-9)
+        vec = np.zeros((len(t), 2, 3))
+        vec[:, 0, 0] = scale * np.asarray(port, float)
+        vec[:, 1, 0] = scale * np.asarray(stbd, float)
+        entity = "world/hull/thrusters"
+        self.rec.log(entity, rr.Arrows3D.from_fields(
+            origins=[[x_position, lever_arm, 0.0], [x_position, -lever_arm, 0.0]],
+            colors=[_COLORS["port"], _COLORS["stbd"]], labels=["port thrust", "starboard thrust"],
+            radii=0.03 * self._glyph()), static=True)
+        self.rec.send_columns(entity, indexes=_time_index(t),
+                              columns=rr.Arrows3D.columns(vectors=vec.reshape(-1, 3)).partition([2] * len(t)))
+
+    def target(self, t: np.ndarray, x: np.ndarray, y: np.ndarray) -> None:
+        """The virtual target (the guidance's point on the path) over time [m]."""
+        xyz = np.column_stack([x, y, np.zeros(len(x))])
+        self.rec.send_columns("world/target", indexes=_time_index(t), columns=rr.Points3D.columns(positions=xyz))
+        self.rec.log("world/target", rr.Points3D.from_fields(colors=[_COLORS["target"]], radii=0.3 * self._glyph()),
+                     static=True)
+
+    def series(self, group: str, t: np.ndarray, signals: Mapping[str, np.ndarray], units: Mapping[str, str]) -> None:
+        """Named time series in one plot group (``/plots/<group>``), each named ``"name [unit]"``."""
+        names = list(signals)
+        values = np.column_stack([np.asarray(signals[n], float) for n in names])
+        entity = f"plots/{group}"
+        self.rec.log(entity, rr.SeriesLines(names=[series_name(n, units.get(n, "")) for n in names]), static=True)
+        self.rec.send_columns(entity, indexes=_time_index(t), columns=rr.Scalars.columns(scalars=values))
+        self._groups.append(group)
+
+    # -- output -----------------------------------------------------------------------------------
+    def blueprint(self) -> rrb.Blueprint:
+        """Default layout: the map (top-down, +x right, +y up) with a 3D tab on the left, one plot per
+        group on the right; every panel open."""
+        plots = [rrb.TimeSeriesView(origin=f"/plots/{g}", name=g.replace("_", " ")) for g in self._groups]
+        return rrb.Blueprint(
+            rrb.Horizontal(
+                rrb.Tabs(*_map_views("/world", self._xy)),
+                rrb.Vertical(*plots) if plots else rrb.TextDocumentView(origin="/"),
+                column_shares=[3, 2],
+            ),
+            *self._panels(),
+            collapse_panels=False,
+        )
+
+
+def _map_views(world: str, xy: np.ndarray, name: str = "") -> list:
+    """A top-down map and an oblique 3D view of one scene."""
+    eye = map_eye(xy)
+    c, ext = _extent(xy)
+    grid = rrb.LineGrid3D(visible=True, spacing=float(10 ** np.floor(np.log10(ext / 2))))
+    oblique = rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, look_target=eye["look_target"],
+                                position=(c[0] - 0.6 * ext, c[1] - 0.9 * ext, 0.6 * ext), eye_up=(0.0, 0.0, 1.0))
+    label = f"{name} " if name else ""
+    return [rrb.Spatial3DView(origin=world, name=f"{label}map (top-down, +x right, +y up)", line_grid=grid,
+                              eye_controls=rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, **eye)),
+            rrb.Spatial3DView(origin=world, name=f"{label}3D", line_grid=grid, eye_controls=oblique)]
+
+
+class ComparisonRecording(_Recording):
+    """Several controllers' runs in one recording: per scenario, every controller on one map and in
+    each plot, one colour per controller.
+
+    Parameters
+    ----------
+    runs : sequence of ComparedRun
+    recording_id : str, optional
+        Default: :func:`recording_id` of the member runs' ids (pass them as `member_ids`).
+    """
+
+    #: plotted quantities: key -> (plot title, unit)
+    QUANTITIES = {"y_e": ("cross-track error y_e", "m"), "x_e": ("along-track error x_e", "m"),
+                  "e_psi": ("heading error psi - psi_d", "rad"), "u": ("surge speed u", "m/s"),
+                  "N": ("yaw moment N", "N·m")}
+
+    def __init__(self, runs: Sequence[ComparedRun], recording_id: str, name: str | None = None):
+        super().__init__(recording_id, name)
+        self._scenarios: dict[str, np.ndarray] = {}
+        controllers = list(dict.fromkeys(r.controller for r in runs))
+        self.colors = {c: CONTROLLER_COLORS[i % len(CONTROLLER_COLORS)] for i, c in enumerate(controllers)}
+        for r in runs:
+            self._add(r)
+
+    def _add(self, r: ComparedRun) -> None:
+        root = f"{r.scenario}/world"
+        color = self.colors[r.controller]
+        xy = np.vstack([np.asarray(r.path_xy, float), np.column_stack([r.x, r.y])])
+        if r.scenario not in self._scenarios:
+            self._scenarios[r.scenario] = np.asarray(r.path_xy, float)
+            path = np.column_stack([r.path_xy, np.zeros(len(r.path_xy))])
+            self.rec.log(f"{root}/path", rr.LineStrips3D([path], colors=[_COLORS["path"]],
+                                                         radii=0.004 * _extent(xy)[1]), static=True)
+        self._scenarios[r.scenario] = np.vstack([self._scenarios[r.scenario], xy])
+        ext = _extent(self._scenarios[r.scenario])[1]
+        track = np.column_stack([r.x, r.y, np.zeros(len(r.t))])
+        self.rec.log(f"{root}/{r.controller}/track", rr.LineStrips3D([track], colors=[color], radii=0.003 * ext,
+                                                                    labels=[r.controller]), static=True)
+        _log_pose(self.rec, f"{root}/{r.controller}/hull", r.t, r.x, r.y, r.psi, tuple(r.semi_axes), color,
+                  _glyph_length(ext, r.semi_axes[0]))
+        for q, (_, unit) in self.QUANTITIES.items():
+            if q not in r.signals:
+                continue
+            entity = f"{r.scenario}/plots/{q}/{r.controller}"
+            self.rec.log(entity, rr.SeriesLines(names=[series_name(f"{r.controller} {q}", unit)], colors=[color]),
+                         static=True)
+            self.rec.send_columns(entity, indexes=_time_index(r.t),
+                                  columns=rr.Scalars.columns(scalars=np.asarray(r.signals[q], float)))
+
+    def _finish(self) -> None:
+        for scen, xy in self._scenarios.items():
+            _log_frame(self.rec, f"{scen}/world", xy)
+
+    def blueprint(self) -> rrb.Blueprint:
+        tabs = []
+        for scen, xy in self._scenarios.items():
+            plots = [rrb.TimeSeriesView(origin=f"/{scen}/plots/{q}", name=f"{title} [{unit}]")
+                     for q, (title, unit) in self.QUANTITIES.items()]
+            tabs.append(rrb.Horizontal(rrb.Tabs(*_map_views(f"/{scen}/world", xy, scen)), rrb.Vertical(*plots),
+                                       column_shares=[3, 2], name=scen))
+        return rrb.Blueprint(rrb.Tabs(*tabs) if len(tabs) > 1 else tabs[0], *self._panels(), collapse_panels=False)
+
+
 def read_series(path: str | Path, group: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Read one plot group back from an ``.rrd`` file with Rerun's own reader (for tests and tools).
 
-    Returns ``(t, {name: values})`` sorted by time.
+    Returns ``(t, {series name: values})`` sorted by time; the names carry their units (``"y_e [m]"``).
     """
     from rerun.chunk import RrdReader
 
