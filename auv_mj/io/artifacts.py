@@ -1,5 +1,5 @@
-"""A closed-loop run's files: ``trajectory.csv``, ``metrics.json`` and ``run.rrd`` (contracts.md), and
-the combined recording of a study (``combined.rrd``: every controller on one map and in each plot).
+"""A closed-loop run's files: ``trajectory.csv``, ``metrics.json`` and ``run.rrd`` (columns and keys: README.md),
+and the combined recording of a study (``combined.rrd``: every controller on one map and in each plot).
 
 Every file is written atomically (temp name, then rename), so a folder never holds half a file.
 """
