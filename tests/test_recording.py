@@ -201,7 +201,8 @@ def test_map_is_not_mirrored(tmp_path, psi0, direction):
                   thrust_max=150.0)
     path = rec.save(tmp_path / "straight.rrd")
     v = recording.rr.components.ViewCoordinates.ViewDir
-    assert _static(path, "/world", "ViewCoordinates:xyz") == [[v.Right.value, v.Forward.value, v.Up.value]]  # x, y level, z up
+    # x, y level, z up
+    assert _static(path, "/world", "ViewCoordinates:xyz") == [[v.Right.value, v.Forward.value, v.Up.value]]
     eye, look, up = _map_camera(path)
     forward = (look - eye) / np.linalg.norm(look - eye)
     right = np.cross(forward, up)
