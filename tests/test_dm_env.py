@@ -5,9 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from auv_mj.envs import dmc as dm_env
-from auv_mj.physics import plants
-from auv_mj.physics.vehicle import load_vehicle
+pytest.importorskip("dm_control", reason="dm-control is not installed (no labmaze wheel for this Python)")
+
+from auv_mj.envs import dmc as dm_env  # noqa: E402
+from auv_mj.physics import plants  # noqa: E402
+from auv_mj.physics.vehicle import load_vehicle  # noqa: E402
 
 
 def test_specs_follow_the_model():

@@ -4,6 +4,7 @@ Each mode is installed, without dependencies, into a fresh virtual environment, 
 started in ``/`` asks ``auv_mj.assets`` where the MJCF files are.
 """
 
+import os
 import subprocess
 import sys
 import venv
@@ -53,3 +54,98 @@ def test_install_mode_finds_mjcf(tmp_path, mode):
     else:
         assert pkg == ROOT / "auv_mj" / "__init__.py"
         assert xml == ROOT / "mjcf" / "flatfish.xml"
+
+
+# -- packaging: sdist, dependency markers, missing dm-control, shadowing `controllers` ------------------
+
+def test_sdist_carries_docs_scripts_license_and_mjcf(tmp_path):
+    import tarfile
+
+    sdist = _build("build_sdist", tmp_path)
+    with tarfile.open(sdist) as tar:
+        names = {n.split("/", 1)[1] for n in tar.getnames() if "/" in n}
+        pkg_info = tar.extractfile(next(n for n in tar.getnames() if n.count("/") == 1
+                                        and n.endswith("/PKG-INFO"))).read().decode()
+    for f in ("LICENSE", "README.md", "docs/conventions.md", "docs/model.md", "scripts/ship_tuned_gains.py",
+              "mjcf/flatfish.xml", "auv_mj/physics/_hydro.c", "controllers/base.py", "tests/test_install.py"):
+        assert f in names, f
+    assert not [n for n in names if "__pycache__" in n or n.endswith((".pyc", ".so"))]
+    assert "License-Expression: Apache-2.0" in pkg_info and "License-File: LICENSE" in pkg_info
+    license_text = (ROOT / "LICENSE").read_text()
+    assert "Apache License\n                           Version 2.0, January 2004" in license_text
+    assert "END OF TERMS AND CONDITIONS" in license_text and len(license_text.splitlines()) == 202
+
+
+def _requirements() -> list[str]:
+    import tomllib
+
+    return tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"]
+
+
+@pytest.mark.parametrize("version, wants_dm_control", [("3.11", True), ("3.12", True), ("3.13", False),
+                                                       ("3.14", False)])
+def test_dm_control_is_required_only_where_labmaze_has_wheels(version, wants_dm_control):
+    from packaging.requirements import Requirement
+
+    reqs = [Requirement(r) for r in _requirements()]
+    env = {"python_version": version, "python_full_version": version + ".0"}
+    wanted = {r.name for r in reqs if r.marker is None or r.marker.evaluate(env)}
+    assert ("dm-control" in wanted) == wants_dm_control
+    assert {"mujoco", "rerun-sdk", "numba", "scipy", "numpy"} <= wanted
+
+
+# Python without dm_control: a meta-path finder that refuses it, installed before anything imports it
+_NO_DM_CONTROL = ("import sys, importlib.abc\n"
+                  "class Block(importlib.abc.MetaPathFinder):\n"
+                  "    def find_spec(self, name, path=None, target=None):\n"
+                  "        if name.split('.')[0] == 'dm_control': raise ModuleNotFoundError(name=name)\n"
+                  "sys.meta_path.insert(0, Block())\n")
+
+
+def test_without_dm_control_everything_else_works_and_dmc_says_what_is_missing(tmp_path):
+    code = _NO_DM_CONTROL + ("import auv_mj.envs as e, auv_mj.cli, auv_mj.loop.simulation\n"
+                             "try:\n    import auv_mj.envs.dmc\n"
+                             "except ModuleNotFoundError as exc:\n    print(exc)\n")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    from auv_mj.envs import DM_CONTROL_MISSING
+
+    assert res.stdout.strip() == DM_CONTROL_MISSING and "\n" not in DM_CONTROL_MISSING
+    assert "dm-control" in DM_CONTROL_MISSING and "labmaze" in DM_CONTROL_MISSING
+
+
+def test_dm_control_tests_skip_without_dm_control(tmp_path):
+    (tmp_path / "no_dm_control.py").write_text(_NO_DM_CONTROL)   # loaded as a plugin, before collection
+    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    res = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no_dm_control", "-p", "no:cacheprovider",
+                          str(ROOT / "tests" / "test_dm_env.py")], capture_output=True, text=True, cwd=ROOT, env=env)
+    # exit status 5: nothing left to run once the module skipped itself
+    assert res.returncode == 5 and "1 skipped" in res.stdout and "passed" not in res.stdout, res.stdout + res.stderr
+    assert "dm-control is not installed" in res.stdout
+
+
+@pytest.mark.parametrize("layout", ["namespace folder", "package", "module"])
+def test_a_controllers_folder_in_the_working_directory_gives_one_line(tmp_path, layout):
+    if layout == "module":
+        (tmp_path / "controllers.py").write_text("")
+        shadow = tmp_path / "controllers.py"
+    else:
+        shadow = tmp_path / "controllers"
+        shadow.mkdir()
+        if layout == "package":
+            (shadow / "__init__.py").write_text("")
+    res = subprocess.run([sys.executable, "-m", "auv_mj.cli", "list", "controllers"], capture_output=True,
+                         text=True, cwd=tmp_path)
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode == 2 and len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
+    assert str(shadow) in lines[0] and "controllers" in lines[0]
+    # a notebook or script: ImportError naming it, raised when auv_mj is imported
+    res = subprocess.run([sys.executable, "-c", "import auv_mj.loop.simulation"], capture_output=True, text=True,
+                         cwd=tmp_path)
+    assert res.returncode == 1 and res.stderr.strip().splitlines()[-1] == f"ImportError: {lines[0][15:]}"
+
+
+def test_own_controllers_folder_is_not_reported():
+    res = subprocess.run([sys.executable, "-m", "auv_mj.cli", "list", "controllers"], capture_output=True,
+                         text=True, cwd=ROOT)
+    assert res.returncode == 0 and "sta-sosmc" in res.stdout, res.stderr

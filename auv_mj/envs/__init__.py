@@ -1,1 +1,16 @@
 """Reinforcement-learning environments on the auv-mj model: dm_control (``auv_mj.envs.dmc``)."""
+
+#: why the dm_control environment is unavailable where dm-control is not installed (one line)
+DM_CONTROL_MISSING = ("the dm_control environment (auv_mj.envs.dmc) needs dm-control, which is not installed: "
+                      "pip install dm-control==1.0.52 (its dependency labmaze publishes wheels for Python 3.11 "
+                      "and 3.12 only; on other versions it builds from source and needs bazel)")
+
+
+def require_dm_control() -> None:
+    """Raise ModuleNotFoundError with :data:`DM_CONTROL_MISSING` if dm_control cannot be imported."""
+    try:
+        import dm_control  # noqa: F401
+    except ModuleNotFoundError as exc:
+        if (exc.name or "").split(".")[0] not in ("dm_control", "labmaze"):
+            raise
+        raise ModuleNotFoundError(DM_CONTROL_MISSING, name="dm_control") from None

@@ -32,6 +32,10 @@ import os
 os.environ.setdefault("MUJOCO_GL", "disable")
 
 import numpy as np  # noqa: E402
+
+from auv_mj.envs import require_dm_control  # noqa: E402
+
+require_dm_control()   # one line saying what is missing where dm-control is not installed (Python >= 3.13)
 from dm_control import mujoco as dm_mujoco  # noqa: E402
 from dm_control.mujoco import wrapper as dm_wrapper  # noqa: E402
 from dm_control.rl import control  # noqa: E402
