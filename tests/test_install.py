@@ -149,3 +149,48 @@ def test_own_controllers_folder_is_not_reported():
     res = subprocess.run([sys.executable, "-m", "auv_mj.cli", "list", "controllers"], capture_output=True,
                          text=True, cwd=ROOT)
     assert res.returncode == 0 and "sta-sosmc" in res.stdout, res.stderr
+
+
+# -- a full install (with dependencies, from the package index) in fresh venvs of other Pythons -----------
+
+def _interpreter(version: str) -> Path | None:
+    """An installed CPython `version` (on PATH, or under pyenv's versions folder), or None."""
+    import glob
+    import shutil
+
+    candidates = [shutil.which(f"python{version}")]
+    root = os.environ.get("PYENV_ROOT", str(Path.home() / ".pyenv"))
+    candidates += sorted(glob.glob(f"{root}/versions/{version}.*/bin/python{version}"))
+    for c in candidates:
+        if c and subprocess.run([c, "-c", "import venv"], capture_output=True).returncode == 0:
+            return Path(c)
+    return None
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("version", ["3.12", "3.13"])
+def test_pip_install_in_a_fresh_venv_of_another_python(tmp_path, version):
+    """`pip install .` with every dependency (minutes: wheels come from the index), then a closed-loop run
+    from `/` and the dm_control environment: importable below 3.13, one line saying what is missing above."""
+    exe = _interpreter(version)
+    if exe is None:
+        pytest.skip(f"Python {version} is not installed")
+    venv_dir = tmp_path / "venv"
+    subprocess.run([str(exe), "-m", "venv", str(venv_dir)], check=True)
+    bin_ = venv_dir / "bin"
+    res = subprocess.run([str(bin_ / "pip"), "install", "-q", str(ROOT)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-3000:]
+    out = tmp_path / "run"
+    res = subprocess.run([str(bin_ / "auv-mj"), "run", "circle", "--plant", "analytic", "--duration", "5",
+                          "--out", str(out)], capture_output=True, text=True, cwd="/")
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert (out / "metrics.json").is_file() and (out / "run.rrd").is_file()
+    res = subprocess.run([str(bin_ / "python"), "-c", "import auv_mj.envs.dmc"], capture_output=True, text=True,
+                         cwd="/")
+    if tuple(map(int, version.split("."))) < (3, 13):
+        assert res.returncode == 0, res.stderr[-3000:]
+    else:
+        from auv_mj.envs import DM_CONTROL_MISSING
+
+        assert res.returncode == 1, res.stderr[-3000:]
+        assert res.stderr.strip().splitlines()[-1] == f"ModuleNotFoundError: {DM_CONTROL_MISSING}"
