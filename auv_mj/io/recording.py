@@ -107,7 +107,7 @@ def map_eye(xy: np.ndarray) -> dict:
     ``(look - eye) x up = (0, 0, -1) x (0, 1, 0) = +x``: +x right, +y up, counter-clockwise ψ.
     """
     c, ext = _extent(xy)
-    return {"position": (float(c[0]), float(c[1]), 1.2 * ext), "look_target": (float(c[0]), float(c[1]), 0.0),
+    return {"position": (float(c[0]), float(c[1]), 1.6 * ext), "look_target": (float(c[0]), float(c[1]), 0.0),
             "eye_up": (0.0, 1.0, 0.0)}
 
 
@@ -134,7 +134,7 @@ def _log_frame(rec: rr.RecordingStream, world: str, xy_extent: np.ndarray) -> No
     lo = c - 0.5 * ext
     n = 0.15 * ext
     rec.log(f"{world}/axes", rr.Arrows3D(origins=[[lo[0], lo[1], 0.0]] * 2, vectors=[[n, 0, 0], [0, n, 0]],
-                                         labels=["+x [m] (ψ = 0)", "+y [m] (ψ = +90°, to port of +x)"],
+                                         labels=["+x [m], ψ = 0", "+y [m], ψ = 90°"],
                                          colors=[_COLORS["axes"]], radii=0.01 * ext, show_labels=True),
             static=True)
 
@@ -249,8 +249,8 @@ class RunRecording(_Recording):
 
     def thrusters(self, t: np.ndarray, port: np.ndarray, stbd: np.ndarray, lever_arm: float, x_position: float,
                   thrust_max: float) -> None:
-        """The two stern thrusters with their force: arrows at body (x_T, +b) (port) and (x_T, -b)
-        (starboard) along body +x, of length ``T / thrust_max`` times the heading arrow [N]."""
+        """The two stern thrusters with their force: arrows at body (x_T, +b) (port, red) and (x_T, -b)
+        (starboard, green) along body +x, of length ``T / thrust_max`` times the heading arrow [N]."""
         scale = self._glyph() / max(float(thrust_max), 1e-9)
         vec = np.zeros((len(t), 2, 3))
         vec[:, 0, 0] = scale * np.asarray(port, float)
@@ -258,8 +258,7 @@ class RunRecording(_Recording):
         entity = "world/hull/thrusters"
         self.rec.log(entity, rr.Arrows3D.from_fields(
             origins=[[x_position, lever_arm, 0.0], [x_position, -lever_arm, 0.0]],
-            colors=[_COLORS["port"], _COLORS["stbd"]], labels=["port thrust", "starboard thrust"],
-            radii=0.03 * self._glyph()), static=True)
+            colors=[_COLORS["port"], _COLORS["stbd"]], radii=0.03 * self._glyph()), static=True)
         self.rec.send_columns(entity, indexes=_time_index(t),
                               columns=rr.Arrows3D.columns(vectors=vec.reshape(-1, 3)).partition([2] * len(t)))
 
@@ -339,12 +338,12 @@ class ComparisonRecording(_Recording):
         if r.scenario not in self._scenarios:
             self._scenarios[r.scenario] = np.asarray(r.path_xy, float)
             path = np.column_stack([r.path_xy, np.zeros(len(r.path_xy))])
-            self.rec.log(f"{root}/path", rr.LineStrips3D([path], colors=[_COLORS["path"]],
-                                                         radii=0.004 * _extent(xy)[1]), static=True)
+            self.rec.log(f"{root}/path", rr.LineStrips3D([path], colors=[_COLORS["axes"]],
+                                                         radii=0.0015 * _extent(xy)[1]), static=True)
         self._scenarios[r.scenario] = np.vstack([self._scenarios[r.scenario], xy])
         ext = _extent(self._scenarios[r.scenario])[1]
         track = np.column_stack([r.x, r.y, np.zeros(len(r.t))])
-        self.rec.log(f"{root}/{r.controller}/track", rr.LineStrips3D([track], colors=[color], radii=0.003 * ext,
+        self.rec.log(f"{root}/{r.controller}/track", rr.LineStrips3D([track], colors=[color], radii=0.004 * ext,
                                                                     labels=[r.controller]), static=True)
         _log_pose(self.rec, f"{root}/{r.controller}/hull", r.t, r.x, r.y, r.psi, tuple(r.semi_axes), color,
                   _glyph_length(ext, r.semi_axes[0]))
