@@ -17,6 +17,8 @@ from auv_mj.errors import ConfigError  # noqa: E402
 
 __all__ = ["main", "build_parser"]
 
+_python_showwarning = None
+
 
 class _Parser(argparse.ArgumentParser):
     """argparse that reports usage errors as one line and exit status 2."""
@@ -53,8 +55,10 @@ def cmd_maneuver(args) -> int:
     if duration / args.dt > 5e7:
         raise ConfigError(f"--duration/--dt gives more than 5e7 steps ({duration / args.dt:.3g})")
     params = load_vehicle(args.vehicle)
+    inputs = maneuvers.ManeuverInputs.resolve(args.name, params, args.thrust, args.thrust_fraction, args.moment,
+                                              args.moment_fraction)
     plant = plants.make_plant(args.plant, params, dt=args.dt)
-    result = maneuvers.run_maneuver(args.name, plant, duration=duration)
+    result = maneuvers.run_maneuver(args.name, plant, duration=duration, inputs=inputs)
     out = outputs.output_dir(args.out, f"{args.name}-{args.plant}")
     outputs.write_csv(out / "trajectory.csv", result.columns)
     outputs.write_json(out / "summary.json", result.summary)
@@ -380,6 +384,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vehicle", default="flatfish-185", help="built-in vehicle name or a .toml file")
     p.add_argument("--duration", type=_positive_float, default=None, help="simulated time [s]")
     p.add_argument("--dt", type=_positive_float, default=0.01, help="physics time step [s]")
+    p.add_argument("--thrust", type=_positive_float, default=None,
+                   help="common-mode thrust T0 per thruster [N] (default: 0.5 x thrust_max)")
+    p.add_argument("--thrust-fraction", type=_positive_float, default=None, help="T0 as a fraction of thrust_max")
+    p.add_argument("--moment", type=float, default=None,
+                   help="yaw moment N = 2 b dT [N m] (default: the largest available at T0 for turning-circle, "
+                        "half of it for zigzag)")
+    p.add_argument("--moment-fraction", type=float, default=None,
+                   help="N as a fraction of the largest yaw moment available at T0")
     p.add_argument("--out", default=None, help="output folder (default: runs/<timestamp>-NAME)")
     p.set_defaults(func=cmd_maneuver)
 
@@ -476,7 +488,23 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """One line ``auv-mj: warning: ...`` for the tool's own warnings; Python's format for others."""
+    from auv_mj.errors import ConfigWarning
+
+    if issubclass(category, ConfigWarning):
+        print(f"auv-mj: warning: {' '.join(str(message).split())}", file=sys.stderr)
+    else:
+        _python_showwarning(message, category, filename, lineno, file, line)
+
+
 def main(argv: list[str] | None = None) -> int:
+    import warnings
+
+    global _python_showwarning
+    if warnings.showwarning is not _show_warning:
+        _python_showwarning = warnings.showwarning
+        warnings.showwarning = _show_warning
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

@@ -7,7 +7,9 @@ allowed range. The CLI prints it to stderr without a traceback and exits with 2.
 
 from __future__ import annotations
 
-__all__ = ["ConfigError"]
+import warnings
+
+__all__ = ["ConfigError", "ConfigWarning"]
 
 
 class ConfigError(ValueError):
@@ -30,3 +32,11 @@ class ConfigError(ValueError):
         where = ": ".join(p for p in (source, key) if p)
         text = f"{where}: {message}" if where else message
         super().__init__(" ".join(text.split()))  # always one line
+
+
+class ConfigWarning(UserWarning):
+    """Input that works but is probably not what the user meant (e.g. a turn tighter than the
+    vehicle can fly). The CLI prints it as one line ``auv-mj: warning: ...`` on stderr."""
+
+
+warnings.filterwarnings("once", category=ConfigWarning)   # one line per distinct message, wherever raised

@@ -10,6 +10,7 @@ from scipy.integrate import quad
 from scipy.special import ellipeinc
 
 from auv_mj.errors import ConfigError
+from auv_mj.guidance.legs import WaypointLegs
 from auv_mj.guidance.paths import (
     PATHS,
     TWISTED_WAYPOINTS,
@@ -316,8 +317,10 @@ def test_load_waypoints_csv(tmp_path):
     good = tmp_path / "track.csv"
     good.write_text("# survey lines\nid, X ,y,depth\n0,0,0,5\n\n1,10.5,0,5\n2,20,4.25,6\n", encoding="utf-8")
     np.testing.assert_array_equal(load_waypoints_csv(good), [[0, 0], [10.5, 0], [20, 4.25]])
-    sp = path_from_config({"type": "waypoints", "csv": "track.csv"}, base_dir=tmp_path)
+    sp = path_from_config({"type": "waypoints", "csv": "track.csv", "shape": "spline"}, base_dir=tmp_path)
     np.testing.assert_allclose(sp.evaluate(sp.knots).position, [[0, 0], [10.5, 0], [20, 4.25]], atol=1e-12)
+    legs = path_from_config({"type": "waypoints", "csv": "track.csv", "turn_radius": 5.0}, base_dir=tmp_path)
+    np.testing.assert_array_equal(legs.points, [[0, 0], [10.5, 0], [20, 4.25]])
 
     cases = {
         "noy.csv": ("x,z\n0,0\n1,1\n", "header must contain x and y columns (missing y"),
@@ -395,7 +398,7 @@ def test_sample_is_uniform_in_arc_length():
 # --------------------------------------------------------------------------- factory and config
 def test_builtin_paths():
     assert set(PATHS) == {"paper-ellipse", "circle", "sinusoid", "bulb-turn", "twisted", "paper-line", "line",
-                          "ellipse", "waypoints"}
+                          "ellipse", "waypoints", "lawnmower", "racetrack"}
     for name in BUILTIN:
         p = make_path(name)
         assert p.name == name and p.length > 0
@@ -406,7 +409,8 @@ def test_builtin_paths():
     el = make_path("ellipse", a=10, b=20)
     assert (el.a, el.b) == (10.0, 20.0)
     assert make_path("line", heading=0.5, length=10).length == 10.0
-    assert make_path("waypoints", points=[[0, 0], [1, 1], [2, 0]], closed=True).closed
+    assert make_path("waypoints", points=[[0, 0], [1, 1], [2, 0]], closed=True, shape="spline").closed
+    assert make_path("waypoints", points=[[0, 0], [50, 50], [100, 0]], closed=True).closed
 
 
 @pytest.mark.parametrize(
@@ -441,8 +445,9 @@ def test_make_path_rejects_bad_input(name, params, fragment):
 def test_path_from_config():
     c = path_from_config({"type": "circle", "radius": 30})
     assert isinstance(c, Circle) and c.radius == 30.0
-    w = path_from_config({"type": "waypoints", "points": [[0, 0], [10, 0], [20, 5]]})
+    w = path_from_config({"type": "waypoints", "points": [[0, 0], [10, 0], [20, 5]], "shape": "spline"})
     assert isinstance(w, WaypointSpline) and not w.closed
+    assert isinstance(path_from_config({"type": "waypoints", "points": [[0, 0], [10, 0], [20, 5]]}), WaypointLegs)
     for cfg, fragment in [
         ({"type": "circle", "radius": 30, "colour": "red"}, "unknown parameter 'colour'"),
         ({"radius": 30}, "missing key 'type'"),

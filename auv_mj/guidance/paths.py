@@ -759,9 +759,10 @@ class ClothoidPath(Path):
     numerical integration.  ``ψ_F(s) = heading + ∫κ ds`` is piecewise
     quadratic and exact.  dc_c/ds is piecewise constant and **jumps at the
     knots**.  Speed is 1; ``arc_length`` and ``theta_at`` are the identity.
-    Open; extended straight along the end tangents.  :meth:`evaluate` uses
-    the closed forms (it agrees with the generic formulas of
-    :meth:`Path.evaluate` to rounding).
+    Open (extended straight along the end tangents) or, with ``closed=True``,
+    a closed loop lapped with period :attr:`length` (ψ_F gains the net turning
+    per lap).  :meth:`evaluate` uses the closed forms (it agrees with the
+    generic formulas of :meth:`Path.evaluate` to rounding).
 
     A zero-length piece is allowed and represents a curvature jump.
 
@@ -775,6 +776,9 @@ class ClothoidPath(Path):
         Start point [m].
     heading : float
         Initial tangent angle [rad].
+    closed : bool
+        The curve is a loop: its end must meet its start (to 1e-9 of the
+        length) with the same tangent (net turning a multiple of 2π).
     name : str
 
     Attributes
@@ -797,7 +801,8 @@ class ClothoidPath(Path):
     # Columns of the per-piece parameter table (one gather per call).
     _S0, _K0, _HK, _KK, _PSI0, _AX, _AY, _B, _UX, _UY, _RR, _F, _FA, _FT0, _FSG, _FC0, _FS0, _FCP, _FSP = range(19)
 
-    def __init__(self, lengths, kappas, start=(0.0, 0.0), heading: float = 0.0, *, name: str = "clothoid"):
+    def __init__(self, lengths, kappas, start=(0.0, 0.0), heading: float = 0.0, *, closed: bool = False,
+                 name: str = "clothoid"):
         lengths = [_real(v, f"lengths[{j}]", ge=0.0) for j, v in enumerate(lengths)]
         kappas = [_real(v, f"kappas[{j}]") for j, v in enumerate(kappas)]
         if len(kappas) != len(lengths) + 1:
@@ -820,7 +825,15 @@ class ClothoidPath(Path):
         self._s_inner = np.ascontiguousarray(rows[1:, self._S0])   # searchsorted here gives the piece index
         self.knots = np.append(rows[:, self._S0], s0)
         self.knots.setflags(write=False)
-        super().__init__(name, False, 0.0, s0)
+        self._turn = psi0 - self.heading                            # net turning of one traversal [rad]
+        if closed:
+            gap = float(np.hypot(*(p0 - self.start)))
+            laps = round(self._turn / TWO_PI)
+            if gap > 1e-9 * max(s0, 1.0) or abs(self._turn - TWO_PI * laps) > 1e-9:
+                raise ConfigError(f"a closed curve must end where it starts with the same tangent "
+                                  f"(gap {gap:.3g} m, net turning {self._turn:.6g} rad)", key="closed")
+            self._turn = TWO_PI * laps
+        super().__init__(name, bool(closed), 0.0, s0)
 
     @classmethod
     def _piece_row(cls, s0, p0, psi0, k0, kk) -> np.ndarray:
@@ -875,7 +888,15 @@ class ClothoidPath(Path):
     def length(self) -> float:
         return self.theta_end
 
+    def _laps(self, theta):
+        """(laps, θ within the first lap) of a closed curve; (0, θ) for an open one."""
+        if not self.closed:
+            return 0.0, theta
+        k = np.floor(theta / self.theta_end)
+        return k, np.clip(theta - k * self.theta_end, 0.0, self.theta_end)
+
     def _derivatives(self, theta):
+        theta = self._laps(theta)[1]
         r, sig, psi, kappa, kk = self._state(theta)
         c, s = np.cos(psi), np.sin(psi)
         pos = self._positions(r, sig, psi)
@@ -890,6 +911,11 @@ class ClothoidPath(Path):
     def evaluate(self, theta) -> PathPoint:
         """Closed-form :meth:`Path.evaluate` (θ = s): ψ_F, c_c and dc_c/ds from the curvature profile."""
         theta = np.asarray(theta, dtype=float)
+        if self.closed:
+            laps, tc = self._laps(theta)
+            r, sig, psi, kappa, kk = self._state(tc)
+            pos = self._positions(r, sig, psi)
+            return PathPoint(pos[..., 0], pos[..., 1], psi + laps * self._turn, kappa, kk, np.ones_like(theta))
         tc = np.minimum(np.maximum(theta, 0.0), self.theta_end)
         r, sig, psi, kappa, kk = self._state(tc)
         pos = self._positions(r, sig, psi)
@@ -902,7 +928,8 @@ class ClothoidPath(Path):
         return PathPoint(x, y, psi, kappa, kk, np.ones_like(theta))
 
     def _tangent_angle(self, tc, d1):
-        return self._state(tc)[2]
+        laps, tc = self._laps(tc)
+        return self._state(tc)[2] + laps * self._turn
 
     def arc_length(self, theta):
         return np.asarray(theta, dtype=float) + 0.0
@@ -1237,9 +1264,68 @@ def _ellipse(*, a: float, b: float) -> Path:
     return Ellipse(a, b, name="ellipse")
 
 
-def _waypoints(*, points, closed: bool = False) -> Path:
-    """Cubic spline through ``points`` (required, (N, 2) [m]); ``closed`` for a periodic loop."""
-    return WaypointSpline(points, closed, name="waypoints")
+SPLINE_TOLERANCE = 1.0   # [m] a spline through waypoints farther than this from their legs is warned about
+SHAPES = ("legs", "spline")
+
+
+def _waypoints(*, points, closed: bool = False, shape: str = "legs", turn_radius: float | None = None,
+               clothoid_length: float | None = None, spline_tolerance: float = SPLINE_TOLERANCE) -> Path:
+    """A path through ``points`` (required, (N, 2) [m]); ``closed`` for a loop.
+
+    ``shape = "legs"`` (default): straight legs joined by clothoid–arc–clothoid turns of radius
+    ``turn_radius`` [m] (default 10 m) and clothoid length ``clothoid_length`` [m] (default R/2;
+    0 for circular arcs), see :class:`auv_mj.guidance.legs.WaypointLegs`. ``shape = "spline"``: the
+    C² cubic spline through the points (:class:`WaypointSpline`), with a warning
+    (`auv_mj.errors.ConfigWarning`) when it strays more than ``spline_tolerance`` [m] from the legs.
+    """
+    from auv_mj.guidance import legs
+
+    if shape not in SHAPES:
+        raise ConfigError(f"must be one of {', '.join(SHAPES)} (got {shape!r})", key="shape")
+    tol = _real(spline_tolerance, "spline_tolerance", gt=0.0)
+    if shape == "legs":
+        R = legs.DEFAULT_TURN_RADIUS if turn_radius is None else turn_radius
+        return legs.WaypointLegs(points, R, clothoid_length, closed, name="waypoints")
+    for key, value in (("turn_radius", turn_radius), ("clothoid_length", clothoid_length)):
+        if value is not None:
+            raise ConfigError('applies to shape = "legs" only (the spline has no turns to size)', key=key)
+    spline = WaypointSpline(points, closed, name="waypoints")
+    gap = legs.distance_from_legs(spline, closed)
+    if gap > tol:
+        import warnings
+
+        from auv_mj.errors import ConfigWarning
+
+        warnings.warn(f'path: the spline through the waypoints strays up to {gap:.3g} m from the legs between '
+                      f'them (tolerance spline_tolerance = {tol:g} m); shape = "legs" keeps the legs straight',
+                      ConfigWarning, stacklevel=2)
+    return spline
+
+
+def _lawnmower(*, length: float = 100.0, width: float = 60.0, spacing: float = 20.0, orientation: float = 0.0,
+               start=(0.0, 0.0), first_turn: str = "left", turn_radius: float = 7.5,
+               clothoid_length: float | None = None) -> Path:
+    """Lawnmower survey (:func:`auv_mj.guidance.legs.lawnmower_waypoints`) flown as legs and turns.
+
+    Defaults: 100 m lines along +x, 20 m apart over 60 m (4 lines), turning left first, R = 7.5 m.
+    """
+    from auv_mj.guidance import legs
+
+    pts = legs.lawnmower_waypoints(length, width, spacing, orientation, start, first_turn)
+    return legs.WaypointLegs(pts, turn_radius, clothoid_length, False, name="lawnmower")
+
+
+def _racetrack(*, length: float = 150.0, width: float = 40.0, orientation: float = 0.0, start=(0.0, 0.0),
+               direction: str = "left", turn_radius: float = 15.0, clothoid_length: float | None = None) -> Path:
+    """Closed racetrack (:func:`auv_mj.guidance.legs.racetrack_waypoints`) flown as legs and turns.
+
+    Defaults: 150 m straights 40 m apart, counter-clockwise, R = 15 m, starting mid-straight at the
+    origin heading +x.
+    """
+    from auv_mj.guidance import legs
+
+    pts = legs.racetrack_waypoints(length, width, orientation, start, direction)
+    return legs.WaypointLegs(pts, turn_radius, clothoid_length, True, name="racetrack")
 
 
 #: Built-in path factories by name; each takes keyword parameters only.
@@ -1253,6 +1339,8 @@ PATHS: dict[str, Callable[..., Path]] = {
     "line": _line,
     "ellipse": _ellipse,
     "waypoints": _waypoints,
+    "lawnmower": _lawnmower,
+    "racetrack": _racetrack,
 }
 
 
@@ -1351,7 +1439,7 @@ def path_from_config(config: Mapping, base_dir=None, *, source: str | None = Non
             try:
                 return make_path(name, **params)
             except ConfigError as exc:
-                if exc.source is None:
+                if exc.source is None and exc.key in (None, "points", "waypoints"):   # the file's data is wrong
                     raise ConfigError(exc.reason, source=csv_path, key=exc.key) from None
                 raise
         return make_path(name, **params)

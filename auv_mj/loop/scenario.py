@@ -202,7 +202,7 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scen
     """
     data, source, base = _read(name_or_path)
     scenario = _build(data, source, base)
-    _check_path(scenario, source)
+    _check_path(scenario, source, warn=not overrides)
     if not overrides:
         return scenario
     # apply the overrides one at a time, so that an error names the option that caused it
@@ -215,10 +215,53 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scen
     return scenario
 
 
-def _check_path(scenario: Scenario, source: str) -> None:
-    """Build the path now, so that a bad path is reported before a run starts."""
+def _check_path(scenario: Scenario, source: str, warn: bool = True) -> None:
+    """Build the path now, so that a bad path is reported before a run starts; warn about turns
+    tighter than the vehicle can fly (`check_turns`) if `warn`."""
     try:
-        scenario.make_path()
+        path = scenario.make_path()
     except ConfigError as exc:
         key = "path" + (f".{exc.key}" if exc.key and exc.key != "path" else "")
         raise ConfigError(exc.reason, source=exc.source or source, key=key) from None
+    if warn:
+        check_turns(scenario, path)
+
+
+def path_min_radius(path) -> float:
+    """Smallest radius of curvature of `path` [m]: a legs path's turn radius, else 1/max|c_c|
+    over samples every 0.25 m (inf for a straight path)."""
+    radius = getattr(path, "turn_radius", None)
+    if radius is not None and getattr(path, "turns", None):
+        return float(radius)
+    if radius is not None:
+        return math.inf    # legs without a single turn
+    n = max(int(math.ceil(path.length / 0.25)), 2) + 1
+    import numpy as np
+
+    kmax = float(np.max(np.abs(path.at_arc_length(np.linspace(0.0, path.length, n)).kappa)))
+    return 1.0 / kmax if kmax > 0 else math.inf
+
+
+def check_turns(scenario: Scenario, path) -> None:
+    """Warn (`ConfigWarning`) when the path's tightest turn is below the vehicle's steady turning
+    radius at the commanded speed, from its turning circle (`maneuvers.steady_turning_radius`)."""
+    import warnings
+
+    from auv_mj.errors import ConfigWarning
+    from auv_mj.physics.maneuvers import steady_turning_radius
+
+    r_path = path_min_radius(path)
+    if not math.isfinite(r_path):
+        return
+    params = scenario.vehicle_params()
+    try:
+        r_min = steady_turning_radius(params, scenario.guidance.speed)
+    except ConfigError as exc:
+        warnings.warn(f"{exc}", ConfigWarning, stacklevel=3)
+        return
+    if r_path < r_min:
+        key = "path.turn_radius" if hasattr(path, "turn_radius") else "path"
+        warnings.warn(f"{key}: the path turns on a radius of {r_path:.3g} m, below the {r_min:.3g} m steady "
+                      f"turning radius of {params.name} at {scenario.guidance.speed:g} m/s (its turning "
+                      f"circle at full differential thrust); it cannot hold the path there",
+                      ConfigWarning, stacklevel=3)
