@@ -83,11 +83,19 @@ class GuidanceConfig:
     k_delta : float
         Approach-angle slope k_delta [1/m]: delta = -theta_a tanh(k_delta y1).
     lookahead : float
-        LOS lookahead distance Delta [m] (los, ilos, alos).
+        LOS lookahead distance Delta [m] (los, ilos, alos); default 4 m, two hull lengths.
     ilos_kappa : float
-        ILOS integral gain kappa (dimensionless).
+        ILOS integral gain kappa (dimensionless); default 1.
     alos_gamma : float
-        ALOS adaptation gain gamma [1/s].
+        ALOS adaptation gain gamma [1/s]; default 0.05.
+
+        Why these defaults (docs/model.md §2.2): on a curved path the sideslip the integrator must
+        learn varies with the curvature; linearised, the cross-track error it leaves is about
+        (Delta^2/kappa) beta_dot / U for ILOS and beta_dot / gamma for ALOS. The former defaults
+        (Delta = 8 m, kappa = 0.5, gamma = 0.002) left 0.05-0.12 m RMS on the built-in paths (0.17
+        and 0.32 m with the paper's disturbances); Delta = 4 m, kappa = 1, gamma = 0.05 bring every
+        built-in path and controller below ~0.015 m after the first 100 s, with a factor 2 of
+        margin: kappa = 2 or gamma = 0.1 destabilise the PD heading loop.
     sideslip : bool
         Subtract the measured sideslip beta from psi_d (serret-frenet, los).
     sideslip_rate : bool
@@ -104,9 +112,9 @@ class GuidanceConfig:
     k_s: float = 0.5
     approach_angle: float = 0.8
     k_delta: float = 0.2
-    lookahead: float = 8.0
-    ilos_kappa: float = 0.5
-    alos_gamma: float = 0.002
+    lookahead: float = 4.0
+    ilos_kappa: float = 1.0
+    alos_gamma: float = 0.05
     sideslip: bool = True
     sideslip_rate: bool = False
     derivative_filter: float = 0.5

@@ -64,7 +64,11 @@ def run_recording(result: RunResult, recording_id: str | None = None, decimate: 
     t = c["t"]
     params = s.vehicle_params()
     rec = recording.RunRecording(recording_id or run_recording_id(result, decimate), _name(result))
-    rec.reference_path(s.make_path().sample(ds=1.0))
+    path = s.make_path()
+    rec.reference_path(path.sample(ds=1.0))
+    if getattr(path, "turns", None) is not None:   # a survey path of legs: draw the plan too
+        turns = [path.evaluate(np.linspace(a, b, max(int((b - a) / 0.5), 2) + 1)).position for a, b in path.turn_s]
+        rec.survey(path.points, turns, path.closed)
     rec.vehicle(t, c["x"], c["y"], c["psi"], params.semi_axes)
     rec.thrusters(t, c["thrust_port"], c["thrust_stbd"], params.lever_arm, params.thruster_x, params.thrust_max)
     rec.target(t, c["x_t"], c["y_t"])

@@ -10,6 +10,8 @@ the screen (Rerun's 2D views always put image y down, which would mirror the map
 ``/world``                 view coordinates; ``axes`` (labelled +x, +y arrows), ``path`` (reference,
                            static), ``track`` (the whole track, static), ``target`` (virtual target
                            over time)
+``/world/path/...``        survey paths only (static): ``legs`` (the planned waypoint polyline),
+                           ``waypoints`` (labelled WP0, WP1, ...), ``turns`` (the flown turns)
 ``/world/hull``            hull pose over time (``Transform3D``, body frame: x bow, y port, z up);
                            children in body coordinates: ``shape`` (ellipsoid), ``heading`` (arrow
                            along body +x), ``thrusters`` (one arrow per stern thruster at body
@@ -51,7 +53,8 @@ __all__ = ["RunRecording", "ComparisonRecording", "ComparedRun", "APP_ID", "TIME
 APP_ID = "auv-mj"
 TIMELINE = "sim_time"
 _COLORS = {"path": (120, 190, 255), "track": (255, 200, 40), "hull": (255, 120, 40), "target": (80, 255, 120),
-           "port": (230, 40, 40), "stbd": (40, 200, 70), "axes": (200, 200, 200)}
+           "port": (230, 40, 40), "stbd": (40, 200, 70), "axes": (200, 200, 200),
+           "legs": (170, 170, 170), "turns": (200, 90, 255), "waypoints": (255, 255, 255)}
 #: one colour per controller in comparisons (cycled in order of appearance)
 CONTROLLER_COLORS = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
                      (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207))
@@ -233,6 +236,23 @@ class RunRecording(_Recording):
         xyz = np.column_stack([xy, np.zeros(len(xy))])
         self.rec.log("world/path", rr.LineStrips3D([xyz], colors=[_COLORS["path"]], radii=0.004 * _extent(xy)[1]),
                      static=True)
+
+    def survey(self, waypoints: np.ndarray, turns: Sequence[np.ndarray], closed: bool = False) -> None:
+        """A survey's plan: the legs between the waypoints (``world/path/legs``, the polyline the user
+        planned), the waypoints with their numbers, and each turn of the flown path
+        (``world/path/turns``, polylines (M, 2)) [m]."""
+        wp = np.asarray(waypoints, float)
+        ring = np.vstack([wp, wp[:1]]) if closed else wp
+        ext = _extent(ring)[1]
+        z = lambda a: np.column_stack([a, np.zeros(len(a))])  # noqa: E731
+        self.rec.log("world/path/legs", rr.LineStrips3D([z(ring)], colors=[_COLORS["legs"]], radii=0.0015 * ext),
+                     static=True)
+        self.rec.log("world/path/waypoints", rr.Points3D(z(wp), colors=[_COLORS["waypoints"]], radii=0.006 * ext,
+                                                         labels=[f"WP{i}" for i in range(len(wp))]), static=True)
+        if len(turns):
+            self.rec.log("world/path/turns", rr.LineStrips3D([z(np.asarray(a, float)) for a in turns],
+                                                             colors=[_COLORS["turns"]], radii=0.005 * ext),
+                         static=True)
 
     # -- time-indexed data ----------------------------------------------------------------------
     def vehicle(self, t: np.ndarray, x: np.ndarray, y: np.ndarray, psi: np.ndarray,
