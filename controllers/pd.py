@@ -14,25 +14,29 @@ import math
 
 from numba import njit
 
-from controllers.base import Gain, HeadingLaw
+from controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout
 
 __all__ = ["PD"]
 
+GAINS = {
+    "k_p": Gain(60.0, "N m/rad", 0.0, 5000.0, "proportional gain on the heading error"),
+    "k_d": Gain(120.0, "N m s/rad", 0.0, 5000.0, "derivative gain on the heading-rate error"),
+}
+OPTIONS = {"feedforward": Gain(0.0, "", 0.0, 1.0, "1: add m33_hat (psi_d_ddot - f_r_hat)")}
+_G, _I = gain_layout("pd", GAINS, OPTIONS).index, LAW_INPUT.index
+
 
 @njit(cache=True)
-def _pd_kernel(e, e_dot, r_d_dot, f_r, m33, gains, states, rates, N, sigma, period):
-    for i in range(e.shape[0]):
-        k_p, k_d, ff = gains[i, 0], gains[i, 1], gains[i, 2]
-        N[i] = -k_p * e[i] - k_d * e_dot[i] + ff * m33 * (r_d_dot[i] - f_r[i])
-        sigma[i] = math.nan
+def pd_kernel(inp, g, st, rate):
+    """N = -K_p e - K_d e_dot [+ m33 (r_d_dot - f_r)]; no sliding variable (sigma = NaN)."""
+    N = -g[_G.k_p] * inp[_I.e] - g[_G.k_d] * inp[_I.e_dot] + g[_G.feedforward] * inp[_I.m33] * (
+        inp[_I.r_d_dot] - inp[_I.f_r])
+    return N, math.nan
 
 
 class PD(HeadingLaw):
     name = "pd"
     title = "PD"
-    GAINS = {
-        "k_p": Gain(60.0, "N m/rad", 0.0, 5000.0, "proportional gain on the heading error"),
-        "k_d": Gain(120.0, "N m s/rad", 0.0, 5000.0, "derivative gain on the heading-rate error"),
-    }
-    OPTIONS = {"feedforward": Gain(0.0, "", 0.0, 1.0, "1: add m33_hat (psi_d_ddot - f_r_hat)")}
-    kernel = _pd_kernel
+    GAINS = GAINS
+    OPTIONS = OPTIONS
+    kernel = pd_kernel

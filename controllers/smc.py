@@ -16,27 +16,31 @@ from __future__ import annotations
 
 from numba import njit
 
-from controllers.base import Gain, HeadingLaw, switching
+from controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout, switching
 
 __all__ = ["SMC"]
 
+GAINS = {
+    "lam": Gain(0.8, "1/s", 0.0, 50.0, "surface slope lambda: s = e_dot + lambda e"),
+    "K": Gain(0.5, "rad/s^2", 0.0, 100.0, "switching (hitting) gain"),
+}
+OPTIONS = {"boundary_layer": Gain(0.05, "rad/s", 0.0, 10.0, "Phi of sat(s/Phi); 0 = pure sign")}
+_G, _I = gain_layout("smc", GAINS, OPTIONS).index, LAW_INPUT.index
+
 
 @njit(cache=True)
-def _smc_kernel(e, e_dot, r_d_dot, f_r, m33, gains, states, rates, N, sigma, period):
-    for i in range(e.shape[0]):
-        lam, K, phi = gains[i, 0], gains[i, 1], gains[i, 2]
-        s = e_dot[i] + lam * e[i]
-        switch = switching(s, phi)
-        N[i] = m33 * (-f_r[i] + r_d_dot[i] - lam * e_dot[i] - K * switch)
-        sigma[i] = s
+def smc_kernel(inp, g, st, rate):
+    lam, K = g[_G.lam], g[_G.K]
+    e, e_dot = inp[_I.e], inp[_I.e_dot]
+    s = e_dot + lam * e
+    switch = switching(s, g[_G.boundary_layer])
+    N = inp[_I.m33] * (-inp[_I.f_r] + inp[_I.r_d_dot] - lam * e_dot - K * switch)
+    return N, s
 
 
 class SMC(HeadingLaw):
     name = "smc"
     title = "SMC (boundary layer)"
-    GAINS = {
-        "lam": Gain(0.8, "1/s", 0.0, 50.0, "surface slope lambda: s = e_dot + lambda e"),
-        "K": Gain(0.5, "rad/s^2", 0.0, 100.0, "switching (hitting) gain"),
-    }
-    OPTIONS = {"boundary_layer": Gain(0.05, "rad/s", 0.0, 10.0, "Phi of sat(s/Phi); 0 = pure sign")}
-    kernel = _smc_kernel
+    GAINS = GAINS
+    OPTIONS = OPTIONS
+    kernel = smc_kernel

@@ -39,7 +39,8 @@ import math
 
 from numba import njit
 
-from controllers.base import Gain, HeadingLaw
+from auv_mj.layout import Layout
+from controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout
 
 __all__ = ["STASOSMC", "super_twisting"]
 
@@ -62,50 +63,56 @@ def super_twisting(s, w, k1, k2):
     return -k1 * math.sqrt(abs(s)) * sgn + w, -k2 * sgn
 
 
+GAINS = {
+    "Lambda": Gain(0.8, "1/s", 0.0, 20.0, "surface slope: sigma = e_dot + 2 Lambda e + Lambda^2 int e"),
+    "K": Gain(2.0, "1/s", 0.0, 100.0, "linear (hitting) gain on sigma"),
+    "k1": Gain(0.1, "rad^0.5/s^1.5", 0.0, 100.0, "super-twisting root gain"),
+    "k2": Gain(0.02, "rad/s^3", 0.0, 100.0, "super-twisting integral gain"),
+    "Gamma": Gain(0.5, "1/s^2", 0.0, 100.0, "adaptation rate of the uncertainty estimate tau_hat"),
+}
+OPTIONS = {
+    "adaptive": Gain(0.0, "", 0.0, 1.0, "1: Shtessel-Taleb-Plestan adaptive k1, k2"),
+    "mu": Gain(0.002, "rad/s", 0.0, 10.0, "adaptive: the band |sigma| < mu that stops the gain growth"),
+    "alpha_min": Gain(0.01, "rad^0.5/s^1.5", 0.0, 100.0, "adaptive: floor of k1"),
+}
+STATES = ("int_e", "w", "tau_hat", "alpha")
+_G, _I = gain_layout("sta-sosmc", GAINS, OPTIONS).index, LAW_INPUT.index
+_X = Layout("sta-sosmc.states", STATES).index
+
+
 @njit(cache=True)
-def _sta_kernel(e, e_dot, r_d_dot, f_r, m33, gains, states, rates, N, sigma_out, period):
-    for i in range(e.shape[0]):
-        lam, K, k1, k2, Gamma, adaptive, mu, alpha_m = (gains[i, 0], gains[i, 1], gains[i, 2], gains[i, 3],
-                                                        gains[i, 4], gains[i, 5], gains[i, 6], gains[i, 7])
-        int_e, w, tau_hat, alpha = states[i, 0], states[i, 1], states[i, 2], states[i, 3]
-        sigma = e_dot[i] + 2.0 * lam * e[i] + lam * lam * int_e
-        if adaptive > 0.5:
-            if alpha == 0.0:                   # first update: start at k1
-                alpha = k1
-                states[i, 3] = k1
-            gain1 = alpha
-            gain2 = 2.0 * ADAPT_EPSILON * alpha + ADAPT_LAMBDA + 4.0 * ADAPT_EPSILON ** 2
-            if alpha > alpha_m:
-                d_alpha = ADAPT_OMEGA1 * math.sqrt(ADAPT_GAMMA1 / 2.0) * math.copysign(1.0, abs(sigma) - mu)
-            else:
-                d_alpha = ADAPT_ETA
+def sta_kernel(inp, g, st, rate):
+    lam, K, k1, k2, Gamma = g[_G.Lambda], g[_G.K], g[_G.k1], g[_G.k2], g[_G.Gamma]
+    e, e_dot = inp[_I.e], inp[_I.e_dot]
+    int_e, w, tau_hat, alpha = st[_X.int_e], st[_X.w], st[_X.tau_hat], st[_X.alpha]
+    sigma = e_dot + 2.0 * lam * e + lam * lam * int_e
+    if g[_G.adaptive] > 0.5:
+        if alpha == 0.0:                   # first update: start at k1
+            alpha = k1
+            st[_X.alpha] = k1
+        gain1 = alpha
+        gain2 = 2.0 * ADAPT_EPSILON * alpha + ADAPT_LAMBDA + 4.0 * ADAPT_EPSILON ** 2
+        if alpha > g[_G.alpha_min]:
+            d_alpha = ADAPT_OMEGA1 * math.sqrt(ADAPT_GAMMA1 / 2.0) * math.copysign(1.0, abs(sigma) - g[_G.mu])
         else:
-            gain1, gain2, d_alpha = k1, k2, 0.0
-        u_eq = -f_r[i] + r_d_dot[i] - 2.0 * lam * e_dot[i] - lam * lam * e[i]
-        # super-twisting on sigma; the state w here is the negative of super_twisting's w
-        u_sta, minus_w_dot = super_twisting(sigma, -w, gain1, gain2)
-        N[i] = m33 * (u_eq - K * sigma - tau_hat + u_sta)
-        sigma_out[i] = sigma
-        rates[i, 0] = e[i]
-        rates[i, 1] = -minus_w_dot
-        rates[i, 2] = Gamma * sigma
-        rates[i, 3] = d_alpha
+            d_alpha = ADAPT_ETA
+    else:
+        gain1, gain2, d_alpha = k1, k2, 0.0
+    u_eq = -inp[_I.f_r] + inp[_I.r_d_dot] - 2.0 * lam * e_dot - lam * lam * e
+    # super-twisting on sigma; the state w here is the negative of super_twisting's w
+    u_sta, minus_w_dot = super_twisting(sigma, -w, gain1, gain2)
+    N = inp[_I.m33] * (u_eq - K * sigma - tau_hat + u_sta)
+    rate[_X.int_e] = e
+    rate[_X.w] = -minus_w_dot
+    rate[_X.tau_hat] = Gamma * sigma
+    rate[_X.alpha] = d_alpha
+    return N, sigma
 
 
 class STASOSMC(HeadingLaw):
     name = "sta-sosmc"
     title = "adaptive super-twisting SOSMC"
-    GAINS = {
-        "Lambda": Gain(0.8, "1/s", 0.0, 20.0, "surface slope: sigma = e_dot + 2 Lambda e + Lambda^2 int e"),
-        "K": Gain(2.0, "1/s", 0.0, 100.0, "linear (hitting) gain on sigma"),
-        "k1": Gain(0.1, "rad^0.5/s^1.5", 0.0, 100.0, "super-twisting root gain"),
-        "k2": Gain(0.02, "rad/s^3", 0.0, 100.0, "super-twisting integral gain"),
-        "Gamma": Gain(0.5, "1/s^2", 0.0, 100.0, "adaptation rate of the uncertainty estimate tau_hat"),
-    }
-    OPTIONS = {
-        "adaptive": Gain(0.0, "", 0.0, 1.0, "1: Shtessel-Taleb-Plestan adaptive k1, k2"),
-        "mu": Gain(0.002, "rad/s", 0.0, 10.0, "adaptive: the band |sigma| < mu that stops the gain growth"),
-        "alpha_min": Gain(0.01, "rad^0.5/s^1.5", 0.0, 100.0, "adaptive: floor of k1"),
-    }
-    STATES = ("int_e", "w", "tau_hat", "alpha")
-    kernel = _sta_kernel
+    GAINS = GAINS
+    OPTIONS = OPTIONS
+    STATES = STATES
+    kernel = sta_kernel

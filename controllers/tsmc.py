@@ -19,33 +19,36 @@ import math
 
 from numba import njit
 
-from controllers.base import Gain, HeadingLaw, switching
+from controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout, switching
 
 __all__ = ["TSMC"]
 
+GAINS = {
+    "beta": Gain(1.0, "rad^(gamma-1)/s^gamma", 1e-3, 100.0,
+                 "terminal surface gain: s = e + sig(e_dot)^gamma / beta"),
+    "K": Gain(0.5, "rad/s^2", 0.0, 100.0, "switching (hitting) gain"),
+}
+OPTIONS = {
+    "boundary_layer": Gain(0.05, "rad", 0.0, 10.0, "Phi of sat(s/Phi); 0 = pure sign"),
+    "gamma": Gain(5.0 / 3.0, "", 1.01, 1.99, "p/q in (1, 2)"),
+}
+_G, _I = gain_layout("tsmc", GAINS, OPTIONS).index, LAW_INPUT.index
+
 
 @njit(cache=True)
-def _tsmc_kernel(e, e_dot, r_d_dot, f_r, m33, gains, states, rates, N, sigma, period):
-    for i in range(e.shape[0]):
-        beta, K, phi, gamma = gains[i, 0], gains[i, 1], gains[i, 2], gains[i, 3]
-        ed = e_dot[i]
-        s = e[i] + math.copysign(abs(ed) ** gamma, ed) / beta
-        switch = switching(s, phi)
-        N[i] = -m33 * (f_r[i] - r_d_dot[i] + beta / gamma * math.copysign(abs(ed) ** (2.0 - gamma), ed)
-                       + K * switch)
-        sigma[i] = s
+def tsmc_kernel(inp, g, st, rate):
+    beta, K, gamma = g[_G.beta], g[_G.K], g[_G.gamma]
+    ed = inp[_I.e_dot]
+    s = inp[_I.e] + math.copysign(abs(ed) ** gamma, ed) / beta
+    switch = switching(s, g[_G.boundary_layer])
+    N = -inp[_I.m33] * (inp[_I.f_r] - inp[_I.r_d_dot] + beta / gamma * math.copysign(abs(ed) ** (2.0 - gamma), ed)
+                        + K * switch)
+    return N, s
 
 
 class TSMC(HeadingLaw):
     name = "tsmc"
     title = "terminal SMC (nonsingular)"
-    GAINS = {
-        "beta": Gain(1.0, "rad^(gamma-1)/s^gamma", 1e-3, 100.0,
-                     "terminal surface gain: s = e + sig(e_dot)^gamma / beta"),
-        "K": Gain(0.5, "rad/s^2", 0.0, 100.0, "switching (hitting) gain"),
-    }
-    OPTIONS = {
-        "boundary_layer": Gain(0.05, "rad", 0.0, 10.0, "Phi of sat(s/Phi); 0 = pure sign"),
-        "gamma": Gain(5.0 / 3.0, "", 1.01, 1.99, "p/q in (1, 2)"),
-    }
-    kernel = _tsmc_kernel
+    GAINS = GAINS
+    OPTIONS = OPTIONS
+    kernel = tsmc_kernel

@@ -6,7 +6,8 @@ import pytest
 import controllers
 from auv_mj.guidance import laws as guidance
 from auv_mj.physics import plants
-from auv_mj.loop.allocation import allocate
+from auv_mj.guidance.paths import make_path
+from auv_mj.loop.autopilot import Autopilot
 from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import simulate
 from auv_mj.physics.vehicle import load_vehicle
@@ -85,23 +86,29 @@ def test_super_twisting_fails_with_too_small_gains():
 
 def _heading_hold(name, gains, N_d, psi_d=0.3, T=0.05, duration=120.0, plant="analytic"):
     """Hold heading psi_d at 1 m/s with a constant yaw disturbance N_d; return the heading errors."""
-    law = controllers.get_law(name)
-    g = law.validate_gains(gains)
-    ctrl = controllers.make_controller(name, [g], [SurgeConfig()], P, T)
+    ap = _autopilot(name, gains, T)
     pl = plants.make_plant(plant, P)
     pl.reset([0, 0, 0, 1.0, 0, 0])
     pl.set_disturbance([0.0, 0.0, N_d])
-    ref = np.zeros((1, len(guidance.OUTPUTS)))
-    ref[0, guidance.PSI_D], ref[0, guidance.U_D] = psi_d, 1.0
-    out = guidance.GuidanceOutput(ref)
+    ref = _reference(psi_d)
     errors = []
     for _ in range(int(duration / T)):
-        F_u, N, sigma, e = ctrl.command(out, pl.state)
-        thrust, _, _, sat = allocate(F_u, N, P.lever_arm, P.thrust_min, P.thrust_max)
-        ctrl.commit(sat)
-        pl.step(thrust, nstep=int(round(T / pl.dt)))
-        errors.append(e[0])
+        out = ap.command(pl.state, reference=ref)
+        pl.step(out.thrust, nstep=int(round(T / pl.dt)))
+        errors.append(out.e[0])
     return np.array(errors)
+
+
+def _autopilot(name, gains, T):
+    return Autopilot(make_path("circle"), guidance.GuidanceConfig(), name, [gains], [SurgeConfig()],
+                     "yaw-priority", P, T)
+
+
+def _reference(psi_d):
+    """A fixed guidance output: heading psi_d, speed 1 m/s, no rate feed-forward."""
+    ref = np.zeros((1, guidance.OUTPUT.size))
+    ref[0, guidance.PSI_D], ref[0, guidance.U_D] = psi_d, 1.0
+    return ref
 
 
 def test_sta_sosmc_has_zero_steady_state_heading_error_under_a_constant_yaw_moment():
@@ -172,21 +179,15 @@ def test_sta_chatters_far_less_than_sign_smc_at_no_better_accuracy():
 @pytest.mark.parametrize("name", NAMES)
 def test_integrators_freeze_while_saturated(name):
     """Anti-windup: with the allocation saturated every update, no integrator state moves."""
-    law = controllers.get_law(name)
-    ctrl = controllers.make_controller(name, [law.defaults()], [SurgeConfig()], P, 0.05)
-    ref = np.zeros((1, len(guidance.OUTPUTS)))
-    ref[0, guidance.PSI_D], ref[0, guidance.U_D] = 1.0, 1.0
-    out = guidance.GuidanceOutput(ref)
+    ap = _autopilot(name, {}, 0.05)
     state = np.array([[0, 0, 0, 0.5, 0, 0.0]])
-    before = (ctrl.law.states.copy(), ctrl.surge.states.copy())
-    for _ in range(10):
-        ctrl.command(out, state)
-        ctrl.commit(np.array([True]))
-    np.testing.assert_array_equal(ctrl.law.states, before[0])
-    np.testing.assert_array_equal(ctrl.surge.states, before[1])
-    ctrl.command(out, state)
-    ctrl.commit(np.array([False]))
-    assert not np.array_equal(ctrl.surge.states, before[1])
+    before = (ap.law_states.copy(), ap.surge_states.copy())
+    for _ in range(10):   # a 1 rad heading error at half speed: the allocation saturates
+        assert ap.command(state, reference=_reference(1.0)).saturated[0]
+    np.testing.assert_array_equal(ap.law_states, before[0])
+    np.testing.assert_array_equal(ap.surge_states, before[1])
+    assert not ap.command(state, reference=_reference(0.0)).saturated[0]   # on heading: no saturation
+    assert not np.array_equal(ap.surge_states, before[1])
 
 
 def test_bad_gains_are_rejected():

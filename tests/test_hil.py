@@ -27,8 +27,8 @@ def _free_ports(n=2):
 def test_messages_round_trip():
     m = hil.STATE.pack(7, 1.5, 1.0, 2.0, 0.3, 1.0, -0.1, 0.02)
     assert len(m) == 60 and hil.STATE.unpack(m)[0] == 7
-    c = hil.COMMAND.pack(7, 90.0, 80.0, 12.0, 0.2, -3.0, float("nan"))
-    assert len(c) == 52 and hil.COMMAND.unpack(c)[1:3] == (90.0, 80.0)
+    c = hil.COMMAND.pack(7, 90.0, 80.0, 12.0, 0.2, -3.0, float("nan"), 1.0)
+    assert len(c) == 60 and hil.COMMAND.unpack(c)[1:3] == (90.0, 80.0) and hil.COMMAND.unpack(c)[-1] == 1.0
 
 
 def test_hil_run_tracks_like_the_offline_run(tmp_path):

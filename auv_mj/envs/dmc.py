@@ -20,7 +20,11 @@ Episode
     Starts on the path at the origin with a random lateral offset (±`INIT_OFFSET` m), heading error
     (±`INIT_HEADING` rad) and the design speed, drawn from the task's seeded ``random``; ends at
     `time_limit`. The virtual target advances with the Lapierre-Soetanto law
-    s_dot = U cos(psi + beta - psi_F) + k_s s1 (auv_mj.guidance.laws), integrated at the control step.
+    s_dot = U cos(psi + beta - psi_F) + k_s s1, integrated at the control step by the project's
+    guidance (`auv_mj.guidance.laws.Guidance`, the same kernel as the autopilot's).
+Scripted policy
+    `AutopilotPolicy` drives the task with the project's autopilot (`auv_mj.loop.autopilot`), e.g.
+    as a baseline for agents: the same commands as `auv-mj run` for the same states.
 """
 
 from __future__ import annotations
@@ -38,13 +42,14 @@ from dm_control.rl import control  # noqa: E402
 from dm_control.suite import base  # noqa: E402
 from dm_control.utils import rewards  # noqa: E402
 
-from auv_mj.physics import hydro  # noqa: E402
-from auv_mj.physics import model as mjmodel
-from auv_mj.guidance import paths
+from auv_mj.guidance import paths  # noqa: E402
+from auv_mj.guidance.laws import Guidance, GuidanceConfig  # noqa: E402
 from auv_mj.guidance.path_table import PathTable, lookup, path_frame  # noqa: E402
+from auv_mj.physics import hydro  # noqa: E402
+from auv_mj.physics import model as mjmodel  # noqa: E402
 from auv_mj.physics.vehicle import load_vehicle  # noqa: E402
 
-__all__ = ["Physics", "PathFollowing", "load"]
+__all__ = ["Physics", "PathFollowing", "AutopilotPolicy", "load"]
 
 _DEFAULT_TIME_LIMIT = 120.0   # [s]
 _CONTROL_TIMESTEP = 0.05      # [s], 5 physics steps
@@ -70,11 +75,18 @@ class Physics(dm_mujoco.Physics):
 class PathFollowing(base.Task):
     """Follow a path at the speed `speed` (see the module docstring for the spec)."""
 
-    def __init__(self, path, speed: float = 1.0, random=None):
+    def __init__(self, path, speed: float = 1.0, random=None, vehicle=None):
         self._table = PathTable.from_path(path)
         self._speed = float(speed)
-        self.s = 0.0
+        nominal = vehicle if vehicle is not None else load_vehicle()
+        self._guidance = Guidance(self._table, GuidanceConfig(speed=self._speed, k_s=TARGET_GAIN), nominal, 1,
+                                  _CONTROL_TIMESTEP)
         super().__init__(random=random)
+
+    @property
+    def s(self) -> float:
+        """Arc length of the virtual target [m]."""
+        return float(self._guidance.s[0])
 
     def initialize_episode(self, physics):
         x0, y0, psi0 = self._table.evaluate(0.0)[:3]
@@ -82,7 +94,7 @@ class PathFollowing(base.Task):
         heading = psi0 + self.random.uniform(-INIT_HEADING, INIT_HEADING)
         physics.data.qpos[:] = [x0 - offset * math.sin(psi0), y0 + offset * math.cos(psi0), heading]
         physics.data.qvel[:] = [self._speed * math.cos(heading), self._speed * math.sin(heading), 0.0]
-        self.s = 0.0
+        self._guidance.reset()
         super().initialize_episode(physics)
 
     def _frame(self, physics):
@@ -94,10 +106,7 @@ class PathFollowing(base.Task):
 
     def after_step(self, physics):
         # advance the virtual target (Lapierre-Soetanto law) over the control step just taken
-        s1, _, dpsi, _, (u, v, _) = self._frame(physics)
-        beta = math.atan2(v, u) if math.hypot(u, v) > 0.05 else 0.0
-        s_dot = math.hypot(u, v) * math.cos(dpsi + beta) + TARGET_GAIN * s1
-        self.s += _CONTROL_TIMESTEP * s_dot
+        self._guidance.update(physics.body_state()[None, :], np.zeros(1))
 
     def get_observation(self, physics):
         s1, y1, dpsi, kappa, nu = self._frame(physics)
@@ -116,6 +125,36 @@ class PathFollowing(base.Task):
         return float(on_path * at_speed)
 
 
+class AutopilotPolicy:
+    """A dm_control policy ``action = policy(time_step)`` that flies the task with the autopilot.
+
+    Parameters
+    ----------
+    env : control.Environment from `load`
+    scenario : auv_mj.loop.scenario.Scenario
+        Guidance, controller, gains and allocation (its control period must be the task's).
+
+    The autopilot measures the true body state from ``env.physics`` and restarts at every first
+    time step of an episode.
+    """
+
+    def __init__(self, env: control.Environment, scenario):
+        from auv_mj.loop.autopilot import Autopilot
+
+        if abs(scenario.control_period - env.control_timestep()) > 1e-12:
+            raise ValueError(f"the scenario's control period {scenario.control_period} s is not the task's "
+                             f"{env.control_timestep()} s")
+        self.env = env
+        self.autopilot = Autopilot.from_scenarios([scenario])
+        self.last = None
+
+    def __call__(self, time_step) -> np.ndarray:
+        if time_step.first():
+            self.autopilot.reset()
+        self.last = self.autopilot.command(self.env.physics.body_state()[None, :])
+        return self.last.thrust[0].copy()
+
+
 def load(path: str = "paper-ellipse", vehicle: str = "flatfish-185", speed: float = 1.0,
          time_limit: float = _DEFAULT_TIME_LIMIT, random=None) -> control.Environment:
     """The path-following environment on a built-in path (or a `auv_mj.guidance.paths.Path`)."""
@@ -123,5 +162,5 @@ def load(path: str = "paper-ellipse", vehicle: str = "flatfish-185", speed: floa
     model = mjmodel.build_model(load_vehicle(vehicle))
     physics = Physics.from_model(dm_wrapper.MjModel(model))
     path_obj = paths.make_path(path) if isinstance(path, str) else path
-    task = PathFollowing(path_obj, speed=speed, random=random)
+    task = PathFollowing(path_obj, speed=speed, random=random, vehicle=load_vehicle(vehicle))
     return control.Environment(physics, task, time_limit=time_limit, control_timestep=_CONTROL_TIMESTEP)

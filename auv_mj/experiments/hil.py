@@ -8,8 +8,9 @@ network delay act as real latency), and holds the last command until a newer one
 command is counted). Disturbance forces and the current are applied by the plant, as in
 `auv_mj.loop.simulation`.
 
-The **controller** process (guidance + heading law + surge loop + allocation, the same code as the
-offline runner) waits for a state, computes the thrusts and answers with a command. It can run on
+The **controller** process (`auv_mj.loop.autopilot.Autopilot`: guidance + heading law + surge loop +
+allocation + anti-windup, the same object as the offline runner) waits for a state, computes the
+thrusts and answers with a command. It can run on
 another machine (``--role controller --host PLANT_IP``), or be replaced by real hardware that
 speaks the protocol below.
 
@@ -19,8 +20,9 @@ Protocol (UDP datagrams, little endian):
 message     struct                       fields
 =========== ============================ ===================================================
 state       ``<I7d`` (60 bytes)          seq, sim time [s], x, y, psi [m, m, rad], u, v [m/s], r [rad/s]
-command     ``<I6d`` (52 bytes)          seq of the state it answers, T_port, T_stbd [N], and telemetry:
-                                         target arc length s [m], psi_d [rad], N [N m], sigma
+command     ``<I7d`` (60 bytes)          seq of the state it answers, T_port, T_stbd [N], and telemetry:
+                                         target arc length s [m], psi_d [rad], N [N m], sigma,
+                                         saturated (1.0 if the allocation saturated, else 0.0)
 stop        ``<I`` = 0xFFFFFFFF          the plant's end of the run
 =========== ============================ ===================================================
 
@@ -39,10 +41,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-import controllers
-from auv_mj.loop.allocation import allocate
+from auv_mj.loop.autopilot import Autopilot
 from auv_mj.loop.disturbances import Disturbances
-from auv_mj.guidance.laws import Guidance
 from auv_mj.loop.metrics import from_log
 from auv_mj.guidance.path_table import PathTable, lookup, path_frame
 from auv_mj.physics.plants import MujocoPlant
@@ -51,7 +51,7 @@ from auv_mj.loop.scenario import Scenario
 __all__ = ["HILError", "HILConfig", "run_plant", "run_controller", "STATE", "COMMAND", "STOP_SEQ"]
 
 STATE = struct.Struct("<I7d")
-COMMAND = struct.Struct("<I6d")
+COMMAND = struct.Struct("<I7d")
 STOP_SEQ = 0xFFFFFFFF
 STOP = struct.pack("<I", STOP_SEQ)
 
@@ -96,14 +96,9 @@ def _socket(port: int, timeout: float | None) -> socket.socket:
 
 def run_controller(scenario: Scenario, cfg: HILConfig) -> dict:
     """The controller side: answer every state with a command until the plant says stop."""
-    T = scenario.control_period
-    nominal = scenario.vehicle_params()
-    guidance = Guidance(scenario.make_path(), scenario.guidance, nominal, 1, T)
-    ctrl = controllers.make_controller(scenario.controller.name, [scenario.controller.gains],
-                                       [scenario.controller.surge], nominal, T)
+    autopilot = Autopilot.from_scenarios([scenario])
     sock = _socket(cfg.controller_port, cfg.timeout)
     peer = (cfg.host, cfg.plant_port)
-    F_u = np.zeros(1)
     answered, compute = 0, []
     try:
         while True:
@@ -118,19 +113,18 @@ def run_controller(scenario: Scenario, cfg: HILConfig) -> dict:
                 continue  # not ours
             t0 = time.perf_counter()
             seq, _t, *state = STATE.unpack(data)
-            meas = np.array([state])
-            ref = guidance.update(meas, F_u)
-            F, N, sigma, _ = ctrl.command(ref, meas)
-            thrust, F_u, _, sat = allocate(F, N, nominal.lever_arm, nominal.thrust_min, nominal.thrust_max,
-                                           scenario.controller.allocation)
-            ctrl.commit(sat)
-            sock.sendto(COMMAND.pack(seq, thrust[0, 0], thrust[0, 1], ref.s[0], ref.psi_d[0], N[0],
-                                     sigma[0]), peer)
+            sock.sendto(command_message(seq, autopilot.command(np.array([state]))), peer)
             compute.append(time.perf_counter() - t0)
             answered += 1
     finally:
         sock.close()
     return {"answered": answered, "compute_ms_p50": 1e3 * float(np.median(compute)) if compute else math.nan}
+
+
+def command_message(seq: int, out) -> bytes:
+    """The command datagram answering state `seq`, from an `AutopilotOutput` of one run."""
+    return COMMAND.pack(seq, out.thrust_port[0], out.thrust_stbd[0], out.s[0], out.psi_d[0], out.N[0],
+                        out.sigma[0], float(out.saturated[0]))
 
 
 def run_plant(scenario: Scenario, cfg: HILConfig) -> dict:
@@ -148,12 +142,12 @@ def run_plant(scenario: Scenario, cfg: HILConfig) -> dict:
     sock.setblocking(False)
     peer = (cfg.host, cfg.controller_port)
     cols = ("t", "x", "y", "psi", "u", "v", "r", "thrust_port", "thrust_stbd", "s", "x_e", "y_e", "psi_d",
-            "N", "sigma", "command_age_ms", "stale")
+            "N", "sigma", "saturated", "command_age_ms", "stale")
     log = np.full((K, len(cols)), np.nan)
     sent_at = np.full(K, np.nan)
     latency = np.full(K, np.nan)
     cmd = np.zeros((1, 2))
-    telemetry = (math.nan,) * 4
+    telemetry = (math.nan,) * 5
     last_seq, overruns, stale = -1, 0, 0
     h_wall = scenario.dt / cfg.realtime_factor
 
@@ -215,7 +209,7 @@ def run_plant(scenario: Scenario, cfg: HILConfig) -> dict:
             else:
                 x_e = y_e = math.nan
             log[k] = (k * scenario.control_period, *state[0], *plant.saturate(cmd)[0], s, x_e, y_e,
-                      telemetry[1], telemetry[2], telemetry[3], 1e3 * latency[k], float(last_seq < k))
+                      *telemetry[1:], 1e3 * latency[k], float(last_seq < k))
     finally:
         for _ in range(3):
             sock.sendto(STOP, peer)
@@ -224,7 +218,8 @@ def run_plant(scenario: Scenario, cfg: HILConfig) -> dict:
     columns = {c: log[:, j] for j, c in enumerate(cols)}
     ok = np.isfinite(columns["x_e"])
     metrics = from_log(columns["t"][ok], columns["x_e"][ok], columns["y_e"][ok], columns["N"][ok],
-                       np.zeros(ok.sum(), dtype=bool), scenario.control_period, scenario.metrics)
+                       columns["saturated"][ok] > 0.5, scenario.control_period, scenario.metrics,
+                       columns["sigma"][ok])
     lat = latency[np.isfinite(latency)] * 1e3
     return {
         "columns": columns,

@@ -41,7 +41,14 @@ force (only with ``sideslip_rate = true``; see `GuidanceConfig`); psi_d_ddot is 
 derivative of r_d with time constant `derivative_filter`.
 
 Angles: psi_F is continuous along the path (unwrapped), beta is in (-pi, pi], delta and the LOS
-terms are bounded, so psi_d is continuous; heading errors are wrapped by the controllers.
+terms are bounded, so psi_d is continuous; heading errors are wrapped by the controllers with the
+one angle wrap of the project, `wrap` (and its array twin `wrap_angle`).
+
+Packed arrays (declared once here, `auv_mj.layout.Layout`): `SETTINGS` (a `GuidanceConfig` as the
+kernel reads it), `STATE` (the per-run integrators: target arc length, ILOS/ALOS integral,
+derivative filter) and `OUTPUT` (what the guidance hands the heading law, one row per run).
+`guidance_update` is the per-run kernel that the autopilot (`auv_mj.loop.autopilot`) calls;
+`Guidance` is the guidance alone for n runs (tests, tools).
 """
 
 from __future__ import annotations
@@ -53,17 +60,41 @@ import numpy as np
 from numba import njit
 
 from auv_mj.errors import ConfigError
-from auv_mj.guidance.path_table import PathTable, lookup, path_frame
+from auv_mj.guidance.path_table import COLUMNS, PathTable, lookup_at, path_frame
+from auv_mj.layout import Layout
+from auv_mj.physics.dynamics import P, param_vector
 from auv_mj.physics.vehicle import VehicleParams
 
-__all__ = ["GuidanceConfig", "GuidanceOutput", "Guidance", "LAWS", "wrap_angle", "OUTPUTS"]
+__all__ = ["GuidanceConfig", "GuidanceOutput", "Guidance", "LAWS", "wrap", "wrap_angle", "OUTPUTS",
+           "SETTINGS", "STATE", "OUTPUT", "guidance_update"]
 
 LAWS = ("serret-frenet", "los", "ilos", "alos")
+SERRET_FRENET, LOS, ILOS, ALOS = (LAWS.index(name) for name in ("serret-frenet", "los", "ilos", "alos"))
 MIN_SPEED = 0.05  # below this speed [m/s] the sideslip is undefined and taken as 0
+
+#: a GuidanceConfig as the kernel reads it (law = index in LAWS, booleans as 0/1)
+SETTINGS = Layout("guidance_settings", ("law", "speed", "k_s", "approach_angle", "k_delta", "lookahead",
+                                        "ilos_kappa", "alos_gamma", "sideslip", "derivative_filter",
+                                        "sideslip_rate"))
+#: per-run guidance states: target arc length s [m], ILOS y_int [m] / ALOS beta_hat [rad], filter [rad/s]
+STATE = Layout("guidance_state", ("s", "integral", "r_filt"))
+#: guidance output, one row per run (see GuidanceOutput)
+OUTPUT = Layout("guidance_output", ("s", "x_t", "y_t", "psi_f", "kappa", "s1", "y1", "s_dot", "psi_d", "r_d",
+                                    "r_d_dot", "u_d", "u_d_dot"))
+OUTPUTS = OUTPUT.fields
+_S, _G, _O, _PT = SETTINGS.index, STATE.index, OUTPUT.index, COLUMNS.index
+S, X_T, Y_T, PSI_F, KAPPA, S1, Y1 = _O.s, _O.x_t, _O.y_t, _O.psi_f, _O.kappa, _O.s1, _O.y1
+S_DOT, PSI_D, R_D, R_D_DOT, U_D, U_D_DOT = _O.s_dot, _O.psi_d, _O.r_d, _O.r_d_dot, _O.u_d, _O.u_d_dot
+
+
+@njit(cache=True)
+def wrap(a):
+    """Wrap a scalar angle to (-pi, pi] (the project's one angle wrap; `wrap_angle` for arrays)."""
+    return math.pi - (math.pi - a) % (2.0 * math.pi)
 
 
 def wrap_angle(a):
-    """Wrap to (-pi, pi]."""
+    """Wrap to (-pi, pi] (array version of `wrap`, same formula)."""
     return np.pi - np.mod(np.pi - np.asarray(a), 2.0 * np.pi)
 
 
@@ -129,15 +160,9 @@ class GuidanceConfig:
 
 
     def vector(self) -> np.ndarray:
-        """The numeric parameters in the order the kernel reads them."""
-        return np.array([LAWS.index(self.law), self.speed, self.k_s, self.approach_angle, self.k_delta,
-                         self.lookahead, self.ilos_kappa, self.alos_gamma, float(self.sideslip),
-                         self.derivative_filter, float(self.sideslip_rate)])
-
-
-#: columns of the guidance output array, one row per run
-OUTPUTS = ("s", "x_t", "y_t", "psi_f", "kappa", "s1", "y1", "s_dot", "psi_d", "r_d", "r_d_dot", "u_d", "u_d_dot")
-S, X_T, Y_T, PSI_F, KAPPA, S1, Y1, S_DOT, PSI_D, R_D, R_D_DOT, U_D, U_D_DOT = range(len(OUTPUTS))
+        """The settings packed by `SETTINGS` (what the kernel reads)."""
+        values = {f: getattr(self, f) for f in SETTINGS.fields if f != "law"}
+        return SETTINGS.pack(values, law=LAWS.index(self.law))
 
 
 class GuidanceOutput:
@@ -149,16 +174,14 @@ class GuidanceOutput:
     """
 
     __slots__ = ("array",)
-    _INDEX = {name: j for j, name in enumerate(OUTPUTS)}
 
     def __init__(self, array: np.ndarray):
         self.array = array
 
     def __getattr__(self, name: str) -> np.ndarray:
-        try:
-            return self.array[:, GuidanceOutput._INDEX[name]]
-        except KeyError:
-            raise AttributeError(name) from None
+        if name in OUTPUT:
+            return self.array[:, OUTPUT.col(name)]
+        raise AttributeError(name)
 
 
 class Guidance:
@@ -179,15 +202,17 @@ class Guidance:
         self.table = path if isinstance(path, PathTable) else PathTable.from_path(path)
         self.cfg, self.n, self.period = config, int(n), float(period)
         self._prm = config.vector()
-        p = nominal
-        self._nominal = np.array([p.m11, p.m22, p.X_u, p.X_uu, p.Y_v, p.Y_vv])
+        self._nominal = param_vector(nominal)
         self.reset()
 
     def reset(self) -> None:
-        self.s = np.zeros(self.n)          # virtual target arc length [m]
-        self.integral = np.zeros(self.n)   # ILOS y_int [m] or ALOS beta_hat [rad]
-        self.r_filt = np.zeros(self.n)     # dirty-derivative state [rad/s]
+        self.states = np.zeros((self.n, STATE.size))   # `STATE` per run
         self._started = False
+
+    @property
+    def s(self) -> np.ndarray:
+        """Virtual-target arc lengths [m] (a view)."""
+        return self.states[:, _G.s]
 
     def update(self, state: np.ndarray, surge_force: np.ndarray) -> GuidanceOutput:
         """Guidance output for the measured `state` (n, 6), then advance the target by one period.
@@ -197,79 +222,89 @@ class Guidance:
         state : (n, 6) measured (x, y, psi, u, v, r)
         surge_force : (n,) the surge force being applied [N] (for the nominal u_dot in beta_dot)
         """
-        out = np.empty((self.n, len(OUTPUTS)))
-        t = self.table
-        _guidance_kernel(np.ascontiguousarray(state), surge_force, self.s, self.integral, self.r_filt,
-                         not self._started, t.data, t.ds, t.length, t.closed, t.turn, self._prm,
-                         self._nominal, self.period, out)
+        out = np.empty((self.n, OUTPUT.size))
+        _guidance_batch(np.ascontiguousarray(state, dtype=float), np.ascontiguousarray(surge_force, dtype=float),
+                        self.states, not self._started, self.table.arrays, self._prm, self._nominal, self.period,
+                        out)
         self._started = True
         return GuidanceOutput(out)
 
 
 @njit(cache=True)
-def _guidance_kernel(state, surge_force, s, integral, r_filt, first, data, ds, length, closed, turn,
-                     prm, nom, period, out):
-    """One guidance update of every run (formulas in the module docstring); advances s, integral and
-    r_filt in place and writes the `OUTPUTS` columns into `out`."""
-    law = int(prm[0])
-    speed, k_s, theta_a, k_delta, lookahead = prm[1], prm[2], prm[3], prm[4], prm[5]
-    ilos_kappa, alos_gamma, sideslip, tau_f, slip_rate = prm[6], prm[7], prm[8] > 0.5, prm[9], prm[10] > 0.5
-    m11, m22, X_u, X_uu, Y_v, Y_vv = nom[0], nom[1], nom[2], nom[3], nom[4], nom[5]
+def _guidance_batch(state, surge_force, states, first, path, prm, nom, period, out):
     for i in range(state.shape[0]):
-        x, y, psi, u, v, r = state[i, 0], state[i, 1], state[i, 2], state[i, 3], state[i, 4], state[i, 5]
-        pt = lookup(data, ds, length, closed, turn, s[i])
-        psi_f, kappa = pt[2], pt[3]
-        s1, y1 = path_frame(x, y, pt[0], pt[1], psi_f)   # along-track, cross-track (+ = left)
-        U = math.hypot(u, v)
-        moving = U > MIN_SPEED
-        beta = math.atan2(v, u) if moving else 0.0  # sideslip (paper eq. 12 typo: atan2(v, u))
-        psi_tilde = wrap(psi + beta - psi_f)
-        s_dot = U * math.cos(psi_tilde) + k_s * s1  # virtual-target law
-        y1_dot = -kappa * s_dot * s1 + U * math.sin(psi_tilde)
-        # sideslip rate from the nominal model (paper eqs. 4-5): (u v_dot - v u_dot) / U^2
-        u_dot = (surge_force[i] + m22 * v * r - X_u * u - X_uu * u * abs(u)) / m11
-        v_dot = (-m11 * u * r - Y_v * v - Y_vv * v * abs(v)) / m22
-        beta_dot = (u * v_dot - v * u_dot) / (U * U) if moving and slip_rate else 0.0
-
-        integ_dot = 0.0
-        slip, d_slip = 0.0, 0.0
-        if law == 0:    # serret-frenet: delta = -theta_a tanh(k_delta y1)
-            th = math.tanh(k_delta * y1)
-            offset = -theta_a * th
-            d_offset = -theta_a * k_delta * (1.0 - th * th) * y1_dot
-            if sideslip:
-                slip, d_slip = beta, beta_dot
-        elif law == 2:  # ilos
-            ye = y1 + ilos_kappa * integral[i]
-            integ_dot = lookahead * y1 / (lookahead * lookahead + ye * ye)
-            offset = -math.atan(ye / lookahead)
-            d_offset = -lookahead / (lookahead * lookahead + ye * ye) * (y1_dot + ilos_kappa * integ_dot)
-        else:           # los (1) and alos (3)
-            offset = -math.atan(y1 / lookahead)
-            d_offset = -lookahead / (lookahead * lookahead + y1 * y1) * y1_dot
-            if law == 3:
-                integ_dot = alos_gamma * lookahead * y1 / math.sqrt(lookahead * lookahead + y1 * y1)
-                slip, d_slip = integral[i], integ_dot
-            elif sideslip:
-                slip, d_slip = beta, beta_dot
-
-        psi_d = psi_f + offset - slip
-        r_d = kappa * s_dot + d_offset - d_slip
-        if first:
-            r_filt[i] = r_d
-        r_d_dot = (r_d - r_filt[i]) / tau_f         # dirty derivative of r_d
-
-        o = out[i]
-        o[0], o[1], o[2], o[3], o[4] = s[i], pt[0], pt[1], psi_f, kappa
-        o[5], o[6], o[7], o[8], o[9], o[10] = s1, y1, s_dot, psi_d, r_d, r_d_dot
-        o[11], o[12] = speed, 0.0
-        # advance the target, the law's integrator and the derivative filter (explicit Euler)
-        s[i] += period * s_dot
-        integral[i] += period * integ_dot
-        r_filt[i] += period * r_d_dot
+        guidance_update(state[i], surge_force[i], states[i], first, path, prm, nom, period, out[i])
 
 
 @njit(cache=True)
-def wrap(a):
-    """Wrap a scalar angle to (-pi, pi] (compiled twin of `wrap_angle`)."""
-    return math.pi - (math.pi - a) % (2.0 * math.pi)
+def guidance_update(meas, surge_force, st, first, path, prm, nom, period, out):
+    """One guidance update of one run (formulas in the module docstring).
+
+    Parameters
+    ----------
+    meas : (6,) measured (x, y, psi, u, v, r)
+    surge_force : float, the surge force being applied [N] (nominal u_dot for beta_dot)
+    st : (STATE.size,) the run's guidance states, advanced in place by one period (explicit Euler)
+    first : bool, the first update (initialises the derivative filter)
+    path : PathArrays of the path table
+    prm : (SETTINGS.size,) settings;  nom : (PARAMS.size,) the nominal model
+    period : float, control period [s]
+    out : (OUTPUT.size,) written
+    """
+    law = int(prm[_S.law])
+    speed, k_s, theta_a, k_delta = prm[_S.speed], prm[_S.k_s], prm[_S.approach_angle], prm[_S.k_delta]
+    lookahead, ilos_kappa, alos_gamma = prm[_S.lookahead], prm[_S.ilos_kappa], prm[_S.alos_gamma]
+    sideslip, tau_f, slip_rate = prm[_S.sideslip] > 0.5, prm[_S.derivative_filter], prm[_S.sideslip_rate] > 0.5
+    m11, m22, X_u, X_uu, Y_v, Y_vv = nom[P.m11], nom[P.m22], nom[P.X_u], nom[P.X_uu], nom[P.Y_v], nom[P.Y_vv]
+    x, y, psi, u, v, r = meas[0], meas[1], meas[2], meas[3], meas[4], meas[5]
+    s = st[_G.s]
+    integral = st[_G.integral]
+    pt = lookup_at(path, s)
+    px, py, psi_f, kappa = pt[_PT.x], pt[_PT.y], pt[_PT.psi], pt[_PT.kappa]
+    s1, y1 = path_frame(x, y, px, py, psi_f)   # along-track, cross-track (+ = left)
+    U = math.hypot(u, v)
+    moving = U > MIN_SPEED
+    beta = math.atan2(v, u) if moving else 0.0  # sideslip (paper eq. 12 typo: atan2(v, u))
+    psi_tilde = wrap(psi + beta - psi_f)
+    s_dot = U * math.cos(psi_tilde) + k_s * s1  # virtual-target law
+    y1_dot = -kappa * s_dot * s1 + U * math.sin(psi_tilde)
+    # sideslip rate from the nominal model (paper eqs. 4-5): (u v_dot - v u_dot) / U^2
+    u_dot = (surge_force + m22 * v * r - X_u * u - X_uu * u * abs(u)) / m11
+    v_dot = (-m11 * u * r - Y_v * v - Y_vv * v * abs(v)) / m22
+    beta_dot = (u * v_dot - v * u_dot) / (U * U) if moving and slip_rate else 0.0
+
+    integ_dot = 0.0
+    slip, d_slip = 0.0, 0.0
+    if law == SERRET_FRENET:    # delta = -theta_a tanh(k_delta y1)
+        th = math.tanh(k_delta * y1)
+        offset = -theta_a * th
+        d_offset = -theta_a * k_delta * (1.0 - th * th) * y1_dot
+        if sideslip:
+            slip, d_slip = beta, beta_dot
+    elif law == ILOS:
+        ye = y1 + ilos_kappa * integral
+        integ_dot = lookahead * y1 / (lookahead * lookahead + ye * ye)
+        offset = -math.atan(ye / lookahead)
+        d_offset = -lookahead / (lookahead * lookahead + ye * ye) * (y1_dot + ilos_kappa * integ_dot)
+    else:           # LOS and ALOS
+        offset = -math.atan(y1 / lookahead)
+        d_offset = -lookahead / (lookahead * lookahead + y1 * y1) * y1_dot
+        if law == ALOS:
+            integ_dot = alos_gamma * lookahead * y1 / math.sqrt(lookahead * lookahead + y1 * y1)
+            slip, d_slip = integral, integ_dot
+        elif sideslip:
+            slip, d_slip = beta, beta_dot
+
+    psi_d = psi_f + offset - slip
+    r_d = kappa * s_dot + d_offset - d_slip
+    if first:
+        st[_G.r_filt] = r_d
+    r_d_dot = (r_d - st[_G.r_filt]) / tau_f         # dirty derivative of r_d
+
+    out[_O.s], out[_O.x_t], out[_O.y_t], out[_O.psi_f], out[_O.kappa] = s, px, py, psi_f, kappa
+    out[_O.s1], out[_O.y1], out[_O.s_dot], out[_O.psi_d] = s1, y1, s_dot, psi_d
+    out[_O.r_d], out[_O.r_d_dot], out[_O.u_d], out[_O.u_d_dot] = r_d, r_d_dot, speed, 0.0
+    # advance the target, the law's integrator and the derivative filter (explicit Euler)
+    st[_G.s] = s + period * s_dot
+    st[_G.integral] = integral + period * integ_dot
+    st[_G.r_filt] += period * r_d_dot

@@ -19,15 +19,24 @@ along their end tangents, as `auv_mj.guidance.paths` does.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
-__all__ = ["PathTable", "lookup", "path_frame", "DEFAULT_DS"]
+from auv_mj.layout import Layout
+
+__all__ = ["PathTable", "PathArrays", "COLUMNS", "lookup", "path_frame", "DEFAULT_DS"]
 
 DEFAULT_DS = 0.25  # [m]
-X, Y, PSI, KAPPA, DKAPPA = range(5)
+#: one sample of the table: position [m], tangent angle psi_F [rad], curvature c_c [1/m], dc_c/ds [1/m^2]
+COLUMNS = Layout("path_sample", ("x", "y", "psi", "kappa", "dkappa"))
+_C = COLUMNS.index
+X, Y, PSI, KAPPA, DKAPPA = _C.x, _C.y, _C.psi, _C.kappa, _C.dkappa
+
+#: what the compiled kernels receive of a table (one argument instead of five)
+PathArrays = namedtuple("PathArrays", ("data", "ds", "length", "closed", "turn"))
 
 
 @dataclass(frozen=True)
@@ -58,15 +67,20 @@ class PathTable:
         n = max(int(math.ceil(length / ds)), 2)
         s = np.linspace(0.0, length, n + 1)
         pt = path.at_arc_length(s)
-        data = np.column_stack([pt.x, pt.y, pt.psi, pt.kappa, pt.dkappa]).astype(float)
+        data = np.column_stack([getattr(pt, f) for f in COLUMNS.fields]).astype(float)
         turn = float(data[-1, PSI] - data[0, PSI])
         return cls(np.ascontiguousarray(data), length / n, length, bool(path.closed), turn)
 
+    @property
+    def arrays(self) -> PathArrays:
+        """The table as the `PathArrays` tuple the compiled kernels take."""
+        return PathArrays(self.data, float(self.ds), float(self.length), bool(self.closed), float(self.turn))
+
     def evaluate(self, s) -> np.ndarray:
-        """(..., 5) array of (x, y, psi_F, c_c, dc_c/ds) at arc lengths `s` (any shape)."""
+        """(..., 5) array of `COLUMNS` (x, y, psi_F, c_c, dc_c/ds) at arc lengths `s` (any shape)."""
         s = np.asarray(s, dtype=float)
-        out = np.empty(s.shape + (5,))
-        flat = out.reshape(-1, 5)
+        out = np.empty(s.shape + (COLUMNS.size,))
+        flat = out.reshape(-1, COLUMNS.size)
         for i, si in enumerate(s.ravel()):
             flat[i] = lookup(self.data, self.ds, self.length, self.closed, self.turn, si)
         return out
@@ -83,7 +97,7 @@ def path_frame(x, y, px, py, psi_f):
 
 @njit(cache=True)
 def lookup(data, ds, length, closed, turn, s):
-    """(x, y, psi_F, c_c, dc_c/ds) at arc length `s`, as a (5,) array (see the module docstring)."""
+    """(x, y, psi_F, c_c, dc_c/ds) at arc length `s`, as a (5,) `COLUMNS` array (module docstring)."""
     out = np.empty(5)
     n = data.shape[0] - 1
     offset = 0.0
@@ -115,3 +129,9 @@ def lookup(data, ds, length, closed, turn, s):
     out[KAPPA] = h00 * a[KAPPA] + h10 * ds * a[DKAPPA] + h01 * b[KAPPA] + h11 * ds * b[DKAPPA]
     out[DKAPPA] = (1.0 - t) * a[DKAPPA] + t * b[DKAPPA]
     return out
+
+
+@njit(cache=True)
+def lookup_at(path, s):
+    """`lookup` on a `PathArrays` tuple."""
+    return lookup(path.data, path.ds, path.length, path.closed, path.turn, s)

@@ -67,6 +67,7 @@ from scipy.interpolate import CubicSpline
 from scipy.special import fresnel
 
 from auv_mj.errors import ConfigError
+from auv_mj.layout import Layout
 
 __all__ = [
     "PathPoint",
@@ -748,6 +749,16 @@ class Sinusoid(Path):
 # --------------------------------------------------------------------------- #
 # Intrinsic paths (θ = s): piecewise-linear curvature
 # --------------------------------------------------------------------------- #
+# The per-piece parameter table of a ClothoidPath (one gather per call), one row per piece: start
+# arc length, start curvature, half and full curvature rate, start heading; anchor point (the start,
+# or an arc's centre), line flag and unit tangent, arc radius; clothoid flag and its Fresnel scale a,
+# t0, sign of the curvature rate, C(t0), S(t0) and the rotation to the inflection point. Fields a
+# piece kind does not use stay 0 (the clothoid terms are masked by the flag).
+_PIECE = Layout("clothoid_piece", ("s0", "k0", "half_kk", "kk", "psi0", "anchor_x", "anchor_y", "line",
+                                   "tangent_x", "tangent_y", "radius", "fresnel", "fresnel_a", "fresnel_t0",
+                                   "fresnel_sign", "fresnel_c0", "fresnel_s0", "fresnel_cos", "fresnel_sin"))
+
+
 class ClothoidPath(Path):
     """Intrinsic curve with continuous, piecewise-linear curvature; θ = s [m].
 
@@ -794,8 +805,12 @@ class ClothoidPath(Path):
     is ``centre − (1/κ) n(ψ)``, accurate to ~1e-16/|κ| m.
     """
 
-    # Columns of the per-piece parameter table (one gather per call).
-    _S0, _K0, _HK, _KK, _PSI0, _AX, _AY, _B, _UX, _UY, _RR, _F, _FA, _FT0, _FSG, _FC0, _FS0, _FCP, _FSP = range(19)
+    PIECE = _PIECE
+    _S0, _K0, _HK, _KK, _PSI0 = (_PIECE.col(f) for f in ("s0", "k0", "half_kk", "kk", "psi0"))
+    _AX, _AY, _B, _UX, _UY, _RR = (_PIECE.col(f) for f in ("anchor_x", "anchor_y", "line", "tangent_x",
+                                                           "tangent_y", "radius"))
+    _F, _FA, _FT0, _FSG, _FC0, _FS0, _FCP, _FSP = (_PIECE.col(f) for f in (
+        "fresnel", "fresnel_a", "fresnel_t0", "fresnel_sign", "fresnel_c0", "fresnel_s0", "fresnel_cos", "fresnel_sin"))
 
     def __init__(self, lengths, kappas, start=(0.0, 0.0), heading: float = 0.0, *, name: str = "clothoid"):
         lengths = [_real(v, f"lengths[{j}]", ge=0.0) for j, v in enumerate(lengths)]
@@ -808,7 +823,7 @@ class ClothoidPath(Path):
         self.start = _point(start, "start")
         self.heading = _real(heading, "heading")
         pieces = [(lengths[j], kappas[j], kappas[j + 1]) for j in range(len(lengths)) if lengths[j] > 0.0]
-        rows = np.zeros((len(pieces), 19))
+        rows = np.zeros((len(pieces), self.PIECE.size))
         s0, p0, psi0 = 0.0, self.start.copy(), self.heading
         for j, (L, ka, kb) in enumerate(pieces):
             rows[j] = self._piece_row(s0, p0, psi0, ka, (kb - ka) / L)
@@ -825,11 +840,10 @@ class ClothoidPath(Path):
     @classmethod
     def _piece_row(cls, s0, p0, psi0, k0, kk) -> np.ndarray:
         """Parameter-table row of a piece starting at arc length s0, point p0, heading psi0."""
-        r = np.zeros(19)
+        r = np.zeros(cls.PIECE.size)
         c0, sn0 = math.cos(psi0), math.sin(psi0)
         r[[cls._S0, cls._K0, cls._HK, cls._KK, cls._PSI0]] = s0, k0, 0.5 * kk, kk, psi0
         r[[cls._AX, cls._AY, cls._UX, cls._UY]] = p0[0], p0[1], c0, sn0
-        r[[cls._FA, cls._FSG]] = 1.0, 1.0                        # harmless dummies off clothoids
         if kk != 0.0:                                            # clothoid
             a = math.sqrt(math.pi / abs(kk))
             t0 = (k0 / kk) / a
@@ -854,7 +868,7 @@ class ClothoidPath(Path):
         py = r[..., cls._AY] + bs * r[..., cls._UY] - rr * np.cos(psi)
         f = r[..., cls._F]
         if f.any():
-            a = r[..., cls._FA]
+            a = np.where(f > 0.0, r[..., cls._FA], 1.0)          # a = 0 off clothoids: masked by f
             S, C = fresnel(r[..., cls._FT0] + sig / a)
             dC = C - r[..., cls._FC0]
             dS = r[..., cls._FSG] * (S - r[..., cls._FS0])

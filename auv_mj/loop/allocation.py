@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["allocate", "MODES"]
+__all__ = ["allocate", "allocate_one", "MODES"]
 
 MODES = ("yaw-priority", "clip")
 
@@ -53,19 +53,26 @@ def allocate(F_u: np.ndarray, N: np.ndarray, b: float, t_min: float, t_max: floa
 
 @njit(cache=True)
 def _allocate(F_u, N, b, t_min, t_max, yaw_priority, thrust, F_a, N_a, sat):
-    half_band = 0.5 * (t_max - t_min)
     for i in range(F_u.shape[0]):
-        common = 0.5 * F_u[i]
-        diff = 0.5 * N[i] / b                # T_stbd - common = common - T_port
-        if yaw_priority:
-            d = min(max(diff, -half_band), half_band)
-            c = min(max(common, t_min + abs(d)), t_max - abs(d))
-            tp, ts = c - d, c + d
-        else:
-            tp = min(max(common - diff, t_min), t_max)
-            ts = min(max(common + diff, t_min), t_max)
-        thrust[i, 0], thrust[i, 1] = tp, ts
-        F_a[i] = tp + ts
-        N_a[i] = b * (ts - tp)
-        tol = 1e-9 * (1.0 + abs(F_u[i]) + abs(N[i]))
-        sat[i] = abs(F_a[i] - F_u[i]) > tol or abs(N_a[i] - N[i]) > tol
+        thrust[i, 0], thrust[i, 1], F_a[i], N_a[i], sat[i] = allocate_one(F_u[i], N[i], b, t_min, t_max,
+                                                                          yaw_priority)
+
+
+@njit(cache=True)
+def allocate_one(F_u, N, b, t_min, t_max, yaw_priority):
+    """One run: (T_port, T_stbd, F_u_applied, N_applied, saturated) for the request (F_u, N)."""
+    half_band = 0.5 * (t_max - t_min)
+    common = 0.5 * F_u
+    diff = 0.5 * N / b                # T_stbd - common = common - T_port
+    if yaw_priority:
+        d = min(max(diff, -half_band), half_band)
+        c = min(max(common, t_min + abs(d)), t_max - abs(d))
+        tp, ts = c - d, c + d
+    else:
+        tp = min(max(common - diff, t_min), t_max)
+        ts = min(max(common + diff, t_min), t_max)
+    F_a = tp + ts
+    N_a = b * (ts - tp)
+    tol = 1e-9 * (1.0 + abs(F_u) + abs(N))
+    sat = abs(F_a - F_u) > tol or abs(N_a - N) > tol
+    return tp, ts, F_a, N_a, sat

@@ -30,6 +30,7 @@ import numpy as np
 from numba import njit
 
 from auv_mj.config import check_range
+from auv_mj.layout import Layout
 
 __all__ = ["MetricsConfig", "MetricsAccumulator", "from_log", "infinite_metrics"]
 
@@ -50,9 +51,17 @@ class MetricsConfig:
         check_range("metrics.divergence_distance", self.divergence_distance, 0.0, None, lo_open=True, unit="m")
 
 
-# accumulator columns
-(SQ_X, SQ_Y, AB_X, AB_Y, SQA_X, SQA_Y, ABA_X, ABA_Y, COUNT, COUNT_A, TV, SAT, SIGMA_SQ, DN_SQ,
- LAST_OUT, T_END, N_PREV, HAVE_PREV) = range(18)
+#: the accumulator row of one run: sums of squared and absolute errors (all, after the transient),
+#: sample counts, total variation of N, saturated samples, int sigma^2, sum dN^2/T, the last time
+#: outside the settling band, the last sample time, the previous N and whether there is one
+ACCUMULATOR = Layout("metrics_accumulator", ("sq_x", "sq_y", "ab_x", "ab_y", "sqa_x", "sqa_y", "aba_x", "aba_y",
+                                             "count", "count_a", "tv", "sat", "sigma_sq", "dn_sq", "last_out",
+                                             "t_end", "n_prev", "have_prev"))
+_M = ACCUMULATOR.index
+SQ_X, SQ_Y, AB_X, AB_Y, SQA_X, SQA_Y, ABA_X, ABA_Y = _M.sq_x, _M.sq_y, _M.ab_x, _M.ab_y, _M.sqa_x, _M.sqa_y, \
+    _M.aba_x, _M.aba_y
+COUNT, COUNT_A, TV, SAT, SIGMA_SQ, DN_SQ = _M.count, _M.count_a, _M.tv, _M.sat, _M.sigma_sq, _M.dn_sq
+LAST_OUT, T_END, N_PREV, HAVE_PREV = _M.last_out, _M.t_end, _M.n_prev, _M.have_prev
 
 
 @njit(cache=True)
@@ -94,7 +103,7 @@ class MetricsAccumulator:
 
     def __init__(self, n: int, period: float, config: MetricsConfig):
         self.n, self.T, self.cfg = n, float(period), config
-        self.acc = np.zeros((n, 18))
+        self.acc = np.zeros((n, ACCUMULATOR.size))
         self.acc[:, LAST_OUT] = -np.inf
 
     def update(self, t: float, s1: np.ndarray, y1: np.ndarray, N: np.ndarray, sigma: np.ndarray,

@@ -3,13 +3,11 @@
 Per control update k (t_k = k T, T = control period), for all runs of the batch at once:
 
     1. measure      state (true) -> measured state (+ noise)             auv_mj.loop.disturbances
-    2. guidance     virtual target, errors s1, y1, psi_d, r_d, u_d         auv_mj.guidance.laws
-    3. control      F_u (shared surge loop), N (heading law), sigma       controllers/
-    4. allocation   (F_u, N) -> (T_port, T_stbd), per-thruster saturation  auv_mj.loop.allocation
-    5. anti-windup  controller integrators frozen for saturated runs
-    6. environment  disturbance forces and current for the coming period
-    7. metrics/log  sample k (true errors, commanded N, saturation)
-    8. plant        `substeps` physics steps of dt with the thrusts held (zero-order hold)
+    2. autopilot    guidance, heading law, surge loop, allocation and     auv_mj.loop.autopilot
+                    anti-windup (one `Autopilot.command`)
+    3. environment  disturbance forces and current for the coming period
+    4. metrics/log  sample k (true errors, commanded N, saturation)      auv_mj.loop.metrics
+    5. plant        `substeps` physics steps of dt with the thrusts held (zero-order hold)
 
 Runs that diverge (non-finite state, an error beyond ``metrics.divergence_distance``, or a speed or
 yaw rate beyond physical bounds) stop stepping; their status is
@@ -32,22 +30,23 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-import controllers
-from auv_mj.loop.allocation import allocate
-from auv_mj.loop.disturbances import Disturbances
-from auv_mj.guidance.laws import PSI_D, PSI_F, R_D, S, U_D, X_T, Y_T, Guidance
-from auv_mj.loop.metrics import MetricsAccumulator
 from auv_mj.guidance.path_table import path_frame
-from auv_mj.physics.plants import make_plant
+from auv_mj.layout import Layout
+from auv_mj.loop.autopilot import OUTPUT, Autopilot
+from auv_mj.loop.disturbances import Disturbances
+from auv_mj.loop.metrics import MetricsAccumulator
 from auv_mj.loop.scenario import Scenario, batch_key
+from auv_mj.physics.plants import make_plant
 
-__all__ = ["RunResult", "simulate", "LOG_COLUMNS", "MAX_SPEED", "MAX_YAW_RATE"]
+__all__ = ["RunResult", "simulate", "LOG", "LOG_COLUMNS", "MAX_SPEED", "MAX_YAW_RATE"]
 
 #: trajectory.csv columns: the contract's base and closed-loop columns, then extras
-LOG_COLUMNS = ("t", "x", "y", "psi", "u", "v", "r", "thrust_port", "thrust_stbd",
-               "s", "x_e", "y_e", "psi_d", "u_d", "F_u", "N", "sigma",
-               "e_psi", "r_d", "x_t", "y_t", "F_u_applied", "N_applied", "saturated",
-               "tau_x", "tau_y", "tau_n", "current_x", "current_y")
+LOG = Layout("trajectory", ("t", "x", "y", "psi", "u", "v", "r", "thrust_port", "thrust_stbd",
+                            "s", "x_e", "y_e", "psi_d", "u_d", "F_u", "N", "sigma",
+                            "e_psi", "r_d", "x_t", "y_t", "F_u_applied", "N_applied", "saturated",
+                            "tau_x", "tau_y", "tau_n", "current_x", "current_y"))
+LOG_COLUMNS = LOG.fields
+_L, _A = LOG.index, OUTPUT.index
 MAX_SPEED = 20.0      # [m/s] beyond this a run has diverged (the hull's top speed is ~1.4 m/s)
 MAX_YAW_RATE = 20.0   # [rad/s]
 
@@ -117,24 +116,21 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
     options = {"integrator": s0.integrator, "nthread": nthread} if plant == "mujoco" else {}
     pl = make_plant(plant, true_params, n=n, dt=s0.dt, **options)
     pl.reset(np.array([s.initial_state for s in runs], dtype=float))
-    guidance = Guidance(path, s0.guidance, nominal, n, T)
-    ctrl = controllers.make_controller(s0.controller.name, [s.controller.gains for s in runs],
-                                       [s.controller.surge for s in runs], nominal, T)
+    autopilot = Autopilot(path, s0.guidance, s0.controller.name, [s.controller.gains for s in runs],
+                          [s.controller.surge for s in runs], s0.controller.allocation, nominal, T)
     dist = Disturbances([s.disturbance for s in runs], [s.seed for s in runs], true_params, T)
     acc = MetricsAccumulator(n, T, s0.metrics)
     noisy = dist.noise_sigma.any()
-    b, t_min, t_max = nominal.lever_arm, nominal.thrust_min, nominal.thrust_max
     limit = s0.metrics.divergence_distance
     keep = np.broadcast_to(np.asarray(record, dtype=bool), (n,)).copy()
     slot = np.cumsum(keep) - 1                       # run -> row of the log array
     rec_ids = np.flatnonzero(keep)
-    log = np.full((rec_ids.size, K, len(LOG_COLUMNS)), np.nan)
+    log = np.full((rec_ids.size, K, LOG.size), np.nan)
     record_any = rec_ids.size > 0
 
     active = np.ones(n, dtype=bool)
     diverged_at = np.full(n, np.nan)
     reasons = [""] * n
-    F_u_applied = np.zeros(n)
     no_current = np.zeros((n, 2))
     every = max(K // 100, 1)
     newly = np.zeros(n, dtype=bool)
@@ -144,11 +140,11 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
         t = k * T
         state = pl.state
         meas = dist.measure(state)
-        ref = guidance.update(meas, F_u_applied)
+        cmd = autopilot.command(meas)
         if noisy:  # metrics and logs use the true errors, the controller the measured ones
-            s1, y1 = _true_errors(state, ref.array)
+            s1, y1 = _true_errors(state, cmd.array)
         else:
-            s1, y1 = ref.s1, ref.y1
+            s1, y1 = cmd.s1, cmd.y1
         # divergence: non-finite or unphysical state, or an error beyond the divergence distance
         if _diverged(state, s1, y1, limit, MAX_SPEED, MAX_YAW_RATE, active, newly):
             for i in np.flatnonzero(newly):
@@ -156,19 +152,16 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
                 reasons[i] = _reason(state[i], s1[i], y1[i], limit)
             active &= ~newly
             all_active = False
-        F_u, N, sigma, e = ctrl.command(ref, meas)
-        thrust, F_u_applied, N_applied, sat = allocate(F_u, N, b, t_min, t_max, s0.controller.allocation)
-        ctrl.commit(sat)
+        thrust, sat = np.ascontiguousarray(cmd.thrust), cmd.saturated
         tau_e = dist.forces(t)
         pl.set_disturbance(tau_e)
         current = no_current
         if has_current:
             current = dist.current()
             pl.set_current(current)
-        acc.update(t, s1, y1, N, sigma, sat, active)
+        acc.update(t, s1, y1, cmd.N, cmd.sigma, sat, active)
         if record_any:
-            _record(log, rec_ids, k, t, state, thrust, ref.array, s1, y1, F_u, N, sigma, e, F_u_applied,
-                    N_applied, sat, tau_e, current)
+            _record(log, rec_ids, k, t, state, cmd.array, s1, y1, tau_e, current)
         if all_active:
             pl.step(thrust, nstep=sub)
         elif active.any():
@@ -184,7 +177,7 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
         run_log = None
         if keep[i]:
             last = K if not div else int(round(diverged_at[i] / T))
-            run_log = {c: log[slot[i], :last, j].copy() for j, c in enumerate(LOG_COLUMNS)}
+            run_log = {c: col.copy() for c, col in LOG.view(log[slot[i], :last]).items()}
         results.append(RunResult(s, plant, "diverged" if div else "ok", acc.result(i, div), run_log,
                                  float(diverged_at[i]) if div else None, reasons[i]))
     return results
@@ -208,29 +201,35 @@ def _diverged(state, s1, y1, limit, max_speed, max_rate, active, newly):
 
 @njit(cache=True)
 def _true_errors(state, g):
-    """Path-frame errors of the true state w.r.t. the target of guidance output g."""
+    """Path-frame errors of the true state w.r.t. the target of autopilot output g (n, OUTPUT)."""
     n = state.shape[0]
     s1, y1 = np.empty(n), np.empty(n)
     for i in range(n):
-        s1[i], y1[i] = path_frame(state[i, 0], state[i, 1], g[i, X_T], g[i, Y_T], g[i, PSI_F])
+        s1[i], y1[i] = path_frame(state[i, 0], state[i, 1], g[i, _A.x_t], g[i, _A.y_t], g[i, _A.psi_f])
     return s1, y1
 
 
 @njit(cache=True)
-def _record(log, ids, k, t, state, thrust, g, s1, y1, F_u, N, sigma, e, F_a, N_a, sat, tau_e, current):
-    """Write update k of runs `ids` into log (len(ids), K, len(LOG_COLUMNS)), in LOG_COLUMNS order."""
+def record_row(row, t, state, a, s1, y1, tau_e, current):
+    """One `LOG` row: time, true state (6,), autopilot output `a` (OUTPUT), true errors, environment."""
+    row[_L.t] = t
+    row[_L.x], row[_L.y], row[_L.psi] = state[0], state[1], state[2]
+    row[_L.u], row[_L.v], row[_L.r] = state[3], state[4], state[5]
+    row[_L.thrust_port], row[_L.thrust_stbd] = a[_A.thrust_port], a[_A.thrust_stbd]
+    row[_L.s], row[_L.x_e], row[_L.y_e], row[_L.psi_d], row[_L.u_d] = a[_A.s], s1, y1, a[_A.psi_d], a[_A.u_d]
+    row[_L.F_u], row[_L.N], row[_L.sigma], row[_L.e_psi] = a[_A.F_u], a[_A.N], a[_A.sigma], a[_A.e]
+    row[_L.r_d], row[_L.x_t], row[_L.y_t] = a[_A.r_d], a[_A.x_t], a[_A.y_t]
+    row[_L.F_u_applied], row[_L.N_applied], row[_L.saturated] = a[_A.F_u_applied], a[_A.N_applied], a[_A.saturated]
+    row[_L.tau_x], row[_L.tau_y], row[_L.tau_n] = tau_e[0], tau_e[1], tau_e[2]
+    row[_L.current_x], row[_L.current_y] = current[0], current[1]
+
+
+@njit(cache=True)
+def _record(log, ids, k, t, state, a, s1, y1, tau_e, current):
+    """Write update k of runs `ids` into log (len(ids), K, LOG.size)."""
     for j in range(ids.shape[0]):
         i = ids[j]
-        row = log[j, k]
-        row[0] = t
-        row[1:7] = state[i]
-        row[7], row[8] = thrust[i, 0], thrust[i, 1]
-        row[9], row[10], row[11], row[12], row[13] = g[i, S], s1[i], y1[i], g[i, PSI_D], g[i, U_D]
-        row[14], row[15], row[16] = F_u[i], N[i], sigma[i]
-        row[17], row[18], row[19], row[20] = e[i], g[i, R_D], g[i, X_T], g[i, Y_T]
-        row[21], row[22], row[23] = F_a[i], N_a[i], 1.0 if sat[i] else 0.0
-        row[24], row[25], row[26] = tau_e[i, 0], tau_e[i, 1], tau_e[i, 2]
-        row[27], row[28] = current[i, 0], current[i, 1]
+        record_row(log[j, k], t, state[i], a[i], s1[i], y1[i], tau_e[i], current[i])
 
 
 def _reason(state, s1, y1, limit) -> str:

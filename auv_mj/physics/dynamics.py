@@ -26,8 +26,9 @@ State vector x = (x, y, psi, u, v, r): inertial position [m], heading [rad], bod
 [m/s, m/s, rad/s]; with a thruster lag it also carries the two applied thrusts [N] (first-order
 lag, T_dot = (T_cmd - T) / tau_T). Thrust commands are saturated per thruster before use.
 
-Parameter vectors (`param_vector`): ``(m11, m22, m33, X_u, X_uu, Y_v, Y_vv, N_r, N_rr, b, T_min,
-T_max, tau_T)``.
+Parameter vectors (`param_vector`) are laid out by `PARAMS` (the one declaration of the model's
+packed parameters, also read by the guidance and the controllers as their *nominal* model): fields
+named like the `VehicleParams` attributes, ``PARAMS.index.m11`` etc.
 """
 
 from __future__ import annotations
@@ -35,22 +36,28 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from auv_mj.layout import Layout
 from auv_mj.physics.vehicle import VehicleParams
 
 __all__ = [
-    "NPARAM", "param_vector", "mass_matrix", "coriolis_matrix", "damping_matrix", "rotation",
+    "PARAMS", "P", "NPARAM", "param_vector", "mass_matrix", "coriolis_matrix", "damping_matrix", "rotation",
     "thrust_to_tau", "saturate", "state_derivative", "batch_state_derivative", "batch_rk4",
 ]
 
-NPARAM = 13
-M11, M22, M33, XU, XUU, YV, YVV, NR, NRR, LEVER, TMIN, TMAX, TAU = range(NPARAM)
+#: the packed model parameters: M = diag(m11, m22, m33) [kg, kg, kg m^2], damping X_u ... N_rr,
+#: thruster lever arm b [m], per-thruster limits [N] and lag time constant [s] (VehicleParams names)
+PARAMS = Layout("vehicle_params", ("m11", "m22", "m33", "X_u", "X_uu", "Y_v", "Y_vv", "N_r", "N_rr",
+                                   "lever_arm", "thrust_min", "thrust_max", "thruster_tau"))
+P = PARAMS.index
+NPARAM = PARAMS.size
+M11, M22, M33, XU, XUU, YV, YVV = P.m11, P.m22, P.m33, P.X_u, P.X_uu, P.Y_v, P.Y_vv
+NR, NRR, LEVER, TMIN, TMAX, TAU = P.N_r, P.N_rr, P.lever_arm, P.thrust_min, P.thrust_max, P.thruster_tau
 
 
 def param_vector(params: VehicleParams | list[VehicleParams]) -> np.ndarray:
-    """(NPARAM,) or (n, NPARAM) parameter array of one or several vehicles."""
+    """(NPARAM,) or (n, NPARAM) parameter array of one or several vehicles (`PARAMS` order)."""
     plist = [params] if isinstance(params, VehicleParams) else list(params)
-    rows = [[p.m11, p.m22, p.m33, p.X_u, p.X_uu, p.Y_v, p.Y_vv, p.N_r, p.N_rr, p.lever_arm,
-             p.thrust_min, p.thrust_max, p.thruster_tau] for p in plist]
+    rows = [[getattr(p, f) for f in PARAMS.fields] for p in plist]
     out = np.array(rows, dtype=float)
     return out[0] if isinstance(params, VehicleParams) else out
 
@@ -59,7 +66,7 @@ def param_vector(params: VehicleParams | list[VehicleParams]) -> np.ndarray:
 def mass_matrix(prm):
     """M = M_RB + M_A (3, 3)."""
     M = np.zeros((3, 3))
-    M[0, 0], M[1, 1], M[2, 2] = prm[M11], prm[M22], prm[M33]
+    M[0, 0], M[1, 1], M[2, 2] = prm[P.m11], prm[P.m22], prm[P.m33]
     return M
 
 
@@ -68,10 +75,10 @@ def coriolis_matrix(prm, nu):
     """C(nu) = C_RB(nu) + C_A(nu), paper eq. 7 (3, 3); skew-symmetric, includes the Munk moment."""
     u, v = nu[0], nu[1]
     C = np.zeros((3, 3))
-    C[0, 2] = -prm[M22] * v
-    C[1, 2] = prm[M11] * u
-    C[2, 0] = prm[M22] * v
-    C[2, 1] = -prm[M11] * u
+    C[0, 2] = -prm[P.m22] * v
+    C[1, 2] = prm[P.m11] * u
+    C[2, 0] = prm[P.m22] * v
+    C[2, 1] = -prm[P.m11] * u
     return C
 
 
@@ -79,9 +86,9 @@ def coriolis_matrix(prm, nu):
 def damping_matrix(prm, nu):
     """D(nu) = D_linear + D_quadratic(|nu|) (3, 3), positive definite."""
     D = np.zeros((3, 3))
-    D[0, 0] = prm[XU] + prm[XUU] * abs(nu[0])
-    D[1, 1] = prm[YV] + prm[YVV] * abs(nu[1])
-    D[2, 2] = prm[NR] + prm[NRR] * abs(nu[2])
+    D[0, 0] = prm[P.X_u] + prm[P.X_uu] * abs(nu[0])
+    D[1, 1] = prm[P.Y_v] + prm[P.Y_vv] * abs(nu[1])
+    D[2, 2] = prm[P.N_r] + prm[P.N_rr] * abs(nu[2])
     return D
 
 
@@ -99,7 +106,7 @@ def saturate(prm, thrust):
     """Each thruster's command clipped to [T_min, T_max]; thrust (2,)."""
     out = np.empty(2)
     for j in range(2):
-        out[j] = min(max(thrust[j], prm[TMIN]), prm[TMAX])
+        out[j] = min(max(thrust[j], prm[P.thrust_min]), prm[P.thrust_max])
     return out
 
 
@@ -108,7 +115,7 @@ def thrust_to_tau(prm, thrust):
     """Generalised force (F_u, 0, N) of the thrusts (T_port, T_stbd)."""
     tau = np.zeros(3)
     tau[0] = thrust[0] + thrust[1]
-    tau[2] = prm[LEVER] * (thrust[1] - thrust[0])
+    tau[2] = prm[P.lever_arm] * (thrust[1] - thrust[0])
     return tau
 
 
@@ -144,7 +151,7 @@ def state_derivative(t, x, thrust_cmd, prm, current, tau_e):
     out[0:3] = R @ nu
     out[3:6] = nu_dot
     if lag:
-        out[6:8] = (cmd - applied) / prm[TAU]
+        out[6:8] = (cmd - applied) / prm[P.thruster_tau]
     return out
 
 

@@ -29,6 +29,7 @@ import mujoco
 import numpy as np
 
 from auv_mj import assets
+from auv_mj.layout import Layout
 from auv_mj.physics.vehicle import VehicleParams
 
 __all__ = [
@@ -46,7 +47,10 @@ DEFAULT_DT = 0.01                               # physics time step [s]
 INTEGRATORS = {"RK4": mujoco.mjtIntegrator.mjINT_RK4, "euler": mujoco.mjtIntegrator.mjINT_EULER,
                "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
 HYDRO_MAGIC = 7391.0                            # = _hydro.MAGIC; guards the process-global callback
-_NPARAM = 11
+#: the callback's parameters (custom numeric "auv_mj_hydro"); _hydro.c reads them in this order
+HYDRO_NUMERIC = Layout("hydro_numeric", ("magic", "enable", "a_x", "a_y", "X_u", "X_uu", "Y_v", "Y_vv", "N_r",
+                                         "N_rr", "body"))
+_NPARAM = HYDRO_NUMERIC.size
 
 
 def build_spec(params: VehicleParams) -> mujoco.MjSpec:
@@ -106,8 +110,9 @@ def _compile(params: VehicleParams, dt: float, integrator: str) -> mujoco.MjMode
 
 
 def _numeric_data(params: VehicleParams, body_id: int) -> list[float]:
-    return [HYDRO_MAGIC, 1.0, -params.X_udot, -params.Y_vdot, params.X_u, params.X_uu, params.Y_v,
-            params.Y_vv, params.N_r, params.N_rr, float(body_id)]
+    return list(HYDRO_NUMERIC.pack(magic=HYDRO_MAGIC, enable=1.0, a_x=-params.X_udot, a_y=-params.Y_vdot,
+                                   X_u=params.X_u, X_uu=params.X_uu, Y_v=params.Y_v, Y_vv=params.Y_vv,
+                                   N_r=params.N_r, N_rr=params.N_rr, body=float(body_id)))
 
 
 def plant_fields(params: VehicleParams, model: mujoco.MjModel) -> dict[str, tuple[object, np.ndarray]]:
@@ -149,4 +154,4 @@ def write_plant_fields(arrays: dict[str, np.ndarray], row, params: VehicleParams
 
 def set_hydro_enabled(model: mujoco.MjModel, enabled: bool) -> None:
     """Switch the native hydrodynamics off (bare rigid body + fluid model) or on, for benchmarks."""
-    model.numeric_data[1] = 1.0 if enabled else 0.0
+    model.numeric_data[HYDRO_NUMERIC.index.enable] = 1.0 if enabled else 0.0

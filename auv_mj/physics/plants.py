@@ -108,7 +108,7 @@ class Plant(abc.ABC):
 
     def saturate(self, thrust_cmd: np.ndarray) -> np.ndarray:
         """(n, 2) commands clipped to each vehicle's thrust limits."""
-        lo, hi = self.prm[:, dynamics.TMIN], self.prm[:, dynamics.TMAX]
+        lo, hi = self.prm[:, dynamics.P.thrust_min], self.prm[:, dynamics.P.thrust_max]
         return np.clip(thrust_cmd, lo[:, None], hi[:, None])
 
 

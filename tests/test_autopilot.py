@@ -1,0 +1,198 @@
+"""The one autopilot: same commands in every mode, named layouts, heading laws registered from outside."""
+
+import math
+import socket
+import threading
+
+import numpy as np
+import pytest
+from numba import njit
+
+import controllers
+from auv_mj.envs import dmc
+from auv_mj.experiments import hil
+from auv_mj.layout import Layout
+from auv_mj.loop.autopilot import OUTPUT, Autopilot
+from auv_mj.loop.scenario import load_scenario
+from auv_mj.loop.simulation import simulate
+from controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout
+
+# a disturbed run without measurement noise: the autopilot saw exactly the logged true states
+RUN = ["duration=8", "controller.name=sta-sosmc", "disturbance.bias=0.1", "disturbance.current=[0.1, -0.05]",
+       "initial_state=[0, 3, 0.4, 0.5, 0, 0]"]
+
+
+@pytest.fixture(scope="module")
+def logged():
+    s = load_scenario("paper-ellipse", RUN)
+    r = simulate([s])[0]
+    states = np.column_stack([r.log[c] for c in ("x", "y", "psi", "u", "v", "r")])
+    return s, r, states
+
+
+def _replay(autopilot, states):
+    return np.array([autopilot.command(x[None, :]).array[0] for x in states])
+
+
+def test_a_fresh_autopilot_replays_the_runs_commands(logged):
+    s, r, states = logged
+    out = _replay(Autopilot.from_scenarios([s]), states)
+    for col in ("thrust_port", "thrust_stbd", "N", "F_u", "sigma", "psi_d", "s"):
+        np.testing.assert_array_equal(out[:, OUTPUT.col(col)], r.log[col], err_msg=col)
+    assert r.metrics["saturation_fraction"] == pytest.approx(out[:, OUTPUT.col("saturated")].mean())
+
+
+def _free_ports(n=2):
+    socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(n)]
+    for sk in socks:
+        sk.bind(("127.0.0.1", 0))
+    ports = [sk.getsockname()[1] for sk in socks]
+    for sk in socks:
+        sk.close()
+    return ports
+
+
+def test_the_hil_controller_answers_with_the_same_commands(logged):
+    """The HIL controller process's loop, driven over UDP by a scripted plant."""
+    s, r, states = logged
+    plant_port, ctrl_port = _free_ports()
+    cfg = hil.HILConfig(plant_port=plant_port, controller_port=ctrl_port, timeout=5.0)
+    result = {}
+    worker = threading.Thread(target=lambda: result.update(hil.run_controller(s, cfg)))
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", plant_port))
+    worker.start()
+    answers = []
+    try:
+        sock.settimeout(0.2)
+        for _ in range(50):   # the controller may not listen yet: repeat the first state until answered
+            sock.sendto(hil.STATE.pack(0, 0.0, *states[0]), ("127.0.0.1", ctrl_port))
+            try:
+                first = hil.COMMAND.unpack(sock.recv(256))
+                break
+            except TimeoutError:
+                continue
+        assert first[0] == 0
+        answers.append(first[1:])
+        sock.settimeout(5.0)
+        for k, x in enumerate(states[1:], start=1):
+            sock.sendto(hil.STATE.pack(k, k * s.control_period, *x), ("127.0.0.1", ctrl_port))
+            seq, *fields = hil.COMMAND.unpack(sock.recv(256))
+            assert seq == k
+            answers.append(fields)
+    finally:
+        sock.sendto(hil.STOP, ("127.0.0.1", ctrl_port))
+        worker.join(10.0)
+        sock.close()
+    a = np.array(answers)
+    np.testing.assert_array_equal(a[:, 0], r.log["thrust_port"])
+    np.testing.assert_array_equal(a[:, 1], r.log["thrust_stbd"])
+    np.testing.assert_array_equal(a[:, 4], r.log["N"])
+    np.testing.assert_array_equal(a[:, 6], r.log["saturated"])   # HIL reports saturation
+    assert result["answered"] == len(states)
+
+
+def test_the_dm_control_policy_gives_the_same_commands(logged):
+    s, r, states = logged
+    env = dmc.load("paper-ellipse", random=0, time_limit=10.0)
+    policy = dmc.AutopilotPolicy(env, s)
+    ts = env.reset()
+    actions = []
+    for k, (x, y, psi, u, v, yaw_rate) in enumerate(states):
+        c, sn = math.cos(psi), math.sin(psi)
+        env.physics.data.qpos[:] = (x, y, psi)
+        env.physics.data.qvel[:] = (c * u - sn * v, sn * u + c * v, yaw_rate)
+        actions.append(policy(ts if k == 0 else ts._replace(step_type=ts.step_type.MID)))
+    a = np.array(actions)
+    # the physics round trip body -> world -> body velocities costs ~1e-16 relative
+    np.testing.assert_allclose(a[:, 0], r.log["thrust_port"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(a[:, 1], r.log["thrust_stbd"], rtol=0, atol=1e-9)
+
+
+def test_the_dm_control_task_advances_the_target_with_the_shared_guidance():
+    env = dmc.load("paper-ellipse", random=2, time_limit=2.0)
+    env.reset()   # the suite's Task.initialize_episode already calls after_step once
+    g = dmc.Guidance(env.task._table, dmc.GuidanceConfig(speed=1.0), dmc.load_vehicle(), 1, 0.05)
+    for k in range(5):
+        if k:
+            env.step([80.0, 80.0])
+        expected = g.update(env.physics.body_state()[None, :], np.zeros(1))
+        assert env.task.s == pytest.approx(expected.s[0] + 0.05 * expected.s_dot[0], abs=1e-12)
+    assert env.task.s > 0.2
+
+
+# -- layouts ----------------------------------------------------------------------------------------
+
+def test_layout_packs_by_name_and_indexes_by_constant():
+    L = Layout("demo", ("a", "b", "c"))
+    row = L.pack(c=3.0, a=1.0, b=2.0)
+    np.testing.assert_array_equal(row, [1.0, 2.0, 3.0])
+    assert L.index.b == 1 and L.col("c") == 2 and L.unpack(row) == {"a": 1.0, "b": 2.0, "c": 3.0}
+    with pytest.raises(KeyError, match="missing"):
+        L.pack(a=1.0)
+    with pytest.raises(KeyError, match="unknown"):
+        L.pack(a=1.0, b=2.0, c=3.0, d=4.0)
+
+    idx = L.index   # a namedtuple of ints: a compile-time constant inside Numba
+
+    @njit
+    def second(x):
+        return x[idx.b]
+
+    assert second(row) == 2.0
+
+
+def test_every_log_column_comes_from_its_declaration(logged):
+    from auv_mj.loop.simulation import LOG
+
+    _, r, _ = logged
+    assert tuple(r.log) == LOG.fields
+    np.testing.assert_allclose(r.log["F_u_applied"], r.log["thrust_port"] + r.log["thrust_stbd"], atol=1e-12)
+
+
+# -- a heading law registered from a test module ----------------------------------------------------
+
+GAINS = {"k_p": Gain(60.0, "N m/rad", 0.0, 5000.0, "P"), "k_d": Gain(120.0, "N m s/rad", 0.0, 5000.0, "D"),
+         "k_i": Gain(0.0, "N m/(rad s)", 0.0, 100.0, "I")}
+_G, _I = gain_layout("pid-test", GAINS).index, LAW_INPUT.index
+
+
+@njit(cache=False)
+def _pid_kernel(inp, g, st, rate):
+    rate[0] = inp[_I.e]
+    return -g[_G.k_p] * inp[_I.e] - g[_G.k_d] * inp[_I.e_dot] - g[_G.k_i] * st[0], math.nan
+
+
+class PIDTest(HeadingLaw):
+    name = "pid-test"
+    title = "PID (test)"
+    GAINS = GAINS
+    STATES = ("int_e",)
+    kernel = _pid_kernel
+
+
+@pytest.fixture
+def pid_law():
+    controllers.register(PIDTest)
+    yield PIDTest
+    controllers.registry.unregister(PIDTest.name)
+
+
+def test_a_law_registered_from_outside_runs_in_the_closed_loop(pid_law):
+    base = ["duration=30", "disturbance.preset=paper"]
+    pid = simulate([load_scenario("circle", base + ["controller.name=pid-test", "controller.gains.k_i=0"])])[0]
+    pd = simulate([load_scenario("circle", base + ["controller.name=pd"])])[0]
+    # with k_i = 0 it is the built-in PD (default gains 60, 120): the same trajectory
+    np.testing.assert_allclose(pid.log["y"], pd.log["y"], rtol=0, atol=1e-12)
+    # its integrator acts: a different run, and its state is the integral of the heading error
+    with_i = simulate([load_scenario("circle", base + ["controller.name=pid-test", "controller.gains.k_i=5"])])[0]
+    assert np.abs(with_i.log["y"] - pd.log["y"]).max() > 1e-3
+    assert "pid-test" in controllers.describe()
+
+
+def test_registering_a_taken_name_fails(pid_law):
+    class Other(PIDTest):
+        pass
+
+    with pytest.raises(ValueError, match="already registered"):
+        controllers.register(Other)
