@@ -197,16 +197,18 @@ def tuning_benchmark(population: int = 30, iterations: int = 2, duration: float 
     from auv_mj.loop.scenario import load_scenario
     from auv_mj.loop.simulation import simulate
     from auv_mj.tuning.baselines import make_optimizer
+    from auv_mj.tuning.executors import parse_executor
     from auv_mj.tuning.problem import TuningProblem
 
     problem = TuningProblem(("paper-ellipse",), "sta-sosmc", overrides=(f"duration={duration}",))
     opt = make_optimizer("ssa", problem.bounds, population=population, iterations=max(iterations, 2), seed=0)
     walls, rss = [], []
-    for _ in range(iterations):
-        t0 = time.perf_counter()
-        opt.tell(problem.evaluate(opt.ask(), executor="local"))
-        walls.append(time.perf_counter() - t0)
-        rss.append(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
+    with parse_executor("local") as pool:  # one pool for all iterations, as `auv-mj tune` does
+        for _ in range(iterations):
+            t0 = time.perf_counter()
+            opt.tell(problem.evaluate(opt.ask(), executor=pool))
+            walls.append(time.perf_counter() - t0)
+            rss.append(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
     s = load_scenario("paper-ellipse", [f"duration={duration}", "controller.name=sta-sosmc"])
     steps_iter = population * s.updates * s.substeps
     t0 = time.perf_counter()

@@ -1,10 +1,13 @@
-"""Tests of auv_mj.tuning.executors: specs, SerialExecutor, map_ordered retries and errors, Dask."""
+"""Tests of auv_mj.tuning.executors: specs, one pool per command, workers that die with their parent,
+retries and errors, Dask."""
 
 from __future__ import annotations
 
 import contextlib
 import importlib.util
 import os
+import subprocess
+import sys
 import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
@@ -18,14 +21,12 @@ from auv_mj.tuning import executors as exmod
 from auv_mj.tuning.benchmarks import ackley, rastrigin
 from auv_mj.tuning.executors import (
     EvaluationError,
-    RestartableExecutor,
-    SerialExecutor,
+    Pool,
     WorkerError,
     available_cores,
     map_ordered,
     parse_executor,
 )
-
 HAVE_DASK = importlib.util.find_spec("distributed") is not None
 
 
@@ -74,9 +75,9 @@ def thread_name(_):
 def test_parse_executor_valid(spec, kind, workers, address):
     if kind.startswith("dask") and not HAVE_DASK:
         pytest.skip("distributed not installed")
-    ctx = parse_executor(spec)
-    assert (ctx.kind, ctx.workers, ctx.address) == (kind, workers, address)
-    assert ctx.executor is None  # nothing started yet
+    pool = parse_executor(spec)
+    assert (pool.kind, pool.workers, pool.address) == (kind, workers, address)
+    assert not pool.entered and pool.worker_pids == ()  # nothing started yet
 
 
 @pytest.mark.parametrize("spec", [
@@ -102,37 +103,72 @@ def test_missing_dask_says_how_to_install(spec, monkeypatch):
         parse_executor(spec)
 
 
-def test_serial_executor_semantics():
-    with parse_executor("serial") as ex:
-        assert isinstance(ex, SerialExecutor)
-        f = ex.submit(thread_name, 0)
-        assert f.done() and f.result() == threading.current_thread().name  # ran here, at once
-        g = ex.submit(fail_on_three, 3)  # the exception is stored, not raised by submit
-        assert g.done() and isinstance(g.exception(), KeyError)
-        assert list(ex.map(double, [1, 2, 3])) == [2, 4, 6]
-    with pytest.raises(RuntimeError, match="after shutdown"):
-        ex.submit(double, 1)
-    with pytest.raises(KeyboardInterrupt):  # BaseException propagates
-        SerialExecutor().submit(_raise_keyboard_interrupt)
+def test_serial_pool_runs_in_this_thread():
+    with parse_executor("serial") as pool:
+        assert isinstance(pool, Pool) and pool.kind == "serial" and pool.worker_pids == ()
+        assert map_ordered(thread_name, [0, 1], pool) == [threading.current_thread().name] * 2
+    with pytest.raises(RuntimeError, match="not running"):
+        map_ordered(double, [1], pool)
 
 
-def _raise_keyboard_interrupt():
-    raise KeyboardInterrupt
+def test_local_pool_keeps_its_workers_across_calls():
+    """One pool per command: every call is served by the workers started on entry."""
+    pool = parse_executor("local:2")
+    with pool:
+        pids = set(pool.worker_pids)
+        assert len(pids) == 2 and os.getpid() not in pids
+        seen = set()
+        for _ in range(3):
+            assert map_ordered(double, range(10), pool) == [2 * i for i in range(10)]
+            seen |= set(map_ordered(worker_pid, range(8), pool))
+        assert seen <= pids and set(pool.worker_pids) == pids and pool.restarts == 0
+    assert not pool.entered
+    with pytest.raises(RuntimeError, match="not running"):
+        map_ordered(double, [1], pool)
+    for pid in pids:  # shut down on exit
+        _wait_dead(pid, 5.0)
 
 
-def test_local_executor_is_restartable_process_pool():
-    ctx = parse_executor("local:2")
-    with ctx as ex:
-        assert isinstance(ex, RestartableExecutor) and isinstance(ex.inner, ProcessPoolExecutor)
-        assert ctx.executor is ex
-        assert map_ordered(double, range(10), ex) == [2 * i for i in range(10)]
-        first = ex.inner
-        ex.restart()
-        assert ex.generation == 1 and ex.inner is not first
-        assert ex.submit(double, 21).result() == 42
-    assert ctx.executor is None
-    with pytest.raises(RuntimeError, match="after shutdown"):
-        ex.submit(double, 1)
+def worker_pid(_):
+    return os.getpid()
+
+
+def _alive(pid: int) -> bool:
+    """True while `pid` exists and is not a zombie."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def _wait_dead(pid: int, timeout: float) -> float:
+    t0 = time.monotonic()
+    while _alive(pid):
+        if time.monotonic() - t0 > timeout:
+            os.kill(pid, 9)
+            pytest.fail(f"process {pid} still alive {timeout} s after its parent died")
+        time.sleep(0.05)
+    return time.monotonic() - t0
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_local_workers_die_with_a_killed_parent():
+    """kill -9 of the process that owns a pool whose workers are busy: no worker survives."""
+    code = ("import sys, time\n"
+            "from auv_mj.tuning.executors import parse_executor\n"
+            "pool = parse_executor('local:2').__enter__()\n"
+            "futures = [pool._procs.submit(time.sleep, 60) for _ in range(2)]\n"
+            "print(*pool.worker_pids, flush=True)\n"
+            "time.sleep(60)\n")
+    parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    try:
+        pids = [int(p) for p in parent.stdout.readline().split()]
+        assert len(pids) == 2 and all(_alive(p) for p in pids)
+    finally:
+        parent.kill()  # SIGKILL: no cleanup code runs in the parent
+        parent.wait()
+    assert max(_wait_dead(p, 5.0) for p in pids) < 5.0
 
 
 # ----------------------------------------------------------------------------- map_ordered
@@ -152,7 +188,7 @@ def test_function_errors_are_evaluation_errors_with_index(which):
     with contextlib.ExitStack() as stack:
         ex = {
             "none": lambda: None,
-            "serial": SerialExecutor,
+            "serial": lambda: stack.enter_context(parse_executor("serial")),
             "threads": lambda: stack.enter_context(ThreadPoolExecutor(2)),
             "processes": lambda: stack.enter_context(parse_executor("local:2")),
         }[which]()
@@ -187,21 +223,22 @@ def test_minimize_reports_evaluation_error():
     assert 0 <= err.value.index < 20
 
 
-def test_dead_worker_is_retried_on_fresh_pool(tmp_path):
+def test_dead_worker_is_retried_on_a_rebuilt_pool(tmp_path):
     marker = str(tmp_path / "died")
     items = [(i, marker) for i in range(8)]
-    with parse_executor("local:2") as ex:
-        assert map_ordered(exit_once, items, ex, retries=2) == [2 * i for i in range(8)]
+    with parse_executor("local:2") as pool:
+        first = set(pool.worker_pids)
+        assert map_ordered(exit_once, items, pool, retries=2) == [2 * i for i in range(8)]
         assert os.path.exists(marker)  # it really died once
-        assert ex.generation == 1      # and the pool was rebuilt exactly once
-        assert map_ordered(double, range(4), ex) == [0, 2, 4, 6]  # still usable
+        assert pool.restarts == 1 and not set(pool.worker_pids) & first  # rebuilt exactly once
+        assert map_ordered(double, range(4), pool) == [0, 2, 4, 6]  # still usable
 
 
 def test_dead_worker_with_no_retries_is_a_clear_error(tmp_path):
     marker = str(tmp_path / "died")
-    with parse_executor("local:2") as ex:
+    with parse_executor("local:2") as pool:
         with pytest.raises(WorkerError, match="retries=0") as err:
-            map_ordered(exit_once, [(i, marker) for i in range(8)], ex, retries=0)
+            map_ordered(exit_once, [(i, marker) for i in range(8)], pool, retries=0)
     assert "BrokenProcessPool" in str(err.value) and err.value.attempts == 1
     assert "\n" not in str(err.value)
 
@@ -214,9 +251,9 @@ def test_broken_plain_pool_cannot_be_rebuilt(tmp_path):
 
 
 def test_unpicklable_function_is_not_retried():
-    with parse_executor("local:2") as ex:
+    with parse_executor("local:2") as pool:
         with pytest.raises(WorkerError, match="could not be run") as err:
-            map_ordered(lambda x: x, [1, 2], ex, retries=5)
+            map_ordered(lambda x: x, [1, 2], pool, retries=5)
     assert err.value.attempts == 1
 
 
@@ -226,29 +263,30 @@ def test_dask_local_cluster_matches_serial(tmp_path):
     """One LocalCluster (2 workers) for all Dask checks: about 5 s, mostly start and stop."""
     args = dict(bounds=[(-5.12, 5.12)] * 3, method="ssa", population=8, iterations=6, seed=4)
     serial = minimize(rastrigin, **args)
-    ctx = parse_executor("dask-local:2")
-    with ctx as ex:
-        assert type(ex).__name__ == "ClientExecutor"
-        assert len(ctx.client.scheduler_info()["workers"]) == 2
-        res = minimize(rastrigin, executor=ex, **args)
+    pool = parse_executor("dask-local:2")
+    with pool:
+        assert len(pool.client.scheduler_info()["workers"]) == 2
+        res = minimize(rastrigin, executor=pool, **args)
         assert res.x.tobytes() == serial.x.tobytes() and res.fun == serial.fun
         assert res.history == serial.history
         # identical items are not deduplicated into one task (pure=False) and keep order
-        assert map_ordered(double, [5, 5, 5, 1], ex) == [10, 10, 10, 2]
+        assert map_ordered(double, [5, 5, 5, 1], pool) == [10, 10, 10, 2]
         with pytest.raises(EvaluationError) as err:
-            map_ordered(fail_on_three, range(6), ex)
+            map_ordered(fail_on_three, range(6), pool)
         assert err.value.index == 3 and isinstance(err.value.original, KeyError)
-        # a dying worker: the nanny restarts it and the scheduler reruns the task
+        assert "fail_on_three" in err.value.remote_traceback
+        # a dying worker: the nanny restarts it and the scheduler reruns the task (Dask's retries)
         marker = str(tmp_path / "died")
-        assert map_ordered(exit_once, [(i, marker) for i in range(6)], ex) == [0, 2, 4, 6, 8, 10]
+        assert map_ordered(exit_once, [(i, marker) for i in range(6)], pool) == [0, 2, 4, 6, 8, 10]
         assert os.path.exists(marker)
         # "dask://HOST:PORT" reaches the same scheduler and leaves it running
-        host_port = ctx.scheduler_address.removeprefix("tcp://")
+        host_port = pool.scheduler_address.removeprefix("tcp://")
         with parse_executor(f"dask://{host_port}") as remote:
+            assert remote.workers >= 1  # the scheduler's workers (one may still be restarting)
             again = minimize(ackley, executor=remote, **{**args, "bounds": [(-5, 5)] * 3})
         assert again.fun == minimize(ackley, **{**args, "bounds": [(-5, 5)] * 3}).fun
-        assert ctx.client.status == "running"
-    assert ctx.client is None and ctx.executor is None
+        assert pool.client.status == "running"
+    assert pool.client is None and not pool.entered
 
 
 @pytest.mark.skipif(not HAVE_DASK, reason="distributed not installed")

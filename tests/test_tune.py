@@ -88,6 +88,67 @@ def test_kill_and_resume_gives_the_uninterrupted_result(tmp_path):
         np.testing.assert_array_equal(ha[k], hb[k])
 
 
+def _children(pid: int) -> set[int]:
+    """Live (non-zombie) child processes of `pid`, from /proc."""
+    out = set()
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid and fields[0] != "Z":
+                out.add(int(entry))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def _iteration(out) -> int:
+    try:
+        return json.loads((out / "checkpoint.json").read_text())["optimizer"]["iteration"]
+    except (FileNotFoundError, json.JSONDecodeError, KeyError):
+        return 0
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_tune_keeps_one_pool_and_kill_9_leaves_no_worker_alive(tmp_path):
+    """The same two workers serve every iteration; after `kill -9` of the tune process none survives."""
+    out = tmp_path / "t"
+    proc = subprocess.Popen([sys.executable, "-m", "auv_mj.cli", "tune", "circle", "--controller", "pd",
+                             "--population", "4", "--iterations", "500", "--set", "duration=20", "--set", "dt=0.05",
+                             "--executor", "local:2", "--out", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        seen = []
+        for target in (2, 4):
+            deadline = time.time() + 120
+            while _iteration(out) < target and proc.poll() is None and time.time() < deadline:
+                time.sleep(0.02)
+            seen.append(_children(proc.pid))
+        assert proc.poll() is None, "tune ended before the test could kill it"
+        workers = seen[0]
+        assert len(workers) == 2 and seen[1] == workers  # one pool for all iterations
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+    deadline = time.time() + 5.0
+    while any(_alive(p) for p in workers) and time.time() < deadline:
+        time.sleep(0.05)
+    survivors = [p for p in workers if _alive(p)]
+    for p in survivors:
+        os.kill(p, signal.SIGKILL)
+    assert not survivors, f"workers {survivors} outlived the killed tune process by 5 s"
+    assert not (out / "best.toml").exists()
+
+
 def test_penalties_exceed_every_feasible_cost():
     w = CostWeights()
     s = load_scenario("paper-ellipse", ["duration=400"])

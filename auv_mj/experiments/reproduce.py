@@ -110,7 +110,7 @@ def ranking_report(rows: list[dict], paper: dict) -> tuple[str, list[dict]]:
     return "\n".join(lines), agreement
 
 
-def run_study(out: Path, cfg: StudyConfig = FULL, plant: str = "mujoco", executor: str = "local",
+def run_study(out: Path, cfg: StudyConfig = FULL, plant: str = "mujoco", executor="local",
               gains_file: str | None = None, extra: list[str] | None = None) -> dict:
     """Run the study and write everything into `out`; returns a summary dict."""
     import time

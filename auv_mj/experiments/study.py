@@ -3,6 +3,7 @@
 `run_many` groups scenarios into batches that can be stepped together (same `batch_key`), splits
 them into jobs, and evaluates the jobs through an executor (``local`` processes by default,
 ``serial``, or Dask); each job steps its runs in one MuJoCo Batch. Results come back in input order.
+A command that calls it repeatedly (tuning, a study of several parts) opens one pool and passes it.
 
 `summarize` turns the results into rows (scenario x controller, mean and standard deviation over
 seeds) and `write_table` writes ``table.md`` and ``table.csv``; `write_figures` draws the path
@@ -22,6 +23,7 @@ import numpy as np
 from auv_mj.io import outputs
 from auv_mj.loop.scenario import Scenario, batch_key
 from auv_mj.loop.simulation import RunResult, simulate
+from auv_mj.tuning.executors import Pool, available_cores, map_ordered, running
 
 __all__ = ["Job", "run_job", "run_many", "summarize", "write_table", "write_figures", "METRIC_COLUMNS",
            "format_markdown"]
@@ -71,18 +73,16 @@ def make_jobs(scenarios: Sequence[Scenario], plant: str, record: Sequence[bool],
 
 
 def run_many(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool | Sequence[bool] = False,
-             executor: str = "local", desc: str | None = None) -> list[RunResult]:
-    """Simulate all `scenarios` through the executor `executor` (see auv_mj.tuning.executors)."""
-    from auv_mj.tuning.executors import available_cores, map_ordered, parse_executor
-
+             executor: str | Pool = "local", desc: str | None = None) -> list[RunResult]:
+    """Simulate all `scenarios` through `executor`: a spec (a pool is started for this call) or a
+    running `auv_mj.tuning.executors.Pool`, which a command opens once and reuses for every call."""
     scenarios = list(scenarios)
     rec = list(np.broadcast_to(np.asarray(record, dtype=bool), (len(scenarios),)))
-    context = parse_executor(executor)
-    workers = context.workers or available_cores() if context.kind != "serial" else 1
-    nthread = 0 if context.kind == "serial" else 1
-    jobs, index = make_jobs(scenarios, plant, rec, workers, nthread)
-    with context as ex:
-        parts = map_ordered(run_job, jobs, ex, desc=desc)
+    with running(executor) as pool:
+        serial = pool.kind == "serial"
+        jobs, index = make_jobs(scenarios, plant, rec, 1 if serial else pool.workers or available_cores(),
+                                nthread=0 if serial else 1)
+        parts = map_ordered(run_job, jobs, pool, desc=desc)
     out: list[RunResult | None] = [None] * len(scenarios)
     for ids, results in zip(index, parts):
         for i, r in zip(ids, results):

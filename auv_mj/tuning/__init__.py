@@ -4,8 +4,8 @@
   and :class:`RandomSearch`: ask/tell optimisers whose ``state_dict()`` lets a run
   be checkpointed after any iteration and resumed bit-exactly;
 * :func:`minimize`: a scipy-like driver (serial, any Executor, or vectorised);
-* :func:`parse_executor` / :func:`map_ordered`: process pool, in-process and Dask
-  execution with retries of work lost to dying workers;
+* :func:`parse_executor` / :func:`map_ordered`: one pool per command (in-process, local
+  processes that die with their parent, or Dask with its own retries);
 * :mod:`~auv_mj.tuning.benchmarks`: standard test functions.
 
 Dask is imported only when a Dask executor is entered.
@@ -21,14 +21,7 @@ from .baselines import (
     minimize,
     run_optimizer,
 )
-from .executors import (
-    EvaluationError,
-    RestartableExecutor,
-    SerialExecutor,
-    WorkerError,
-    map_ordered,
-    parse_executor,
-)
+from .executors import EvaluationError, Pool, WorkerError, map_ordered, parse_executor
 from .ssa import SalpSwarm, ssa_c1
 
 __all__ = [
@@ -36,10 +29,9 @@ __all__ = [
     "DifferentialEvolution",
     "EvaluationError",
     "OPTIMIZERS",
+    "Pool",
     "RandomSearch",
-    "RestartableExecutor",
     "SalpSwarm",
-    "SerialExecutor",
     "WorkerError",
     "load_optimizer",
     "make_optimizer",

@@ -1,140 +1,81 @@
-"""Execution engines for independent evaluations: process pool, in-process, Dask.
+"""Where independent evaluations run: in-process, a local process pool, or Dask.
 
-:func:`parse_executor` turns a spec string into a context manager yielding a
-:class:`concurrent.futures.Executor`; :func:`map_ordered` evaluates items
-through any Executor, in input order, resubmitting work whose *worker* died and
-reporting exceptions raised by the *function* as :class:`EvaluationError`.
+``with parse_executor(spec) as pool:`` starts the workers once; `map_ordered` then evaluates
+through them as often as needed (every tuning iteration, every batch of a study) and returns the
+results in input order. The workers are shut down when the ``with`` block ends: one pool per
+command, never one per call.
 
 Specs
 -----
-``"local"`` / ``"local:N"``
-    A :class:`~concurrent.futures.ProcessPoolExecutor` with the usable cores
-    (or ``N`` workers), wrapped in a :class:`RestartableExecutor` so that
-    :func:`map_ordered` can replace a pool broken by a dying worker. It uses the
-    platform's default start method (fork on Linux before Python 3.14).
 ``"serial"``
-    :class:`SerialExecutor`: runs each submission immediately in the calling
-    thread (no pool, no pickling).
+    In the calling thread (no pickling).
+``"local"`` / ``"local:N"``
+    A `concurrent.futures.ProcessPoolExecutor` with N workers (default: the usable cores), all
+    started on entry. Workers exit when the process that started them dies, even by ``kill -9``:
+    on Linux through ``prctl(PR_SET_PDEATHSIG, SIGKILL)``, elsewhere (and as a fallback) through a
+    watchdog thread that polls ``os.getppid()``. A worker death breaks a process pool for good; the
+    pool is then rebuilt and the lost items resubmitted, at most `retries` times.
 ``"dask-local"`` / ``"dask-local:N"``
-    A ``distributed.LocalCluster`` with one single-threaded worker process per
-    core (or ``N``), on 127.0.0.1, without dashboard, and
-    ``client.get_executor(pure=False)``. Workers are *spawned*, so a script using
-    it needs an ``if __name__ == "__main__":`` guard; functions are sent with
-    cloudpickle (closures work; module-level functions are sent by reference, and
-    the workers inherit the parent's ``sys.path``).
+    A ``distributed.LocalCluster`` with N single-threaded worker processes on 127.0.0.1, no
+    dashboard. Dask's own machinery does the retrying: its nannies restart dead workers, the
+    scheduler reruns their tasks (``distributed.scheduler.allowed-failures``), and `retries` is
+    passed to ``client.submit``. Dask workers exit with their parent by themselves. Workers are
+    spawned, so a script using it needs an ``if __name__ == "__main__":`` guard.
 ``"dask://HOST:PORT"``
-    A client of an existing scheduler at ``tcp://HOST:PORT`` (left running on exit).
+    A client of an existing scheduler (left running on exit).
 
+Errors: `EvaluationError` when the evaluated function raised (its index, the exception and the
+traceback text from where it ran); `WorkerError` when the infrastructure failed beyond the retries.
 Dask is optional: ``pip install "auv-mj[dask]"``.
 """
 
 from __future__ import annotations
 
-import functools
+import contextlib
+import ctypes
 import importlib.util
 import os
 import pickle
 import re
+import signal
+import sys
 import threading
+import time
 import traceback
-from collections import deque
-from queue import Empty, SimpleQueue
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
-from concurrent.futures import BrokenExecutor, CancelledError
+from concurrent.futures import BrokenExecutor, Executor, ProcessPoolExecutor, as_completed
 from typing import Any, Callable, Iterable
 
 from ..errors import ConfigError
 from ._core import check_int
 
-__all__ = [
-    "EvaluationError",
-    "ExecutorContext",
-    "RestartableExecutor",
-    "SerialExecutor",
-    "WorkerError",
-    "available_cores",
-    "map_ordered",
-    "parse_executor",
-]
+__all__ = ["EvaluationError", "WorkerError", "Pool", "available_cores", "map_ordered", "parse_executor", "running"]
 
-#: The spec forms accepted by :func:`parse_executor`, for error messages.
 EXECUTOR_FORMS = '"local", "local:N", "serial", "dask-local", "dask-local:N", "dask://HOST:PORT"'
-#: How to get the optional Dask dependency.
 DASK_INSTALL_HINT = 'pip install "auv-mj[dask]"'
-#: Seconds to wait for an existing Dask scheduler to answer.
-DASK_CONNECT_TIMEOUT_S = 10.0
-#: Retries of a task whose worker died, by default.
-DEFAULT_RETRIES = 2
-#: Exception class names (anywhere in the MRO) that mean "the infrastructure failed",
-#: besides BrokenExecutor and OSError; matched by name so Dask needs not be imported.
-_TRANSIENT_NAMES = frozenset({"KilledWorker", "CommClosedError", "StreamClosedError"})
-
+DASK_CONNECT_TIMEOUT_S = 10.0   # seconds to wait for an existing scheduler
+DEFAULT_RETRIES = 2             # resubmissions of work lost to the infrastructure
+WATCH_PERIOD_S = 0.5            # how often a local worker's watchdog checks its parent
+_PR_SET_PDEATHSIG = 1           # <linux/prctl.h>
 _SPEC_RE = re.compile(r"^(?P<kind>local|serial|dask-local)(?::(?P<n>\d+))?$")
 _DASK_RE = re.compile(r"^dask://(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.\-]+):(?P<port>\d{1,5})$")
 
 
-# --------------------------------------------------------------------------- errors
 class EvaluationError(RuntimeError):
-    """The evaluated function itself raised for one item (never retried).
-
-    Attributes
-    ----------
-    index : int
-        Position of the item in the input.
-    original : BaseException
-        The exception raised by the function (also ``__cause__``; for a process or
-        Dask worker it is an unpickled copy whose ``__cause__`` carries the remote
-        traceback).
-    remote_traceback : str
-        The traceback text formatted where the function ran.
-    """
+    """The evaluated function raised for item `index` (`original`, also the ``__cause__``)."""
 
     def __init__(self, index: int, original: BaseException, remote_traceback: str = ""):
-        self.index = index
-        self.original = original
-        self.remote_traceback = remote_traceback
+        self.index, self.original, self.remote_traceback = index, original, remote_traceback
         super().__init__(f"evaluation of item {index} failed: {_one_line(original)}")
-
-    def __reduce__(self):
-        return (type(self), (self.index, self.original, self.remote_traceback))
 
 
 class WorkerError(RuntimeError):
-    """An item could not be evaluated because of the execution infrastructure.
-
-    Raised when a worker kept dying (more than ``retries`` resubmissions), when a
-    broken executor cannot be rebuilt, or for a non-transient submission failure
-    (e.g. the function cannot be pickled).
-
-    Attributes
-    ----------
-    index : int
-        Position of the item in the input.
-    attempts : int
-        Submissions that failed for this item.
-    """
+    """Item `index` could not be evaluated because the infrastructure failed `attempts` times."""
 
     def __init__(self, index: int, attempts: int, message: str):
-        self.index = index
-        self.attempts = attempts
+        self.index, self.attempts = index, attempts
         super().__init__(message)
 
-    def __reduce__(self):
-        return (type(self), (self.index, self.attempts, self.args[0]))
 
-
-class RemoteTraceback(Exception):
-    """Carries the traceback text of an exception raised in another process."""
-
-    def __init__(self, tb: str):
-        self.tb = tb
-        super().__init__(tb)
-
-    def __str__(self):
-        return self.tb
-
-
-# --------------------------------------------------------------------------- executors
 def available_cores() -> int:
     """Number of CPU cores this process may use (affinity-aware)."""
     try:
@@ -143,222 +84,268 @@ def available_cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-class SerialExecutor(Executor):
-    """An Executor that runs each submission at once in the calling thread.
+def _exit_with_parent() -> None:
+    """Initializer of the local workers: make the worker die with the process that started it."""
+    parent = os.getppid()
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL))
+    if parent == 1:  # the parent died before prctl took effect
+        os._exit(1)
 
-    ``submit`` returns an already-finished Future holding the result or the
-    exception (an ``Exception`` raised by the function is stored, not raised;
-    ``KeyboardInterrupt`` and other ``BaseException`` propagate). After
-    ``shutdown`` it refuses new work like the standard executors.
-    """
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(WATCH_PERIOD_S)
+        os._exit(1)
 
-    def __init__(self):
-        self._shutdown = False
-        self._lock = threading.Lock()
-
-    def submit(self, fn, /, *args, **kwargs) -> Future:
-        with self._lock:
-            if self._shutdown:
-                raise RuntimeError("cannot schedule new futures after shutdown")
-        future: Future = Future()
-        future.set_running_or_notify_cancel()
-        try:
-            result = fn(*args, **kwargs)
-        except Exception as exc:
-            future.set_exception(exc)
-        else:
-            future.set_result(result)
-        return future
-
-    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
-        with self._lock:
-            self._shutdown = True
+    threading.Thread(target=watch, name="auv-mj-parent-watch", daemon=True).start()
 
 
-class RestartableExecutor(Executor):
-    """An Executor built by a factory, which :meth:`restart` can rebuild.
-
-    A :class:`~concurrent.futures.ProcessPoolExecutor` whose worker dies is
-    *broken* for good (every pending and future submission fails with
-    ``BrokenProcessPool``); :func:`map_ordered` then calls :meth:`restart` once per
-    breakage and resubmits the lost items.
-
-    Parameters
-    ----------
-    factory : callable
-        ``factory() -> Executor``.
-
-    Attributes
-    ----------
-    generation : int
-        Incremented by each restart (lets callers restart only once per breakage).
-    """
-
-    def __init__(self, factory: Callable[[], Executor]):
-        self._factory = factory
-        self._lock = threading.Lock()
-        self._inner = factory()
-        self.generation = 0
-        self._shutdown = False
-
-    @property
-    def inner(self) -> Executor:
-        """The current underlying executor."""
-        return self._inner
-
-    def submit(self, fn, /, *args, **kwargs) -> Future:
-        if self._shutdown:
-            raise RuntimeError("cannot schedule new futures after shutdown")
-        return self._inner.submit(fn, *args, **kwargs)
-
-    def restart(self) -> None:
-        """Abandon the current executor (without waiting) and build a fresh one."""
-        with self._lock:
-            if self._shutdown:
-                raise RuntimeError("cannot restart an executor after shutdown")
-            old, self._inner = self._inner, self._factory()
-            self.generation += 1
-        old.shutdown(wait=False, cancel_futures=True)
-
-    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
-        self._shutdown = True
-        self._inner.shutdown(wait=wait, cancel_futures=cancel_futures)
-
-
-class ExecutorContext:
-    """What :func:`parse_executor` returns: starts the engine on ``__enter__``.
-
-    ``with parse_executor("local") as ex:`` yields a
-    :class:`concurrent.futures.Executor`; ``__exit__`` shuts the pool down, or
-    closes the Dask client (and the LocalCluster if this object started it).
+class Pool:
+    """An execution engine (see the module docstring); its workers live while it is entered.
 
     Attributes
     ----------
     spec : str
-        The spec string.
-    kind : {"local", "serial", "dask-local", "dask"}
+    kind : {"serial", "local", "dask-local", "dask"}
     workers : int or None
-        Worker processes started here (None for "serial" and "dask").
+        Worker processes (None for "serial"; for "dask", the scheduler's workers once entered).
     address : str or None
         ``tcp://HOST:PORT`` for "dask".
     client : distributed.Client or None
         While entered, for the Dask kinds.
+    worker_pids : tuple of int
+        The local pool's worker processes (empty for the other kinds).
+    restarts : int
+        How many times the local pool was rebuilt after a worker died.
     """
 
-    def __init__(self, spec: str, kind: str, workers: int | None, address: str | None,
+    def __init__(self, spec: str, kind: str, workers: int | None, address: str | None = None,
                  connect_timeout: float = DASK_CONNECT_TIMEOUT_S):
         self.spec, self.kind, self.workers, self.address = spec, kind, workers, address
         self.connect_timeout = connect_timeout
         self.client = None
-        self._cluster = None
-        self._executor: Executor | None = None
+        self.worker_pids: tuple[int, ...] = ()
+        self.restarts = 0
+        self.entered = False
+        self._procs: ProcessPoolExecutor | None = None
+        self._stack = contextlib.ExitStack()
 
-    @property
-    def executor(self) -> Executor | None:
-        """The Executor while entered, else None."""
-        return self._executor
+    def __repr__(self):
+        return f"Pool({self.spec!r})"
+
+    def __enter__(self) -> Pool:
+        if self.entered:
+            raise RuntimeError(f"executor {self.spec!r} is already running")
+        self._stack = contextlib.ExitStack()
+        self._stack.callback(setattr, self, "client", None)
+        try:
+            if self.kind == "local":
+                self._start_processes()
+                self._stack.callback(lambda: self._procs.shutdown(wait=self._clean_exit, cancel_futures=True))
+            elif self.kind != "serial":
+                self._start_dask()
+        except BaseException:
+            self._stack.close()
+            raise
+        self.entered = True
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.entered, self._clean_exit = False, exc_type is None
+        self._stack.close()  # shut the workers down (LIFO: pool, client, cluster)
+
+    def _start_processes(self) -> None:
+        """A process pool whose workers are all started now, from this thread."""
+        self._procs = ProcessPoolExecutor(max_workers=self.workers, initializer=_exit_with_parent)
+        for f in [self._procs.submit(time.sleep, 0.05) for _ in range(self.workers)]:
+            f.result()
+        self.worker_pids = tuple(self._procs._processes)
+
+    def _start_dask(self) -> None:
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError as exc:  # pragma: no cover - depends on the environment
+            raise ConfigError(f"{self.spec!r} needs Dask: {DASK_INSTALL_HINT} ({exc})", key="executor") from None
+        if self.kind == "dask-local":
+            try:
+                cluster = self._stack.enter_context(LocalCluster(
+                    n_workers=self.workers, threads_per_worker=1, host="127.0.0.1", processes=True,
+                    dashboard_address=None))
+            except RuntimeError as exc:  # typically "Nanny failed to start."
+                raise RuntimeError(f"could not start a Dask LocalCluster ({exc}); its workers are spawned and "
+                                   "re-import the main module, so a script needs an `if __name__ == "
+                                   "\"__main__\":` guard") from exc
+            self.client = self._stack.enter_context(Client(cluster))
+            return
+        try:
+            self.client = self._stack.enter_context(Client(self.address, timeout=self.connect_timeout))
+        except (OSError, TimeoutError) as exc:
+            raise ConfigError(f"cannot connect to the Dask scheduler at {self.address} within "
+                              f"{self.connect_timeout:g} s ({type(exc).__name__}: {exc})", key="executor") from None
+        self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
 
     @property
     def scheduler_address(self) -> str | None:
         """The Dask scheduler's address while entered (Dask kinds), else None."""
         return None if self.client is None else self.client.scheduler.address
 
-    def __enter__(self) -> Executor:
-        if self._executor is not None:
-            raise RuntimeError(f"executor {self.spec!r} is already running")
+    def map(self, fn: Callable, items: list, retries: int, bar=None) -> list:
+        """``[fn(item) for item in items]`` on this engine (see `map_ordered`)."""
+        if not self.entered:
+            raise RuntimeError(f"executor {self.spec!r} is not running: use `with parse_executor(...) as pool`")
         if self.kind == "serial":
-            self._executor = SerialExecutor()
-        elif self.kind == "local":
-            self._executor = RestartableExecutor(
-                functools.partial(ProcessPoolExecutor, max_workers=self.workers))
-        else:
-            self._enter_dask()
-        return self._executor
+            return _map_serial(fn, items, bar)
+        if self.kind == "local":
+            return self._map_processes(fn, items, retries, bar)
+        return self._map_dask(fn, items, retries, bar)
 
-    def _enter_dask(self):
+    def _map_processes(self, fn, items, retries, bar) -> list:
         try:
-            from distributed import Client, LocalCluster
-        except ImportError as exc:  # pragma: no cover - depends on the environment
-            raise ConfigError(
-                f"{self.spec!r} needs Dask: {DASK_INSTALL_HINT} ({exc})", key="executor") from None
-        if self.kind == "dask-local":
+            pickle.dumps(fn)
+        except Exception as exc:
+            raise WorkerError(0, 1, f"the function could not be run in a worker process ({_one_line(exc)})") from exc
+        results: list = [_MISSING] * len(items)
+        for attempt in range(retries + 1):
+            todo = [i for i, r in enumerate(results) if r is _MISSING]
             try:
-                self._cluster = LocalCluster(
-                    n_workers=self.workers, threads_per_worker=1, host="127.0.0.1",
-                    processes=True, dashboard_address=None)
-            except RuntimeError as exc:  # typically "Nanny failed to start."
-                raise RuntimeError(
-                    f"could not start a Dask LocalCluster ({exc}); Dask spawns its workers, which "
-                    f"re-import the main module: a script needs an `if __name__ == \"__main__\":` "
-                    f"guard, and a script read from stdin cannot use 'dask-local'") from exc
-            try:
-                self.client = Client(self._cluster)
-            except BaseException:
-                self._cluster.close()
-                self._cluster = None
-                raise
-        else:
-            try:
-                self.client = Client(self.address, timeout=self.connect_timeout)
-            except (OSError, TimeoutError) as exc:
-                raise ConfigError(
-                    f"cannot connect to the Dask scheduler at {self.address} within "
-                    f"{self.connect_timeout:g} s ({type(exc).__name__}: {exc})", key="executor") from None
-        self._executor = self.client.get_executor(pure=False)
+                _collect({self._procs.submit(fn, items[i]): i for i in todo}, results, bar)
+                return results
+            except BrokenExecutor as exc:  # a worker died: rebuild the pool, resubmit what was lost
+                lost = exc
+                self._procs.shutdown(wait=False, cancel_futures=True)
+                self._start_processes()
+                self.restarts += 1
+        todo = [i for i, r in enumerate(results) if r is _MISSING]
+        raise WorkerError(todo[0], retries + 1, f"item {todo[0]}: a worker died {retries + 1} time(s), giving up "
+                          f"with retries={retries} (last: {_one_line(lost)})") from lost
 
-    def __exit__(self, exc_type, exc, tb) -> None:
-        ex, self._executor = self._executor, None
-        client, self.client = self.client, None
-        cluster, self._cluster = self._cluster, None
+    def _map_dask(self, fn, items, retries, bar) -> list:
+        from distributed import as_completed as dask_completed
+
+        futures = [self.client.submit(fn, item, pure=False, retries=retries) for item in items]
+        index = {f.key: i for i, f in enumerate(futures)}
+        results: list = [None] * len(items)
+        for f in dask_completed(futures):
+            i = index[f.key]
+            try:
+                results[i] = f.result()
+            except Exception as exc:
+                self.client.cancel(futures)
+                if _is_infrastructure(exc):
+                    raise WorkerError(i, retries + 1, f"item {i}: the Dask workers failed ({_one_line(exc)})") from exc
+                raise EvaluationError(i, exc, traceback.format_exc()) from exc
+            _tick(bar)
+        return results
+
+
+_MISSING = object()
+
+
+def _map_serial(fn, items, bar) -> list:
+    out = []
+    for i, item in enumerate(items):
         try:
-            if _is_dask_executor(ex):  # ClientExecutor.shutdown has no cancel_futures
-                ex.shutdown(wait=exc_type is None)
-            elif ex is not None:
-                ex.shutdown(wait=True, cancel_futures=exc_type is not None)
-        finally:
-            try:
-                if client is not None:
-                    client.close()
-            finally:
-                if cluster is not None:
-                    cluster.close()
-
-    def __repr__(self):
-        return f"ExecutorContext({self.spec!r})"
+            out.append(fn(item))
+        except Exception as exc:
+            raise EvaluationError(i, exc, traceback.format_exc()) from exc
+        _tick(bar)
+    return out
 
 
-def _is_dask_executor(ex) -> bool:
-    return ex is not None and type(ex).__module__.startswith("distributed")
+def _collect(futures: dict, results: list, bar) -> None:
+    """Store the results of `futures` ({future: index}); a function error is an EvaluationError,
+    an infrastructure error (BrokenExecutor, ...) propagates as it is."""
+    try:
+        for f in as_completed(futures):
+            exc = f.exception()
+            if exc is not None:
+                if isinstance(exc, BrokenExecutor) or _is_infrastructure(exc):
+                    raise exc
+                cause = exc.__cause__
+                tb = getattr(cause, "tb", None) or "".join(traceback.format_exception(exc))
+                raise EvaluationError(futures[f], exc, tb) from exc
+            results[futures[f]] = f.result()
+            _tick(bar)
+    finally:
+        for f in futures:
+            f.cancel()
 
 
-def parse_executor(spec: str = "local", *, connect_timeout: float = DASK_CONNECT_TIMEOUT_S
-                   ) -> ExecutorContext:
-    """Parse an executor spec; nothing starts until the result is entered.
+def _is_infrastructure(exc: BaseException) -> bool:
+    names = {c.__name__ for c in type(exc).__mro__}
+    return bool(names & {"BrokenExecutor", "KilledWorker", "CommClosedError", "StreamClosedError"})
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(f"{type(exc).__name__}: {exc}".split())
+
+
+def _tick(bar) -> None:
+    if bar is not None:
+        bar.update(1)
+
+
+def map_ordered(fn: Callable[[Any], Any], items: Iterable, executor: Pool | Executor | None = None,
+                retries: int = DEFAULT_RETRIES, desc: str | None = None, progress: bool | None = None) -> list:
+    """Evaluate ``fn(item)`` for every item; the results in input order.
 
     Parameters
     ----------
-    spec : str, default "local"
-        One of ``"local"``, ``"local:N"``, ``"serial"``, ``"dask-local"``,
-        ``"dask-local:N"``, ``"dask://HOST:PORT"`` (see the module docstring).
-    connect_timeout : float
-        Seconds to wait for a ``dask://`` scheduler.
+    fn : callable
+        One positional argument; picklable for process and Dask engines.
+    items : iterable
+    executor : Pool, concurrent.futures.Executor or None
+        An entered `Pool`, any Executor (a broken one is not rebuilt), or None for this thread.
+    retries : int
+        Resubmissions of work lost to the infrastructure (see the module docstring).
+    desc : str, optional
+        Label of a tqdm progress bar, shown when `progress` (default: when `desc` is given) and
+        stderr is a terminal.
 
-    Returns
-    -------
-    ExecutorContext
-        ``with parse_executor(spec) as executor: ...``
+    Raises
+    ------
+    EvaluationError
+        `fn` raised for an item (the first one noticed; the remaining work is cancelled).
+    WorkerError
+        The infrastructure failed beyond `retries`, or `fn` cannot be sent to the workers.
+    """
+    retries = check_int(retries, "retries", 0)
+    items = list(items)
+    if not items:
+        return []
+    bar = _progress_bar(len(items), desc, desc is not None if progress is None else progress)
+    try:
+        if executor is None:
+            return _map_serial(fn, items, bar)
+        if isinstance(executor, Pool):
+            return executor.map(fn, items, retries, bar)
+        results: list = [None] * len(items)
+        try:
+            _collect({executor.submit(fn, item): i for i, item in enumerate(items)}, results, bar)
+        except BrokenExecutor as exc:
+            raise WorkerError(0, 1, f"the executor is broken ({_one_line(exc)}) and cannot be rebuilt; "
+                              "use parse_executor('local') to retry lost work") from exc
+        return results
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def parse_executor(spec: str = "local", *, connect_timeout: float = DASK_CONNECT_TIMEOUT_S) -> Pool:
+    """The `Pool` of an executor spec; nothing starts until it is entered.
 
     Raises
     ------
     ConfigError
-        Unknown form, ``N < 1``, port outside 1..65535, Dask not installed (with
-        the install command), or (on enter) an unreachable scheduler.
+        Unknown form, ``N < 1``, port outside 1..65535, Dask not installed (with the install
+        command), or (on entry) an unreachable scheduler.
 
     Examples
     --------
-    >>> with parse_executor("serial") as ex:
-    ...     ex.submit(pow, 2, 10).result()
-    1024
+    >>> with parse_executor("serial") as pool:
+    ...     map_ordered(abs, [-1, 2], pool)
+    [1, 2]
     """
     if not isinstance(spec, str):
         raise ConfigError(f"must be a string, one of {EXECUTOR_FORMS} (got {spec!r})", key="executor")
@@ -374,210 +361,35 @@ def parse_executor(spec: str = "local", *, connect_timeout: float = DASK_CONNECT
             raise ConfigError(f"worker count N must be >= 1 (got {spec!r})", key="executor")
         if kind == "dask-local":
             _require_dask(spec)
-        return ExecutorContext(text, kind, workers, None, connect_timeout)
+        return Pool(text, kind, workers, None, connect_timeout)
     m = _DASK_RE.match(text)
     if m:
         port = int(m["port"])
         if not 1 <= port <= 65535:
             raise ConfigError(f"port must be in 1..65535 (got {spec!r})", key="executor")
         _require_dask(spec)
-        return ExecutorContext(text, "dask", None, f"tcp://{m['host']}:{port}", connect_timeout)
+        return Pool(text, "dask", None, f"tcp://{m['host']}:{port}", connect_timeout)
     raise ConfigError(f"unknown executor {spec!r}; allowed: {EXECUTOR_FORMS}", key="executor")
+
+
+@contextlib.contextmanager
+def running(executor: str | Pool):
+    """An entered Pool: `executor` itself if it is one already running, else a new one for the block."""
+    if isinstance(executor, Pool) and executor.entered:
+        yield executor
+    else:
+        with (executor if isinstance(executor, Pool) else parse_executor(executor)) as pool:
+            yield pool
 
 
 def _require_dask(spec: str) -> None:
     if importlib.util.find_spec("distributed") is None:
-        raise ConfigError(f"{spec!r} needs Dask, which is not installed: {DASK_INSTALL_HINT}",
-                          key="executor")
-
-
-# --------------------------------------------------------------------------- map_ordered
-class _Failure:
-    """What a guarded call returns when the function raised."""
-
-    __slots__ = ("exc", "tb")
-
-    def __init__(self, exc: BaseException, tb: str):
-        self.exc, self.tb = exc, tb
-
-    def __reduce__(self):
-        return (_Failure, (self.exc, self.tb))
-
-
-class _Guarded:
-    """Runs ``fn(item)`` and returns a :class:`_Failure` instead of raising.
-
-    This keeps exceptions of the function apart from those of the infrastructure:
-    whatever ``future.result()`` raises did not come from the function.
-    """
-
-    def __init__(self, fn: Callable):
-        self.fn = fn
-        self.__name__ = getattr(fn, "__name__", type(fn).__name__)  # for Dask task keys
-
-    def __call__(self, item):
-        try:
-            return self.fn(item)
-        except Exception as exc:
-            tb = traceback.format_exc()
-            try:
-                pickle.dumps(exc)
-            except Exception:
-                exc = RuntimeError(f"{type(exc).__name__}: {exc} (unpicklable exception)")
-            return _Failure(exc, tb)
-
-
-def _one_line(exc: BaseException) -> str:
-    return " ".join(f"{type(exc).__name__}: {exc}".split())
-
-
-def _is_transient(exc: BaseException) -> bool:
-    if isinstance(exc, (BrokenExecutor, OSError, EOFError, CancelledError)):
-        return True
-    return any(c.__name__ in _TRANSIENT_NAMES for c in type(exc).__mro__)
-
-
-def map_ordered(fn: Callable[[Any], Any], items: Iterable, executor: Executor | None = None,
-                retries: int = DEFAULT_RETRIES, desc: str | None = None,
-                progress: bool | None = None) -> list:
-    """Evaluate ``fn(item)`` for every item and return the results in input order.
-
-    Parameters
-    ----------
-    fn : callable
-        One positional argument. Must be picklable for process and Dask executors.
-        It is submitted positionally only (``ClientExecutor.submit`` would take
-        keyword arguments such as ``key`` or ``pure`` for itself).
-    items : iterable
-    executor : concurrent.futures.Executor, optional
-        None runs in the calling thread. A :class:`RestartableExecutor` (what
-        ``parse_executor("local")`` yields) is rebuilt when a worker death breaks
-        it; a plain broken ``ProcessPoolExecutor`` cannot be, and raises
-        :class:`WorkerError`.
-    retries : int, default 2
-        How many times an item whose evaluation was lost to the infrastructure
-        (``BrokenProcessPool``, Dask ``KilledWorker`` or ``CommClosedError``, other
-        ``OSError``) is resubmitted. When a process pool breaks, *every* item in
-        flight in it fails and is charged one attempt, not only the one whose
-        worker died (the pool cannot tell which it was). Dask itself already
-        reschedules tasks of a dead worker up to
-        ``distributed.scheduler.allowed-failures`` (3) times before
-        ``KilledWorker``.
-    desc : str, optional
-        Label of a tqdm progress bar.
-    progress : bool, optional
-        Show the bar (default: when `desc` is given). The bar uses
-        ``disable=None``: it stays off when stderr is not a TTY.
-
-    Returns
-    -------
-    list
-        ``[fn(item) for item in items]``.
-
-    Raises
-    ------
-    EvaluationError
-        `fn` raised for an item (not retried; the first one noticed, remaining
-        work is cancelled).
-    WorkerError
-        Infrastructure failures beyond `retries`, a broken executor that cannot be
-        rebuilt, or a non-transient submission error (e.g. unpicklable `fn`).
-    """
-    retries = check_int(retries, "retries", 0)
-    items = list(items)
-    n = len(items)
-    if n == 0:
-        return []
-    ex = SerialExecutor() if executor is None else executor
-    guarded = _Guarded(fn)
-    results: list = [None] * n
-    attempts = [0] * n
-    pending: dict[Future, tuple[int, int]] = {}
-    queue = deque(range(n))
-    bar = _progress_bar(n, desc, desc is not None if progress is None else progress)
-
-    def abort(error: Exception, cause: BaseException | None = None):
-        for f in pending:
-            f.cancel()
-        if bar is not None:
-            bar.close()
-        raise error from cause
-
-    def failed(i: int, exc: BaseException, gen: int):
-        attempts[i] += 1
-        what = _one_line(exc)
-        if not _is_transient(exc):
-            abort(WorkerError(i, attempts[i], f"item {i} could not be run ({what})"), exc)
-        if attempts[i] > retries:
-            abort(WorkerError(
-                i, attempts[i],
-                f"item {i}: the worker failed {attempts[i]} time(s), giving up with retries={retries} "
-                f"(last: {what}; with a process pool this may be another item's worker death)"), exc)
-        if isinstance(exc, BrokenExecutor):
-            restart = getattr(ex, "restart", None)
-            if restart is None:
-                abort(WorkerError(
-                    i, attempts[i],
-                    f"item {i}: the executor is broken ({what}) and cannot be rebuilt; use "
-                    f"parse_executor('local') (a RestartableExecutor) to retry"), exc)
-            if getattr(ex, "generation", 0) == gen:
-                restart()
-        queue.append(i)
-
-    def finished(f: Future, i: int, gen: int):
-        if f.cancelled():
-            failed(i, CancelledError(), gen)
-            return
-        exc = f.exception()
-        if exc is not None:
-            failed(i, exc, gen)
-            return
-        r = f.result()
-        if isinstance(r, _Failure):
-            orig = r.exc
-            if orig.__traceback__ is None and orig.__cause__ is None and r.tb:
-                orig.__cause__ = RemoteTraceback(r.tb)  # came from another process
-            abort(EvaluationError(i, orig, r.tb), orig)
-        results[i] = r
-        if bar is not None:
-            bar.update(1)
-
-    completed: SimpleQueue = SimpleQueue()  # futures, in completion order (O(1) per task)
-
-    def collect(block: bool):
-        while pending:
-            try:
-                f = completed.get(block=block)
-            except Empty:
-                return
-            block = False
-            if f in pending:
-                i, gen = pending.pop(f)
-                finished(f, i, gen)
-
-    while queue or pending:
-        while queue:
-            i = queue.popleft()
-            gen = getattr(ex, "generation", 0)
-            try:
-                f = ex.submit(guarded, items[i])
-            except Exception as exc:  # e.g. BrokenProcessPool raised by submit itself
-                failed(i, exc, gen)
-                continue
-            pending[f] = (i, gen)
-            f.add_done_callback(completed.put)
-            collect(block=False)  # handle what is already done (SerialExecutor: fail early)
-        collect(block=True)
-    if bar is not None:
-        bar.close()
-    return results
+        raise ConfigError(f"{spec!r} needs Dask, which is not installed: {DASK_INSTALL_HINT}", key="executor")
 
 
 def _progress_bar(total: int, desc: str | None, show: bool):
     if not show:
         return None
-    try:
-        from tqdm import tqdm
-    except ImportError:  # pragma: no cover - tqdm is a dependency
-        return None
+    from tqdm import tqdm
+
     return tqdm(total=total, desc=desc, disable=None, leave=False)

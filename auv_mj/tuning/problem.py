@@ -164,8 +164,11 @@ class TuningProblem:
         J = np.array([run_cost(r, self.weights) for r in results]).reshape(n, per)
         return J.mean(axis=1)
 
-    def evaluate(self, X: np.ndarray, executor: str = "local") -> np.ndarray:
-        """Costs (N,) of the population X (N, d): one batched evaluation of all its runs."""
+    def evaluate(self, X: np.ndarray, executor="local") -> np.ndarray:
+        """Costs (N,) of the population X (N, d): one batched evaluation of all its runs.
+
+        `executor` is a spec or, to keep the workers across iterations, a running
+        `auv_mj.tuning.executors.Pool`."""
         from auv_mj.experiments.study import run_many
 
         X = np.atleast_2d(X)

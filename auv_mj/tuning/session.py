@@ -1,8 +1,8 @@
 """A tuning session: optimiser + problem + checkpoint, as run by ``auv-mj tune``.
 
-Every iteration evaluates the whole population in one batched call (`TuningProblem.evaluate`),
-tells the optimiser, and writes ``checkpoint.json`` atomically: the optimiser's full state (its
-random generator included), the problem's identity and the iteration history. ``--resume`` reloads
+Every iteration evaluates the whole population in one batched call (`TuningProblem.evaluate`)
+through one worker pool started once for the session, tells the optimiser, and writes
+``checkpoint.json`` atomically: the optimiser's full state (its random generator included), the problem's identity and the iteration history. ``--resume`` reloads
 it and continues; because the optimiser's state is exact and the cost is deterministic, the
 resumed session ends with exactly the result of an uninterrupted one, whether it was stopped by
 Ctrl-C or killed with SIGKILL (a checkpoint is either the previous one or the new one, never half).
@@ -22,6 +22,7 @@ import numpy as np
 from auv_mj.io import outputs
 from auv_mj.errors import ConfigError
 from auv_mj.tuning.baselines import load_optimizer, make_optimizer
+from auv_mj.tuning.executors import running
 from auv_mj.tuning.problem import TuningProblem
 
 __all__ = ["tune", "CHECKPOINT"]
@@ -53,7 +54,7 @@ def _load_checkpoint(out: Path, problem: TuningProblem, meta: dict):
 
 
 def tune(problem: TuningProblem, out: Path, method: str = "ssa", population: int = 30, iterations: int = 50,
-         seed: int = 0, executor: str = "local", resume: bool = False, command: str = "",
+         seed: int = 0, executor="local", resume: bool = False, command: str = "",
          progress=None) -> dict:
     """Run (or resume) a tuning session in `out`; returns the summary (best gains, cost, nfev)."""
     out = Path(out)
@@ -67,15 +68,16 @@ def tune(problem: TuningProblem, out: Path, method: str = "ssa", population: int
         opt = make_optimizer(method, problem.bounds, population=population, iterations=iterations, seed=seed)
         walls = []
     out.mkdir(parents=True, exist_ok=True)
-    while not opt.done:
-        t0 = time.perf_counter()
-        X = opt.ask()
-        costs = problem.evaluate(X, executor)
-        opt.tell(costs)
-        walls.append(time.perf_counter() - t0)
-        _write_checkpoint(out, problem, opt, meta, walls)
-        if progress is not None:
-            progress(opt)
+    with running(executor) as pool:  # one pool for every iteration
+        while not opt.done:
+            t0 = time.perf_counter()
+            X = opt.ask()
+            costs = problem.evaluate(X, pool)
+            opt.tell(costs)
+            walls.append(time.perf_counter() - t0)
+            _write_checkpoint(out, problem, opt, meta, walls)
+            if progress is not None:
+                progress(opt)
     return _finish(out, problem, opt, meta, walls, command)
 
 
