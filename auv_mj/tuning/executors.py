@@ -19,7 +19,8 @@ Specs
     A ``distributed.LocalCluster`` with N single-threaded worker processes on 127.0.0.1, no
     dashboard. Dask's own machinery does the retrying: its nannies restart dead workers, the
     scheduler reruns their tasks (``distributed.scheduler.allowed-failures``), and `retries` is
-    passed to ``client.submit``. Dask workers exit with their parent by themselves. Workers are
+    passed to ``client.submit`` (so Dask also reruns a task whose function raised, `retries` times,
+    before the error is reported). Dask workers exit with their parent by themselves. Workers are
     spawned, so a script using it needs an ``if __name__ == "__main__":`` guard.
 ``"dask://HOST:PORT"``
     A client of an existing scheduler (left running on exit).
