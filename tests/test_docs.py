@@ -106,3 +106,29 @@ def test_no_code_cites_files_outside_the_repository():
                 if word in text:
                     offenders.append(f"{path.relative_to(ROOT)}: {word}")
     assert not offenders, offenders
+
+
+def _doc_paths(doc: Path) -> list[str]:
+    text = doc.read_text(encoding="utf-8")
+    return sorted({m for m in re.findall(r"`([\w./-]+/[\w./-]*)`", text)
+                   if re.search(r"\.(py|c|toml|xml|md|csv)$|/$", m)})
+
+
+def test_files_named_by_the_design_documents_exist():
+    """docs/model.md and docs/architecture.md point at code by path: every path must exist, and a
+    name given as `file` (`name`) must occur in that file, so the documents stay one hop from the code."""
+    missing = []
+    for doc in (MODEL, ROOT / "docs" / "architecture.md"):
+        for rel in _doc_paths(doc):
+            if not (ROOT / rel).exists() and not (ROOT / "auv_mj" / rel).exists():
+                missing.append(f"{doc.name}: {rel}")
+        text = doc.read_text(encoding="utf-8")
+        for rel, names in re.findall(r"`([\w/]+\.(?:py|c))` \(([^)]*)\)", text):
+            path = ROOT / rel
+            if path.exists():
+                source = path.read_text(encoding="utf-8")
+                for name in re.findall(r"`([A-Za-z_][\w.]*)`", names):
+                    if name.rsplit(".", 1)[-1] not in source:
+                        missing.append(f"{doc.name}: {name} in {rel}")
+    assert len(_doc_paths(MODEL)) > 10
+    assert not missing, missing
