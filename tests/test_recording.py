@@ -138,6 +138,12 @@ def test_series_names_carry_units_and_panels_are_open(tmp_path):
     assert panels and all(v == 3 for v in panels.values()), panels   # PanelState.Expanded
 
 
+def test_every_logged_column_has_a_unit():
+    assert set(LOG_COLUMNS) <= set(artifacts.LOG_UNITS)
+    with pytest.raises(ValueError, match="unit"):
+        recording.series_name("psi", "")
+
+
 def _blueprint_values(path, suffix):
     reader = RrdReader(str(path))
     out = {}

@@ -26,7 +26,8 @@ TRAJECTORY_COLUMNS = LOG_COLUMNS
 LOG_UNITS = {"t": "s", "x": "m", "y": "m", "psi": "rad", "u": "m/s", "v": "m/s", "r": "rad/s",
              "thrust_port": "N", "thrust_stbd": "N", "s": "m", "x_e": "m", "y_e": "m", "psi_d": "rad",
              "u_d": "m/s", "F_u": "N", "N": "N·m", "N_applied": "N·m", "sigma": "rad/s", "x_t": "m", "y_t": "m",
-             "e_psi": "rad", "command_age_ms": "ms"}
+             "e_psi": "rad", "r_d": "rad/s", "F_u_applied": "N", "saturated": "-", "tau_x": "N", "tau_y": "N",
+             "tau_n": "N·m", "current_x": "m/s", "current_y": "m/s", "command_age_ms": "ms"}
 
 
 def vehicle_config(params) -> dict:
