@@ -53,7 +53,7 @@ def test_describe_counts_diverged_runs_as_failures_and_keeps_never_reached():
     rng = np.random.default_rng(0)
     d = st.describe([1.0, 2.0, 3.0, np.inf], failures=1, rng=rng)
     assert d["n"] == 4 and d["worst"] == np.inf and d["median"] in (2.0, 3.0) and d["failures"] == 1
-    d = st.describe([np.inf, np.inf], failures=2, rng=rng)   # all diverged
+    d = st.describe([np.nan, np.nan], failures=2, rng=rng)   # all diverged (summarize passes NaN)
     assert d["n"] == 0 and d["failures"] == 2
     x = np.arange(1.0, 101.0)
     d = st.describe(x, 0, rng)

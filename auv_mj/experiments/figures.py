@@ -45,14 +45,17 @@ def _wrap(a):
     return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 
-def write_study_figures(out: Path, study_name: str, pairs, results, stats, executor: str = "serial") -> list[Path]:
-    """Draw the figures of every scenario of `study_name` into ``out/figures``; returns the files."""
-    from auv_mj.tuning.executors import map_ordered, parse_executor
+def write_study_figures(out: Path, parts, executor="serial") -> list[Path]:
+    """Draw the figures of every scenario into ``out/figures``; returns the files.
 
-    jobs = _jobs(study_name, pairs, results, stats)
-    context = parse_executor(executor if executor != "serial" else "serial")
-    with context as ex:
-        parts = map_ordered(draw_scenario, jobs, ex, desc=None)
+    `parts` is a list of (study name, [(label, scenario)], results); `executor` a spec or a running
+    pool (`auv_mj.tuning.executors.running`): the scenarios are drawn in parallel.
+    """
+    from auv_mj.tuning.executors import map_ordered, running
+
+    jobs = [j for name, pairs, results in parts for j in _jobs(name, pairs, results)]
+    with running(executor) as pool:
+        parts = map_ordered(draw_scenario, jobs, pool, desc=None)
     written = []
     figdir = Path(out) / "figures"
     for files in parts:
@@ -61,7 +64,7 @@ def write_study_figures(out: Path, study_name: str, pairs, results, stats, execu
     return written
 
 
-def _jobs(study_name, pairs, results, stats) -> list[dict]:
+def _jobs(study_name, pairs, results) -> list[dict]:
     by: dict[str, dict] = defaultdict(lambda: {"logs": defaultdict(list), "metrics": defaultdict(list),
                                                "seed0": {}, "scenario": None})
     for (label, s), r in zip(pairs, results):

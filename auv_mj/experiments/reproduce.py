@@ -219,7 +219,7 @@ def _folder(out: Path, study_name: str, label: str, ctrl: str, seed: int) -> Pat
 def run_study(out: Path, cfg: StudyConfig = FULL, executor: str = "local", gains_file: str | None = None,
               extra: list[str] | None = None, figures: bool = True) -> dict:
     """Run parts (a) and (b) and write everything into `out`; returns a summary dict."""
-    from auv_mj.experiments import figures as figs
+    from auv_mj.tuning.executors import running
 
     out = Path(out)
     extra = list(extra or [])
@@ -227,6 +227,13 @@ def run_study(out: Path, cfg: StudyConfig = FULL, executor: str = "local", gains
     t_start = time.perf_counter()
     paper_pairs = paper_scenarios(cfg, gains, extra)
     robust_pairs = robust_scenarios(cfg, gains, extra)
+    with running(executor) as pool:
+        return _run(out, cfg, pool, gains_file, gains, extra, figures, t_start, paper_pairs, robust_pairs)
+
+
+def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_pairs, robust_pairs) -> dict:
+    from auv_mj.experiments import figures as figs
+
     t0 = time.perf_counter()
     paper_res = study.run_many([s for _, s in paper_pairs], plant=cfg.plant, executor=executor,
                                record=[s.seed == 0 for _, s in paper_pairs], desc="reproduce (a) paper")
@@ -261,6 +268,7 @@ def run_study(out: Path, cfg: StudyConfig = FULL, executor: str = "local", gains
         for (label, s), r in zip(pairs, results):
             keep = r if s.seed == 0 else _without_log(r)
             artifacts.write_run(keep, _folder(out, study_name, label, s.controller.name, s.seed))
+    artifacts.write_combined([r for r in paper_res if r.log is not None], out)   # part (a), seed 0 of each pair
 
     paper = load_paper_tables()
     md_rank, agreement = ranking_report(stats, paper)
@@ -272,8 +280,8 @@ def run_study(out: Path, cfg: StudyConfig = FULL, executor: str = "local", gains
     outputs.write_json(out / "checks.json", checks)
     written = []
     if figures:
-        written = figs.write_study_figures(out, "paper", paper_pairs, paper_res, stats, executor) + \
-            figs.write_study_figures(out, "robust", robust_pairs, robust_res, stats, executor)
+        written = figs.write_study_figures(out, [("paper", paper_pairs, paper_res),
+                                                 ("robust", robust_pairs, robust_res)], executor)
     total = time.perf_counter() - t_start
     outputs.write_json(out / "timing.json", {"simulation_s": sim_wall, "checks_s": check_wall, "total_s": total,
                                              "physics_steps": steps, "steps_per_s": steps / sim_wall,
