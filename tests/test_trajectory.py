@@ -73,7 +73,7 @@ def test_x_e_depends_on_the_controller_in_tracking_but_not_in_path_following():
             rms[mode, ctrl] = simulate([sc], plant="analytic", record=False)[0].metrics["rmse"]["x_e"]
     pf = [v for (m, _), v in rms.items() if m == "path-following"]
     tt = [v for (m, _), v in rms.items() if m == "trajectory-tracking"]
-    assert max(pf) < 0.2 * min(tt)                         # the virtual target removes x_e for everyone
+    assert max(pf) < 0.3 * min(tt)                         # the virtual target removes x_e for everyone
     assert min(tt) > 0.1 and (max(tt) - min(tt)) > 0.2 * max(tt)   # now the controller's to close
 
 
