@@ -117,6 +117,7 @@ def cmd_run(args) -> int:
     from auv_mj.loop.simulation import simulate
 
     scenario = _scenario_from_args(args)
+    print(_run_defaults_line(args, scenario))
     t0 = time.perf_counter()
     (result,) = simulate([scenario], plant=args.plant)
     wall = time.perf_counter() - t0
@@ -132,6 +133,30 @@ def cmd_run(args) -> int:
           f"settling {m['settling_time']:.4g} s")
     print(f"wrote {out}/trajectory.csv, metrics.json, run.rrd")
     return 0
+
+
+def _run_defaults_line(args, scenario) -> str:
+    """The first line of ``auv-mj run``: which disturbance set and gains the run uses, against the
+    study's (``auv-mj reproduce``: preset paper for Tables 1-2, robust for the robustness study,
+    the shipped tuned gains)."""
+    d = scenario.disturbance
+    sets = [s for s in (getattr(args, "set", None) or []) if s.startswith("controller.gains.")]
+    if getattr(args, "gains", None):
+        gains = f"gains from --gains {args.gains}"
+    elif sets or scenario.controller.gains != _law_defaults(scenario.controller.name):
+        gains = "gains as given (scenario file or --set)"
+    else:
+        gains = "the controller's hand-tuned default gains"
+    mode = scenario.guidance.mode
+    return (f"using: disturbance preset '{d.preset}', {gains}, {mode}, plant {args.plant}, dt {scenario.dt:g} s "
+            f"(the study, auv-mj reproduce, uses presets 'paper' and 'robust' and the shipped tuned gains: "
+            f"add --gains tuned --set disturbance.preset=robust to match it)")
+
+
+def _law_defaults(name: str) -> dict:
+    import controllers
+
+    return controllers.get_law(name).defaults()
 
 
 def _controllers_arg(text: str | None) -> list[str]:
@@ -172,12 +197,24 @@ def cmd_compare(args) -> int:
     for r in results:
         s = r.scenario
         artifacts.write_run(r, out / "runs" / s.name / s.controller.name / f"seed{s.seed}")
+    from auv_mj.experiments import figures, statistics
+
     rows = study.summarize(results)
-    study.write_table(rows, out, title=f"auv-mj compare ({args.plant}, {args.seeds} seed(s), mean ± std)")
-    study.write_figures(results, out)
+    samples = [statistics.Sample("compare", r.scenario.name, r.scenario.controller.name, r.scenario.seed, r.metrics,
+                                 r.status != "ok" or r.metrics["saturation_fraction"] > statistics.SATURATION_FAILURE)
+               for r in results]
+    stats, comparisons, rankings = statistics.summarize(samples)
+    statistics.write_stats(stats, comparisons, out)
+    md = study.format_markdown(rows, f"auv-mj compare ({args.plant}, {args.seeds} seed(s), mean ± std)")
+    md += "\n### Median [95 % CI] over seeds, paired tests\n\n" + statistics.stats_markdown(
+        stats, rankings, "compare", ("rmse_y", "rmse_x", "rmse_y_after", "reaching_time", "control_tv"))
+    study.write_table(rows, out, markdown=md)
+    figures.write_study_figures(out, [("compare", [(r.scenario.name, r.scenario) for r in results], results)],
+                                args.executor)
     combined = artifacts.write_combined(results, out)
-    print(study.format_markdown(rows))
-    print(f"wrote {out}/table.md, table.csv, figures/, {'combined.rrd, ' if combined else ''}and one folder per run")
+    print(md)
+    print(f"wrote {out}/table.md, table.csv, stats.csv, comparisons.csv, figures/ (PNG and PDF), "
+          f"{'combined.rrd, ' if combined else ''}and one folder per run")
     return 0
 
 

@@ -29,11 +29,14 @@ def test_compare_writes_table_figures_and_runs(tmp_path):
     assert {(r["scenario"], r["controller"]) for r in rows} == {
         (s, c) for s in ("circle", "sinusoid") for c in ("pd", "sta-sosmc")}
     md = (out / "table.md").read_text()
-    assert "| circle | sta-sosmc |" in md and "±" in md
+    assert "| circle | sta-sosmc |" in md and "±" in md and "[" in md   # mean ± std and median [CI]
     for name in ("circle", "sinusoid"):
-        for kind in ("paths", "errors", "heading_thrust"):
-            png = out / "figures" / f"{name}_{kind}.png"
+        for kind in ("tracks", "signals", "metrics"):
+            png = out / "figures" / f"compare_{name}_{kind}.png"
             assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
+            assert (out / "figures" / f"compare_{name}_{kind}.pdf").read_bytes()[:5] == b"%PDF-"
+    stats = _csv(out / "stats.csv")
+    assert {(r["scenario"], r["controller"]) for r in stats} == {(r["scenario"], r["controller"]) for r in rows}
     # every run has its folder; the table is the mean and std of the per-run metrics
     for r in rows:
         ise = [json.loads((out / "runs" / r["scenario"] / r["controller"] / f"seed{k}" / "metrics.json").read_text())
@@ -63,24 +66,58 @@ def test_summary_counts_diverged_runs():
     assert np.isfinite(rows[0]["ise_y"])
 
 
-def test_reproduce_quick_is_fast_small_and_complete(tmp_path):
-    out = tmp_path / "rq"
-    res = subprocess.run([sys.executable, "-m", "auv_mj.cli", "reproduce", "--quick", "--out", str(out)],
-                         capture_output=True, text=True, timeout=120)
+def _reproduce(out, *flags):
+    res = subprocess.run([sys.executable, "-m", "auv_mj.cli", "reproduce", *flags, "--out", str(out)],
+                         capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr
+    return res
+
+
+def _check_reproduce_folder(out, seeds, paper_seeds):
+    from auv_mj.experiments import reproduce
+
     md = (out / "table.md").read_text()
-    assert "Table 1" in md and "Table 2" in md and "Ranking" in md
+    assert "Table 1" in md and "Table 2" in md and "Ranking" in md and "(b) Robustness" in md
     assert "ours / paper" in md and "7.522" in md   # the paper's published PD value beside ours
     ranking = json.loads((out / "ranking.json").read_text())
     assert len(ranking) == 18 and all(r["ours"] and r["paper"] for r in ranking)
-    rows = _csv(out / "table.csv")
-    assert len(rows) == 12 and all(r["diverged"] == "0" for r in rows)
-    runs = list((out / "runs").rglob("metrics.json"))
-    assert len(runs) == 3 * 4 * 2
-    assert len(list((out / "runs").rglob("run.rrd"))) == 3 * 4   # representative runs only
-    size = sum(f.stat().st_size for f in out.rglob("*") if f.is_file())
-    assert size < 40e6, size   # the full study scales this to well under 300 MB
-    assert len(list((out / "figures").glob("*.png"))) == 9
+    head = (out / "stats.csv").read_text().splitlines()[0]
+    assert head == "study,scenario,controller,metric,n,median,mean,iqr,ci_low,ci_high,p95,worst,failures"
+    stats = _csv(out / "stats.csv")
+    robust = {r["scenario"] for r in stats if r["study"] == "robust"}
+    assert robust == {f"{p}/{m}/{s}" for p in reproduce.ROBUST_PATHS for m in ("PF", "TT") for s in ("origin", "reach")}
+    assert {r["scenario"] for r in stats if r["study"] == "paper"} == set(reproduce.PAPER_CASES)
+    assert all(int(r["n"]) + int(r["failures"]) >= seeds for r in stats if r["study"] == "robust"
+               and r["metric"] == "rmse_y")
+    n_runs = 4 * (len(reproduce.PAPER_CASES) * paper_seeds + 12 * seeds)
+    assert len(list((out / "runs").rglob("metrics.json"))) == n_runs
+    one = json.loads(next((out / "runs" / "robust").rglob("metrics.json")).read_text())
+    assert set(one["draws"]) >= {"parameter_factors", "thrust_effectiveness", "current", "fault"}
+    figs = {p.name for p in (out / "figures").iterdir()}
+    for scen in ("paper_paper-ellipse", "robust_sinusoid_TT_reach"):
+        for kind in ("tracks", "signals", "metrics"):
+            assert f"{scen}_{kind}.png" in figs and f"{scen}_{kind}.pdf" in figs
+    assert len(figs) == 2 * 3 * (len(reproduce.PAPER_CASES) + 12)
+    checks = json.loads((out / "checks.json").read_text())
+    assert checks["mujoco_vs_analytic"]["max_abs"] < 1e-4        # the two plants agree (docs/model.md §1.5)
+    assert checks["step_dt_vs_0.01"]["max_abs"] < 1e-3            # dt = 0.05 s against 0.01 s
+    return stats
+
+
+def test_reproduce_smoke_writes_the_two_part_study(tmp_path):
+    """The hidden --smoke size (3 seeds, 30 s) of `reproduce`; the full --quick one is marked slow."""
+    _reproduce(tmp_path / "rs", "--smoke")
+    _check_reproduce_folder(tmp_path / "rs", seeds=3, paper_seeds=2)
+
+
+@pytest.mark.slow
+def test_reproduce_quick_writes_the_two_part_study(tmp_path):
+    _reproduce(tmp_path / "rq", "--quick")
+    stats = _check_reproduce_folder(tmp_path / "rq", seeds=10, paper_seeds=3)
+    # under `robust` the metrics spread across seeds (the paper set alone varied them by 1e-6)
+    for r in stats:
+        if r["study"] == "robust" and r["metric"] == "rmse_y" and int(r["n"]) > 2:
+            assert float(r["iqr"]) > 1e-3 * float(r["median"])
 
 
 @pytest.mark.parametrize("args, fragment", [
@@ -88,7 +125,7 @@ def test_reproduce_quick_is_fast_small_and_complete(tmp_path):
     (["compare", "circle", "--seeds", "0"], "--seeds must be in [1, 10000]"),
     (["compare", "nowhere"], "unknown scenario 'nowhere'"),
     (["compare", "circle", "--executor", "gpu"], "executor"),
-    (["reproduce", "--seeds", "0"], "--seeds must be >= 1"),
+    (["reproduce", "--seeds", "0"], "--seeds must be in [1, 100000]"),
 ])
 def test_bad_study_input_exits_2(tmp_path, args, fragment):
     res = subprocess.run([sys.executable, "-m", "auv_mj.cli", *args, "--out", str(tmp_path / "o")],

@@ -6,8 +6,9 @@ them into jobs, and evaluates the jobs through an executor (``local`` processes 
 A command that calls it repeatedly (tuning, a study of several parts) opens one pool and passes it.
 
 `summarize` turns the results into rows (scenario x controller, mean and standard deviation over
-seeds) and `write_table` writes ``table.md`` and ``table.csv``; `write_figures` draws the path
-overlay, the errors over time, and the heading and thrust of each controller.
+seeds) and `write_table` writes ``table.md`` and ``table.csv``; the statistics with confidence
+intervals and paired tests are `auv_mj.experiments.statistics`, the figures
+`auv_mj.experiments.figures`.
 """
 
 from __future__ import annotations
@@ -25,8 +26,7 @@ from auv_mj.loop.scenario import Scenario, batch_key
 from auv_mj.loop.simulation import RunResult, simulate
 from auv_mj.tuning.executors import Pool, available_cores, map_ordered, running
 
-__all__ = ["Job", "run_job", "run_many", "summarize", "write_table", "write_figures", "METRIC_COLUMNS",
-           "format_markdown"]
+__all__ = ["Job", "run_job", "run_many", "summarize", "write_table", "METRIC_COLUMNS", "format_markdown"]
 
 #: table columns: (column name, metrics key, error) -- mean and std over seeds of each
 METRIC_COLUMNS = (("ise_x", "ise", "x_e"), ("ise_y", "ise", "y_e"), ("iae_x", "iae", "x_e"),
@@ -163,71 +163,3 @@ def write_table(rows: Sequence[dict], out: Path, title: str = "", markdown: str 
 
 def _csv_cell(v) -> str:
     return f"{v:.10g}" if isinstance(v, float) else str(v)
-
-
-# -- figures --------------------------------------------------------------------------------------
-
-def write_figures(results: Sequence[RunResult], out: Path, prefix: str = "") -> list[Path]:
-    """Per scenario: path overlay, errors over time, heading and thrust, for the logged runs (the
-    first logged seed of each controller)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    figdir = Path(out) / "figures"
-    figdir.mkdir(parents=True, exist_ok=True)
-    by_scenario: dict[str, dict[str, RunResult]] = defaultdict(dict)
-    for r in results:
-        if r.log is not None and r.scenario.controller.name not in by_scenario[r.scenario.name]:
-            by_scenario[r.scenario.name][r.scenario.controller.name] = r
-    written = []
-    for name, runs in by_scenario.items():
-        any_run = next(iter(runs.values()))
-        ref = any_run.scenario.make_path().sample(ds=0.5)
-        # path overlay
-        fig, ax = plt.subplots(figsize=(7, 6))
-        ax.plot(ref[:, 0], ref[:, 1], "k--", lw=1.2, label="reference")
-        for ctrl, r in runs.items():
-            ax.plot(r.log["x"], r.log["y"], lw=1.0, label=ctrl)
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.set(xlabel="x [m]", ylabel="y [m]", title=f"{name}: paths")
-        ax.legend()
-        written.append(_save(fig, figdir / f"{prefix}{name}_paths.png"))
-        # errors over time
-        fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
-        for ctrl, r in runs.items():
-            axes[0].plot(r.log["t"], r.log["x_e"], lw=0.8, label=ctrl)
-            axes[1].plot(r.log["t"], r.log["y_e"], lw=0.8, label=ctrl)
-        axes[0].set(ylabel="x_e (along-track) [m]", title=f"{name}: path errors")
-        axes[1].set(ylabel="y_e (cross-track) [m]", xlabel="t [s]")
-        for a in axes:
-            a.grid(alpha=0.3)
-        axes[0].legend(ncol=4)
-        written.append(_save(fig, figdir / f"{prefix}{name}_errors.png"))
-        # heading and thrust
-        fig, axes = plt.subplots(len(runs), 2, figsize=(11, 2.4 * len(runs)), sharex=True, squeeze=False)
-        for k, (ctrl, r) in enumerate(runs.items()):
-            axes[k, 0].plot(r.log["t"], r.log["psi"], lw=0.8, label="psi")
-            axes[k, 0].plot(r.log["t"], r.log["psi_d"], "--", lw=0.8, label="psi_d")
-            axes[k, 0].set(ylabel=f"{ctrl}\nheading [rad]")
-            axes[k, 1].plot(r.log["t"], r.log["thrust_port"], lw=0.6, label="port")
-            axes[k, 1].plot(r.log["t"], r.log["thrust_stbd"], lw=0.6, label="starboard")
-            axes[k, 1].set(ylabel="thrust [N]")
-        axes[0, 0].legend(), axes[0, 1].legend()
-        axes[-1, 0].set(xlabel="t [s]"), axes[-1, 1].set(xlabel="t [s]")
-        fig.suptitle(f"{name}: heading and thrust")
-        written.append(_save(fig, figdir / f"{prefix}{name}_heading_thrust.png"))
-    return written
-
-
-def _save(fig, path: Path) -> Path:
-    import io
-
-    import matplotlib.pyplot as plt
-
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return outputs.atomic_write_bytes(path, buf.getvalue())

@@ -320,6 +320,7 @@ class Disturbances:
         self.amplitude = arr(lambda c: c.random_amplitude)
         self.frequency = arr(lambda c: c.random_frequency)
         self.gaussian = np.array([c.random_distribution == "gaussian" for c in cfg])
+        self.any_gaussian = bool(self.gaussian.any())
         if draws is None:
             self.current0 = np.array([c.current for c in cfg], dtype=float)  # (n, 2)
             self.thrust_gain = np.ones((self.n, 2))
@@ -357,7 +358,7 @@ class Disturbances:
         if self._force is not None:
             u = self._force.next()[:, 0]
             # uniform: delta_d = A u, u ~ U(0,1);  gaussian: |N(0, A)| via the inverse normal CDF of u/2+1/2
-            delta = np.where(self.gaussian, self.amplitude * _half_normal_ppf(u), self.amplitude * u)
+            delta = self.amplitude * (np.where(self.gaussian, _half_normal_ppf(u), u) if self.any_gaussian else u)
             self.last_delta = delta
             tau += (delta * np.sin(self.frequency * t))[:, None]
         return tau
