@@ -260,8 +260,10 @@ def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_p
                                                   fine)
     check_wall = time.perf_counter() - t1
 
+    t2 = time.perf_counter()
     samples = _samples("paper", paper_pairs, paper_res) + _samples("robust", robust_pairs, robust_res)
     stats, comparisons, rankings = stx.summarize(samples)
+    stats_wall = time.perf_counter() - t2
     stx.write_stats(stats, comparisons, out)
 
     for study_name, pairs, results in (("paper", paper_pairs, paper_res), ("robust", robust_pairs, robust_res)):
@@ -278,12 +280,16 @@ def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_p
     study.write_table(rows, out, markdown=md)
     outputs.write_json(out / "ranking.json", agreement)
     outputs.write_json(out / "checks.json", checks)
+    write_wall = time.perf_counter() - t2 - stats_wall
+    t3 = time.perf_counter()
     written = []
     if figures:
         written = figs.write_study_figures(out, [("paper", paper_pairs, paper_res),
                                                  ("robust", robust_pairs, robust_res)], executor)
+    figures_wall = time.perf_counter() - t3
     total = time.perf_counter() - t_start
-    outputs.write_json(out / "timing.json", {"simulation_s": sim_wall, "checks_s": check_wall, "total_s": total,
+    outputs.write_json(out / "timing.json", {"simulation_s": sim_wall, "checks_s": check_wall, "stats_s": stats_wall,
+                                             "writing_s": write_wall, "figures_s": figures_wall, "total_s": total,
                                              "physics_steps": steps, "steps_per_s": steps / sim_wall,
                                              "control_updates": updates, "runs": len(all_pairs)})
     return {"stats": stats, "comparisons": comparisons, "rankings": rankings, "agreement": agreement,
