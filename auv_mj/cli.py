@@ -239,43 +239,74 @@ def cmd_hil(args) -> int:
     import subprocess
 
     from auv_mj.experiments import hil
+    from auv_mj.experiments import hil_protocol
     from auv_mj.io import outputs
     from auv_mj.io import recording
 
     if not 0 < args.realtime_factor <= 1000:
         raise ConfigError(f"--realtime-factor must be in (0, 1000] (got {args.realtime_factor})")
     for name in ("plant_port", "controller_port"):
-        if not 1024 <= getattr(args, name) <= 65535:
-            raise ConfigError(f"--{name.replace('_', '-')} must be in [1024, 65535] (got {getattr(args, name)})")
+        port = getattr(args, name)
+        if port is not None and not (port == 0 or 1024 <= port <= 65535):
+            raise ConfigError(f"--{name.replace('_', '-')} must be 0 (any free port) or in [1024, 65535] "
+                              f"(got {port})")
+    if args.role == "plant" and args.controller_port == 0:
+        raise ConfigError("--role plant needs the controller's --controller-port (0 = any is for --role controller)")
+    session = 0
+    if args.session is not None:
+        try:
+            session = hil_protocol.parse_session(args.session)
+        except ValueError:
+            raise ConfigError(f"--session must be 1 to 16 hexadecimal digits, not 0 (got {args.session!r})") from None
+    if not 0 <= args.stale_limit <= 60:
+        raise ConfigError(f"--stale-limit must be in [0, 60] s (got {args.stale_limit})")
     scenario = _scenario_from_args(args)
-    cfg = hil.HILConfig(args.host, args.plant_port, args.controller_port, args.realtime_factor, args.timeout)
+    # --role both: everything on loopback, on free ports unless given; one role: every interface
+    both = args.role == "both"
+    default_port = {"plant_port": 0 if both else hil.DEFAULT_PLANT_PORT,
+                    "controller_port": 0 if both else hil.DEFAULT_CONTROLLER_PORT}
+    ports = {k: default_port[k] if getattr(args, k) is None else getattr(args, k) for k in default_port}
+    cfg = hil.HILConfig(args.host, ports["plant_port"], ports["controller_port"], args.realtime_factor,
+                        args.timeout, session, args.stale_limit, "127.0.0.1" if both else "0.0.0.0")
     if args.role == "controller":
-        res = hil.run_controller(scenario, cfg)
-        print(f"controller: answered {res['answered']} states, median compute {res['compute_ms_p50']:.3g} ms")
+        res = hil.run_controller(scenario, cfg, announce=lambda port: print(f"listening on UDP {port}", flush=True))
+        st = res["states"]
+        print(f"controller: answered {res['answered']} states of session {res['session']}, median compute "
+              f"{res['compute_ms_p50']:.3g} ms; states lost {st['lost']}, duplicated {st['duplicated']}, "
+              f"reordered {st['reordered']}, rejected {sum(st['rejected'].values())}, foreign {st['foreign']}")
         return 0
     child = None
-    if args.role == "both":
-        cmd = [sys.executable, "-m", "auv_mj.cli", "hil", args.scenario, "--role", "controller",
-               "--host", "127.0.0.1", "--plant-port", str(args.plant_port),
-               "--controller-port", str(args.controller_port), "--timeout", str(args.timeout)]
-        for opt in ("controller", "seed", "duration", "gains"):
-            if getattr(args, opt, None) is not None:
-                cmd += [f"--{opt}", str(getattr(args, opt))]
-        for item in args.set:
-            cmd += ["--set", item]
-        child = subprocess.Popen(cmd, stdout=subprocess.DEVNULL)
+    sock = hil.bind(cfg.bind_host, cfg.plant_port)
     try:
-        res = hil.run_plant(scenario, cfg)
+        if both:
+            import dataclasses
+
+            cfg = dataclasses.replace(cfg, session=cfg.session or hil_protocol.new_session())
+            cmd = [sys.executable, "-m", "auv_mj.cli", "hil", args.scenario, "--role", "controller",
+                   "--host", "127.0.0.1", "--plant-port", str(sock.getsockname()[1]),
+                   "--controller-port", str(cfg.controller_port), "--timeout", str(args.timeout),
+                   "--session", f"{cfg.session:016x}"]
+            for opt in ("controller", "seed", "duration", "gains"):
+                if getattr(args, opt, None) is not None:
+                    cmd += [f"--{opt}", str(getattr(args, opt))]
+            for item in args.set:
+                cmd += ["--set", item]
+            child, port = hil.start_controller_process(cmd, max(args.timeout, 30.0))
+            cfg = dataclasses.replace(cfg, controller_port=port)
+        res = hil.run_plant(scenario, cfg, sock=sock)
     finally:
+        sock.close()
         if child is not None:
             try:
-                child.wait(timeout=10)
+                child.communicate(timeout=10)
             except subprocess.TimeoutExpired:
                 child.kill()
+                child.communicate()
     out = outputs.output_dir(args.out, f"hil-{scenario.name}-{scenario.controller.name}")
     outputs.write_csv(out / "trajectory.csv", res["columns"])
     outputs.write_json(out / "metrics.json", {"scenario": scenario.name, "controller": scenario.controller.name,
-                                              "plant": "mujoco-hil", "seed": scenario.seed, "status": "ok",
+                                              "plant": "mujoco-hil", "seed": scenario.seed, "status": res["status"],
+                                              "reason": "; ".join(res["reasons"]), "reasons": res["reasons"],
                                               "duration": scenario.duration, "dt": scenario.dt, **res["metrics"],
                                               "hil": res["hil"], "config": scenario.to_dict()})
     c = res["columns"]
@@ -290,10 +321,15 @@ def cmd_hil(args) -> int:
     h, m = res["hil"], res["metrics"]
     print(f"HIL {scenario.name} / {scenario.controller.name}: {scenario.duration:g} s simulated in {h['wall_s']:.1f} s "
           f"(real-time factor {h['realtime_factor_achieved']:.3g}, asked {h['realtime_factor_requested']:g})")
+    cm = h["commands"]
     print(f"  command latency p50 {h['latency_ms_p50']:.3g} ms, p99 {h['latency_ms_p99']:.3g} ms, max "
           f"{h['latency_ms_max']:.3g} ms; stale periods {h['stale_periods']}, "
           f"deadline overruns {h['deadline_overruns']}")
+    print(f"  commands lost {cm['lost']}, duplicated {cm['duplicated']}, reordered {cm['reordered']}, late "
+          f"{cm['late']}, rejected {sum(cm['rejected'].values())}, foreign {cm['foreign']}; fallback "
+          f"{h['fallback']['time_s']:.3g} s in {h['fallback']['episodes']} episode(s)")
     print(f"  RMSE x_e {m['rmse']['x_e']:.4g} m, y_e {m['rmse']['y_e']:.4g} m")
+    print(f"status {res['status']}" + "".join(f"\n  - {r}" for r in res["reasons"]))
     print(f"wrote {out}/trajectory.csv, metrics.json, run.rrd")
     return 0
 
@@ -452,8 +488,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gains", default=None, help="'tuned' or a gains/best.toml file")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--host", default="127.0.0.1", help="the other side's address")
-    p.add_argument("--plant-port", type=int, default=47810)
-    p.add_argument("--controller-port", type=int, default=47811)
+    p.add_argument("--plant-port", type=int, default=None,
+                   help="UDP port of the plant (default: a free one with --role both, else 47810; 0 = any)")
+    p.add_argument("--controller-port", type=int, default=None,
+                   help="UDP port of the controller (default: a free one with --role both, else 47811; 0 = any)")
+    p.add_argument("--session", default=None, metavar="HEX",
+                   help="session id (default: the plant draws one, a controller adopts the first plant heard)")
+    p.add_argument("--stale-limit", type=float, default=0.25, metavar="S",
+                   help="simulated seconds a command is held before the zero-thrust fallback (default 0.25)")
     p.add_argument("--realtime-factor", type=_positive_float, default=1.0,
                    help="simulated seconds per wall-clock second")
     p.add_argument("--timeout", type=_positive_float, default=10.0, help="seconds to wait for the other side")
