@@ -59,7 +59,7 @@ from auv_mj.loop.scenario import Scenario
 from auv_mj.physics.plants import MujocoPlant
 
 __all__ = ["HILError", "HILConfig", "StatusThresholds", "ControlLaw", "bind", "run_plant", "run_controller",
-           "assess", "start_controller_process", "LOG_COLUMNS", "DEFAULT_PLANT_PORT", "DEFAULT_CONTROLLER_PORT"]
+           "assess", "start_controller_process", "LOG_COLUMNS", "LOG_UNITS", "DEFAULT_PLANT_PORT", "DEFAULT_CONTROLLER_PORT"]
 
 DEFAULT_PLANT_PORT = 47810
 DEFAULT_CONTROLLER_PORT = 47811
@@ -67,6 +67,8 @@ DEFAULT_CONTROLLER_PORT = 47811
 #: The plant's log, one row per control period.
 LOG_COLUMNS = ("t", "x", "y", "psi", "u", "v", "r", "thrust_port", "thrust_stbd", "s", "x_e", "y_e", "psi_d",
                "N", "sigma", "command_age_ms", "stale", "fallback", "saturated")
+#: units of the columns that are not in `auv_mj.io.artifacts.LOG_UNITS` (flags: 1 = yes, 0 = no)
+LOG_UNITS = {"stale": "-", "fallback": "-", "saturated": "-"}
 _COL = {c: j for j, c in enumerate(LOG_COLUMNS)}
 _STATE_VALUES = proto.STATE.names[1:]          # x, y, psi, u, v, r: the plant state's order
 _TELEMETRY = ("s", "psi_d", "N", "sigma")
