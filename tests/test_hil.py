@@ -344,7 +344,7 @@ def test_a_nonfinite_plant_state_ends_the_run_faulted(monkeypatch):
 def test_two_concurrent_sessions_pick_their_own_ports_and_track_like_offline(tmp_path):
     # two `auv-mj hil` at once (their plants in threads here, each with its controller process)
     args = ["paper-ellipse", "--controller", "smc", "--gains", "tuned", "--duration", "12",
-            "--set", "disturbance.preset=paper", "--realtime-factor", "8"]
+            "--set", "disturbance.preset=paper", "--realtime-factor", "4"]
     rcs = [None, None]
 
     def session(i):
@@ -366,7 +366,7 @@ def test_two_concurrent_sessions_pick_their_own_ports_and_track_like_offline(tmp
         sessions.add(h["session"])
         assert m["status"] in ("ok", "degraded") and h["commands"]["foreign"] == 0
         assert h["commands"]["lost"] <= 4 and sum(h["commands"]["rejected"].values()) == 0
-        assert h["latency_ms_p50"] < 50.0 and 4 < h["realtime_factor_achieved"] < 10
+        assert h["latency_ms_p50"] < 50.0 and 2 < h["realtime_factor_achieved"] < 5
         # the commands act one physics step late (real latency), so the numbers are close, not equal
         assert m["rmse"]["y_e"] == pytest.approx(offline.metrics["rmse"]["y_e"], rel=0.3, abs=0.02)
         assert m["rmse"]["x_e"] == pytest.approx(offline.metrics["rmse"]["x_e"], rel=0.3, abs=0.02)
