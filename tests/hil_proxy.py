@@ -120,12 +120,13 @@ class UDPProxy:
             return self.ctrl_side, self.controller_addr
         return self.plant_side, self.plant_addr
 
-    def _send(self, direction, data, count=True):
+    def _send(self, direction, data, count=True, sequenced=True):
         sock, addr = self._dest(direction)
         if addr is None:
             return
         if count:
-            self._note_release(direction, data)
+            if sequenced:
+                self._note_release(direction, data)
             self.forwarded[direction] += 1
         try:
             sock.sendto(data, addr)
@@ -167,9 +168,11 @@ class UDPProxy:
         if seq in f.drop:
             rec["dropped"] += 1
             return
-        if seq in f.rewrite_seq:
+        if seq in f.rewrite_seq:     # (left out of the reorder accounting: the receiver may reject it)
             out = proto.encode(pkt.layout, pkt.session, f.rewrite_seq[seq], pkt.values, pkt.flags)
             rec["rewritten"] += 1
+            self._send(direction, out, sequenced=False)
+            return
         if seq in f.nan:
             values = list(pkt.values)
             i = self.rng.choice(pkt.layout.finite_idx)
