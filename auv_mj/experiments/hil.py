@@ -7,8 +7,8 @@ physics step after the one in which it arrives (so the controller's computation 
 delay act as real latency). Disturbance forces and the current are applied by the plant, as in
 `auv_mj.loop.simulation`.
 
-The **controller** process (`ControlLaw`: guidance + heading law + surge loop + allocation, the same
-code as the offline runner) waits for a state, computes the thrusts and answers with a command. It can
+The **controller** process (`ControlLaw`: the `auv_mj.loop.autopilot.Autopilot` -- guidance + heading
+law + surge loop + allocation + anti-windup -- the same object as the offline runner) waits for a state, computes the thrusts and answers with a command. It can
 run on another machine (``--role controller --host PLANT_IP``), or be replaced by real hardware that
 speaks the protocol of `auv_mj.experiments.hil_protocol` (v2: session id, sequence numbers, CRC-32).
 
@@ -48,11 +48,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-import controllers
 from auv_mj.experiments import hil_protocol as proto
-from auv_mj.guidance.laws import Guidance
 from auv_mj.guidance.path_table import PathTable, lookup, path_frame
-from auv_mj.loop.allocation import allocate
+from auv_mj.loop.autopilot import Autopilot
 from auv_mj.loop.disturbances import Disturbances
 from auv_mj.loop.metrics import from_log
 from auv_mj.loop.scenario import Scenario
@@ -74,6 +72,7 @@ _STATE_VALUES = proto.STATE.names[1:]          # x, y, psi, u, v, r: the plant s
 _TELEMETRY = ("s", "psi_d", "N", "sigma")
 _CMD = {n: proto.COMMAND.index(n) for n in ("thrust_port", "thrust_stbd", "saturated", *_TELEMETRY)}
 _DAMAGE = ("length", "crc", "header", "nonfinite", "unsolicited")
+_COMMAND_FLOATS = tuple(n for n, code in proto.COMMAND.fields if code in "dn")   # from the autopilot's output
 
 
 class HILError(RuntimeError):
@@ -139,29 +138,19 @@ class StatusThresholds:
 class ControlLaw:
     """The controller's computation for one vehicle: measured state -> command payload.
 
-    The same guidance, control law and allocation as the offline loop (`auv_mj.loop.simulation`);
-    this class is the one place the HIL controller computes.
+    The one `auv_mj.loop.autopilot.Autopilot` (guidance, heading law, surge loop, allocation,
+    anti-windup) that the offline loop runs, for the scenario's single vehicle; this class is the one
+    place the HIL controller computes.
     """
 
     def __init__(self, scenario: Scenario):
-        T = scenario.control_period
-        self.nominal = scenario.vehicle_params()
-        self.allocation = scenario.controller.allocation
-        self.guidance = Guidance(scenario.make_path(), scenario.guidance, self.nominal, 1, T)
-        self.ctrl = controllers.make_controller(scenario.controller.name, [scenario.controller.gains],
-                                                [scenario.controller.surge], self.nominal, T)
-        self.F_u = np.zeros(1)
+        self.autopilot = Autopilot.from_scenarios([scenario])
 
-    def __call__(self, state: np.ndarray) -> tuple[float, ...]:
-        """The command's float fields (`hil_protocol.COMMAND` order, up to ``saturated``) for the measured
-        state (x, y, psi, u, v, r)."""
-        meas = np.asarray(state, dtype=float).reshape(1, 6)
-        ref = self.guidance.update(meas, self.F_u)
-        F, N, sigma, _ = self.ctrl.command(ref, meas)
-        p = self.nominal
-        thrust, self.F_u, _, sat = allocate(F, N, p.lever_arm, p.thrust_min, p.thrust_max, self.allocation)
-        self.ctrl.commit(sat)
-        return (thrust[0, 0], thrust[0, 1], ref.s[0], ref.psi_d[0], N[0], sigma[0], float(sat[0]))
+    def __call__(self, state) -> tuple[float, ...]:
+        """The command's float fields (`_COMMAND_FLOATS`, in `hil_protocol.COMMAND` order) for the
+        measured state (x, y, psi, u, v, r)."""
+        out = self.autopilot.command(np.asarray(state, dtype=float).reshape(1, 6))
+        return tuple(float(getattr(out, name)[0]) for name in _COMMAND_FLOATS)
 
 
 def bind(host: str, port: int) -> socket.socket:

@@ -58,7 +58,7 @@ import struct
 import zlib
 from dataclasses import dataclass, field
 
-__all__ = ["MAGIC", "VERSION", "HANDSHAKE", "HEADER", "Layout", "STATE", "COMMAND", "STOP", "LAYOUTS", "Packet",
+__all__ = ["MAGIC", "VERSION", "HANDSHAKE", "HEADER", "Message", "STATE", "COMMAND", "STOP", "MESSAGES", "Packet",
            "Rejected", "REJECT_REASONS", "encode", "decode", "new_session", "parse_session",
            "SequenceTracker", "RX_COUNTERS"]
 
@@ -80,7 +80,7 @@ RX_COUNTERS = ("rx_valid", "rx_lost", "rx_duplicated", "rx_reordered", "rx_corru
 
 
 @dataclass(frozen=True)
-class Layout:
+class Message:
     """One message: its kind and its payload fields (name, struct code), declared once.
 
     Attributes
@@ -119,21 +119,21 @@ class Layout:
         return self.names.index(name)
 
 
-STATE = Layout("state", 1, (("t", "d"), ("x", "d"), ("y", "d"), ("psi", "d"), ("u", "d"), ("v", "d"),
+STATE = Message("state", 1, (("t", "d"), ("x", "d"), ("y", "d"), ("psi", "d"), ("u", "d"), ("v", "d"),
                             ("r", "d")))
-COMMAND = Layout("command", 2, (("thrust_port", "d"), ("thrust_stbd", "d"), ("s", "d"), ("psi_d", "d"),
+COMMAND = Message("command", 2, (("thrust_port", "d"), ("thrust_stbd", "d"), ("s", "d"), ("psi_d", "d"),
                                 ("N", "d"), ("sigma", "n"), ("saturated", "d"),
                                 *((name, "I") for name in RX_COUNTERS)))
-STOP = Layout("stop", 3, ())
-LAYOUTS = {lay.kind: lay for lay in (STATE, COMMAND, STOP)}
-_SIZES = {lay.size for lay in LAYOUTS.values()}
+STOP = Message("stop", 3, ())
+MESSAGES = {lay.kind: lay for lay in (STATE, COMMAND, STOP)}
+_SIZES = {lay.size for lay in MESSAGES.values()}
 
 
 @dataclass(frozen=True)
 class Packet:
     """A decoded, valid datagram."""
 
-    layout: Layout
+    layout: Message
     session: int
     seq: int
     values: tuple
@@ -167,7 +167,7 @@ def parse_session(text: str) -> int:
     return value
 
 
-def encode(layout: Layout, session: int, seq: int, values=(), flags: int = 0) -> bytes:
+def encode(layout: Message, session: int, seq: int, values=(), flags: int = 0) -> bytes:
     """One datagram of `layout` (values in `layout.fields` order), CRC-32 appended."""
     body = layout.struct.pack(MAGIC, VERSION, layout.kind, flags, session, seq, *values)
     return body + _CRC.pack(zlib.crc32(body))
@@ -188,7 +188,7 @@ def decode(data: bytes, session: int | None = None) -> Packet:
     if zlib.crc32(body) != crc:
         raise Rejected("crc")
     magic, version, kind, flags, sess, seq = _HEADER.unpack_from(body)
-    layout = LAYOUTS.get(kind)
+    layout = MESSAGES.get(kind)
     if magic != MAGIC or version != VERSION or layout is None or layout.size != len(data):
         raise Rejected("header", f"magic {magic!r}, version {version}, kind {kind}")
     if session is not None and sess != session:
