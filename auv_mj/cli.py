@@ -302,7 +302,7 @@ def cmd_hil(args) -> int:
                     cmd += [f"--{opt}", str(getattr(args, opt))]
             for item in args.set:
                 cmd += ["--set", item]
-            child, port = hil.start_controller_process(cmd, max(args.timeout, 30.0))
+            child, port = hil.start_controller_process(cmd, max(args.timeout, 120.0))
             cfg = dataclasses.replace(cfg, controller_port=port)
         res = hil.run_plant(scenario, cfg, sock=sock)
     finally:

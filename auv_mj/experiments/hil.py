@@ -145,6 +145,8 @@ class ControlLaw:
 
     def __init__(self, scenario: Scenario):
         self.autopilot = Autopilot.from_scenarios([scenario])
+        self(scenario.initial_state)     # compile (or load) the kernels now, not while a plant waits
+        self.autopilot.reset()
 
     def __call__(self, state) -> tuple[float, ...]:
         """The command's float fields (`_COMMAND_FLOATS`, in `hil_protocol.COMMAND` order) for the
@@ -335,6 +337,8 @@ def run_plant(scenario: Scenario, cfg: HILConfig, *, sock: socket.socket | None 
     nonfinite_at = None
     h_wall = dt / cfg.realtime_factor
 
+    lookup(table.data, table.ds, table.length, table.closed, table.turn, 0.0)   # compiled before the clock runs
+    path_frame(0.0, 0.0, 0.0, 0.0, 0.0)
     # wait for the controller to answer the first state before starting the clock
     t_start = time.perf_counter()
     meas0 = dist.measure(plant.state)[0]
