@@ -114,6 +114,13 @@ class _Blocks:
         self.pos = BLOCK
         self.buf = None
 
+    def block(self) -> np.ndarray:
+        """The next `BLOCK` periods at once, (BLOCK, n, k) (the same draws `next` would hand out)."""
+        self.pos = BLOCK
+        self.next()
+        self.pos = BLOCK
+        return self.buf
+
     def next(self) -> np.ndarray:
         if self.pos == BLOCK:
             self.buf = np.stack([self.draw(g, (BLOCK, self.k)) for g in self.gens], axis=1)  # (BLOCK, n, k)
@@ -188,6 +195,20 @@ class Disturbances:
             a = self.current_a[:, None]
             self._gm = a * self._gm + self.current_sigma[:, None] * np.sqrt(1.0 - a**2) * n
         return self.current0 + self._gm
+
+    def block_draws(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The random inputs of the next `BLOCK` control periods, for the compiled loop: delta_d
+        (BLOCK, n) [N], the current's Gauss-Markov innovations (BLOCK, n, 2) and the noise
+        innovations (BLOCK, n, 6) (unit normals); empty arrays for the sources that are off. The
+        same numbers, in the same order, as `forces`, `current` and `measure` draw."""
+        n = self.n
+        delta = np.zeros((0, n))
+        if self._force is not None:
+            u = self._force.block()[:, :, 0]
+            delta = np.where(self.gaussian, self.amplitude * _half_normal_ppf(u), self.amplitude * u)
+        gm = self._current.block() if self._current is not None else np.zeros((0, n, 2))
+        noise = self._noise.block() if self._noise is not None else np.zeros((0, n, 6))
+        return np.ascontiguousarray(delta), np.ascontiguousarray(gm), np.ascontiguousarray(noise)
 
     def measure(self, state: np.ndarray) -> np.ndarray:
         """What the controller sees: `state` (n, 6) plus the configured noise."""

@@ -66,36 +66,38 @@ LAST_OUT, T_END, N_PREV, HAVE_PREV = _M.last_out, _M.t_end, _M.n_prev, _M.have_p
 
 @njit(cache=True)
 def _accumulate(acc, t, s1, y1, N, sigma, saturated, active, T, transient, band):
-    after = t >= transient - 1e-12
     for i in range(acc.shape[0]):
-        if not active[i]:
-            continue
-        a = acc[i]
-        ex, ey = s1[i], y1[i]
-        a[SQ_X] += ex * ex * T
-        a[SQ_Y] += ey * ey * T
-        a[AB_X] += abs(ex) * T
-        a[AB_Y] += abs(ey) * T
-        a[COUNT] += 1.0
-        if after:
-            a[SQA_X] += ex * ex * T
-            a[SQA_Y] += ey * ey * T
-            a[ABA_X] += abs(ex) * T
-            a[ABA_Y] += abs(ey) * T
-            a[COUNT_A] += 1.0
-        if a[HAVE_PREV] > 0.0:
-            dN = N[i] - a[N_PREV]
-            a[TV] += abs(dN)
-            a[DN_SQ] += dN * dN / T
-        a[N_PREV] = N[i]
-        a[HAVE_PREV] = 1.0
-        if saturated[i]:
-            a[SAT] += 1.0
-        if math.isfinite(sigma[i]):
-            a[SIGMA_SQ] += sigma[i] * sigma[i] * T
-        if abs(ey) > band:
-            a[LAST_OUT] = t
-        a[T_END] = t
+        if active[i]:
+            accumulate(acc[i], t, s1[i], y1[i], N[i], sigma[i], saturated[i], T, transient, band)
+
+
+@njit(cache=True)
+def accumulate(a, t, ex, ey, N, sigma, saturated, T, transient, band):
+    """Add the sample at time t of one run to its `ACCUMULATOR` row `a` (module docstring)."""
+    a[SQ_X] += ex * ex * T
+    a[SQ_Y] += ey * ey * T
+    a[AB_X] += abs(ex) * T
+    a[AB_Y] += abs(ey) * T
+    a[COUNT] += 1.0
+    if t >= transient - 1e-12:
+        a[SQA_X] += ex * ex * T
+        a[SQA_Y] += ey * ey * T
+        a[ABA_X] += abs(ex) * T
+        a[ABA_Y] += abs(ey) * T
+        a[COUNT_A] += 1.0
+    if a[HAVE_PREV] > 0.0:
+        dN = N - a[N_PREV]
+        a[TV] += abs(dN)
+        a[DN_SQ] += dN * dN / T
+    a[N_PREV] = N
+    a[HAVE_PREV] = 1.0
+    if saturated:
+        a[SAT] += 1.0
+    if math.isfinite(sigma):
+        a[SIGMA_SQ] += sigma * sigma * T
+    if abs(ey) > band:
+        a[LAST_OUT] = t
+    a[T_END] = t
 
 
 class MetricsAccumulator:

@@ -31,22 +31,20 @@ import numpy as np
 from numba import njit
 
 from auv_mj.guidance.path_table import path_frame
-from auv_mj.layout import Layout
 from auv_mj.loop.autopilot import OUTPUT, Autopilot
+from auv_mj.loop.trajectory import LOG, record_row
 from auv_mj.loop.disturbances import Disturbances
 from auv_mj.loop.metrics import MetricsAccumulator
 from auv_mj.loop.scenario import Scenario, batch_key
-from auv_mj.physics.plants import make_plant
+from auv_mj.loop import compiled
+from auv_mj.physics.plants import PLANTS, make_plant
 
-__all__ = ["RunResult", "simulate", "LOG", "LOG_COLUMNS", "MAX_SPEED", "MAX_YAW_RATE"]
+__all__ = ["RunResult", "simulate", "LOG", "LOG_COLUMNS", "MAX_SPEED", "MAX_YAW_RATE", "ENGINES"]
 
-#: trajectory.csv columns: the contract's base and closed-loop columns, then extras
-LOG = Layout("trajectory", ("t", "x", "y", "psi", "u", "v", "r", "thrust_port", "thrust_stbd",
-                            "s", "x_e", "y_e", "psi_d", "u_d", "F_u", "N", "sigma",
-                            "e_psi", "r_d", "x_t", "y_t", "F_u_applied", "N_applied", "saturated",
-                            "tau_x", "tau_y", "tau_n", "current_x", "current_y"))
+ENGINES = ("compiled", "reference")
+
 LOG_COLUMNS = LOG.fields
-_L, _A = LOG.index, OUTPUT.index
+_A = OUTPUT.index
 MAX_SPEED = 20.0      # [m/s] beyond this a run has diverged (the hull's top speed is ~1.4 m/s)
 MAX_YAW_RATE = 20.0   # [rad/s]
 
@@ -85,7 +83,7 @@ class RunResult:
 
 
 def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool | Sequence[bool] = True,
-             nthread: int | None = None, progress=None) -> list[RunResult]:
+             nthread: int | None = None, progress=None, engine: str = "compiled") -> list[RunResult]:
     """Run a batch of closed-loop scenarios together.
 
     Parameters
@@ -97,10 +95,17 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
         Keep the per-update log (`LOG_COLUMNS`) of all runs, or of the flagged ones; False for
         metrics only.
     nthread : int, optional
-        MuJoCo Batch threads (default: by batch size).
+        Threads (default: one below 16 runs, else all cores; 0: all cores).
     progress : callable, optional
-        Called as ``progress(k, K)`` every 1 % of the run.
+        Called as ``progress(k, K)`` during the run (every `BLOCK` updates in the compiled engine,
+        every 1 % in the reference one).
+    engine : {"compiled", "reference"}
+        ``"compiled"``: the whole loop in compiled code (`auv_mj.loop.compiled`). ``"reference"``:
+        the same loop with Python per control update over the batched plants of
+        `auv_mj.physics.plants` (the reference the compiled loop is tested against).
     """
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {ENGINES} (got {engine!r})")
     runs = list(scenarios)
     if not runs:
         return []
@@ -113,17 +118,26 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
     nominal = s0.vehicle_params()
     path = s0.make_path()
     true_params = [s.disturbance.true_params(nominal) for s in runs]
-    options = {"integrator": s0.integrator, "nthread": nthread} if plant == "mujoco" else {}
-    pl = make_plant(plant, true_params, n=n, dt=s0.dt, **options)
-    pl.reset(np.array([s.initial_state for s in runs], dtype=float))
+    state0 = np.array([s.initial_state for s in runs], dtype=float)
     autopilot = Autopilot(path, s0.guidance, s0.controller.name, [s.controller.gains for s in runs],
                           [s.controller.surge for s in runs], s0.controller.allocation, nominal, T)
     dist = Disturbances([s.disturbance for s in runs], [s.seed for s in runs], true_params, T)
     acc = MetricsAccumulator(n, T, s0.metrics)
-    noisy = dist.noise_sigma.any()
     limit = s0.metrics.divergence_distance
     keep = np.broadcast_to(np.asarray(record, dtype=bool), (n,)).copy()
     slot = np.cumsum(keep) - 1                       # run -> row of the log array
+    if engine == "compiled":
+        if plant not in PLANTS:
+            raise ValueError(f"plant must be one of {PLANTS} (got {plant!r})")
+        rs = compiled.run(autopilot, dist, plant, true_params, s0.dt, s0.integrator, state0, K, sub, s0.metrics,
+                          (limit, MAX_SPEED, MAX_YAW_RATE), keep, nthread, progress)
+        acc.acc = rs.acc
+        reasons = [compiled.REASONS[c].format(speed=MAX_SPEED, rate=MAX_YAW_RATE, limit=limit) for c in rs.reason]
+        return _results(runs, plant, acc, rs.diverged_at, reasons, keep, slot, rs.log, T, K)
+    options = {"integrator": s0.integrator, "nthread": nthread} if plant == "mujoco" else {}
+    pl = make_plant(plant, true_params, n=n, dt=s0.dt, **options)
+    pl.reset(state0)
+    noisy = dist.noise_sigma.any()
     rec_ids = np.flatnonzero(keep)
     log = np.full((rec_ids.size, K, LOG.size), np.nan)
     record_any = rec_ids.size > 0
@@ -171,6 +185,10 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
         if progress is not None and k % every == 0:
             progress(k, K)
 
+    return _results(runs, plant, acc, diverged_at, reasons, keep, slot, log, T, K)
+
+
+def _results(runs, plant, acc, diverged_at, reasons, keep, slot, log, T, K) -> list[RunResult]:
     results = []
     for i, s in enumerate(runs):
         div = not np.isnan(diverged_at[i])
@@ -207,21 +225,6 @@ def _true_errors(state, g):
     for i in range(n):
         s1[i], y1[i] = path_frame(state[i, 0], state[i, 1], g[i, _A.x_t], g[i, _A.y_t], g[i, _A.psi_f])
     return s1, y1
-
-
-@njit(cache=True)
-def record_row(row, t, state, a, s1, y1, tau_e, current):
-    """One `LOG` row: time, true state (6,), autopilot output `a` (OUTPUT), true errors, environment."""
-    row[_L.t] = t
-    row[_L.x], row[_L.y], row[_L.psi] = state[0], state[1], state[2]
-    row[_L.u], row[_L.v], row[_L.r] = state[3], state[4], state[5]
-    row[_L.thrust_port], row[_L.thrust_stbd] = a[_A.thrust_port], a[_A.thrust_stbd]
-    row[_L.s], row[_L.x_e], row[_L.y_e], row[_L.psi_d], row[_L.u_d] = a[_A.s], s1, y1, a[_A.psi_d], a[_A.u_d]
-    row[_L.F_u], row[_L.N], row[_L.sigma], row[_L.e_psi] = a[_A.F_u], a[_A.N], a[_A.sigma], a[_A.e]
-    row[_L.r_d], row[_L.x_t], row[_L.y_t] = a[_A.r_d], a[_A.x_t], a[_A.y_t]
-    row[_L.F_u_applied], row[_L.N_applied], row[_L.saturated] = a[_A.F_u_applied], a[_A.N_applied], a[_A.saturated]
-    row[_L.tau_x], row[_L.tau_y], row[_L.tau_n] = tau_e[0], tau_e[1], tau_e[2]
-    row[_L.current_x], row[_L.current_y] = current[0], current[1]
 
 
 @njit(cache=True)

@@ -33,6 +33,8 @@ named like the `VehicleParams` attributes, ``PARAMS.index.m11`` etc.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -41,7 +43,8 @@ from auv_mj.physics.vehicle import VehicleParams
 
 __all__ = [
     "PARAMS", "P", "NPARAM", "param_vector", "mass_matrix", "coriolis_matrix", "damping_matrix", "rotation",
-    "thrust_to_tau", "saturate", "state_derivative", "batch_state_derivative", "batch_rk4",
+    "thrust_to_tau", "saturate", "derivative", "rk4_step", "state_derivative", "batch_state_derivative",
+    "batch_rk4",
 ]
 
 #: the packed model parameters: M = diag(m11, m22, m33) [kg, kg, kg m^2], damping X_u ... N_rr,
@@ -119,9 +122,66 @@ def thrust_to_tau(prm, thrust):
     return tau
 
 
+@njit(cache=True, inline="always")
+def derivative(p, lag, psi, u, v, r, a_p, a_s, cmd_p, cmd_s, cx, cy, tx, ty, tn):
+    """d/dt of (x, y, psi, u, v, r, T_port, T_stbd) of one vehicle, in scalar form (the model of the
+    module docstring written out; `state_derivative` and `rk4_step` use it).
+
+    Parameters: p the `PARAMS` row; lag the thruster-lag flag; psi, u, v, r the heading and body
+    velocities; a_p, a_s the applied thrusts (state, with a lag); cmd_p, cmd_s the commanded
+    thrusts (saturated here); cx, cy the inertial current [m/s]; tx, ty, tn the body disturbance."""
+    c_p = min(max(cmd_p, p[P.thrust_min]), p[P.thrust_max])
+    c_s = min(max(cmd_s, p[P.thrust_min]), p[P.thrust_max])
+    if not lag:
+        a_p, a_s = c_p, c_s
+    X = a_p + a_s + tx
+    Y = 0.0 + ty
+    Nm = p[P.lever_arm] * (a_s - a_p) + tn
+    c, s = math.cos(psi), math.sin(psi)
+    u_c = c * cx + s * cy                       # current in the body frame, R(psi)^T V_c
+    v_c = -s * cx + c * cy
+    ur, vr = u - u_c, v - v_c                   # relative velocity nu_r (r_r = r)
+    m11, m22, m33 = p[P.m11], p[P.m22], p[P.m33]
+    d11 = p[P.X_u] + p[P.X_uu] * abs(ur)
+    d22 = p[P.Y_v] + p[P.Y_vv] * abs(vr)
+    d33 = p[P.N_r] + p[P.N_rr] * abs(r)
+    ud = (X - (d11 * ur - m22 * vr * r)) / m11 + r * v_c
+    vd = (Y - (d22 * vr + m11 * ur * r)) / m22 - r * u_c
+    rd = (Nm - (m22 * vr * ur - m11 * ur * vr + d33 * r)) / m33
+    if lag:
+        tau = p[P.thruster_tau]
+        return c * u - s * v, s * u + c * v, r, ud, vd, rd, (c_p - a_p) / tau, (c_s - a_s) / tau
+    return c * u - s * v, s * u + c * v, r, ud, vd, rd, 0.0, 0.0
+
+
+@njit(cache=True)
+def rk4_step(x, p, lag, h, cmd_p, cmd_s, cx, cy, tx, ty, tn):
+    """One classical RK4 step of h [s] of the state row x (8,) = (x, y, psi, u, v, r, T_port, T_stbd), in
+    place, with the commands, current and disturbance held (without a lag the last two stay put)."""
+    x0, x1, x2, x3, x4, x5, x6, x7 = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
+    k1 = derivative(p, lag, x2, x3, x4, x5, x6, x7, cmd_p, cmd_s, cx, cy, tx, ty, tn)
+    g = 0.5 * h
+    k2 = derivative(p, lag, x2 + g * k1[2], x3 + g * k1[3], x4 + g * k1[4], x5 + g * k1[5], x6 + g * k1[6],
+                x7 + g * k1[7], cmd_p, cmd_s, cx, cy, tx, ty, tn)
+    k3 = derivative(p, lag, x2 + g * k2[2], x3 + g * k2[3], x4 + g * k2[4], x5 + g * k2[5], x6 + g * k2[6],
+                x7 + g * k2[7], cmd_p, cmd_s, cx, cy, tx, ty, tn)
+    k4 = derivative(p, lag, x2 + h * k3[2], x3 + h * k3[3], x4 + h * k3[4], x5 + h * k3[5], x6 + h * k3[6],
+                x7 + h * k3[7], cmd_p, cmd_s, cx, cy, tx, ty, tn)
+    w = h / 6.0
+    x[0] = x0 + w * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+    x[1] = x1 + w * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+    x[2] = x2 + w * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+    x[3] = x3 + w * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
+    x[4] = x4 + w * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
+    x[5] = x5 + w * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5])
+    if lag:
+        x[6] = x6 + w * (k1[6] + 2.0 * k2[6] + 2.0 * k3[6] + k4[6])
+        x[7] = x7 + w * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7])
+
+
 @njit(cache=True)
 def state_derivative(t, x, thrust_cmd, prm, current, tau_e):
-    """Right-hand side ``f(t, x, u, params)`` of one vehicle's ODE.
+    """Right-hand side ``f(t, x, u, params)`` of one vehicle's ODE (`derivative` as an array).
 
     Parameters
     ----------
@@ -134,24 +194,13 @@ def state_derivative(t, x, thrust_cmd, prm, current, tau_e):
     current : (2,) inertial-frame current [m/s]
     tau_e : (3,) body-frame disturbance (X, Y, N) [N, N, N m]
     """
-    cmd = saturate(prm, thrust_cmd)
     lag = x.shape[0] == 8
-    applied = x[6:8] if lag else cmd
-    tau = thrust_to_tau(prm, applied) + tau_e
-    psi, nu = x[2], x[3:6]
-    R = rotation(psi)
-    nu_c = R.T @ np.array([current[0], current[1], 0.0])
-    nu_r = nu - nu_c
-    M = mass_matrix(prm)
-    rhs = tau - (coriolis_matrix(prm, nu_r) + damping_matrix(prm, nu_r)) @ nu_r
-    nu_r_dot = np.linalg.solve(M, rhs)
-    r = nu[2]
-    nu_dot = nu_r_dot + np.array([r * nu_c[1], -r * nu_c[0], 0.0])
+    a_p, a_s = (x[6], x[7]) if lag else (0.0, 0.0)
+    d = derivative(prm, lag, x[2], x[3], x[4], x[5], a_p, a_s, thrust_cmd[0], thrust_cmd[1], current[0],
+                   current[1], tau_e[0], tau_e[1], tau_e[2])
     out = np.empty(x.shape[0])
-    out[0:3] = R @ nu
-    out[3:6] = nu_dot
-    if lag:
-        out[6:8] = (cmd - applied) / prm[P.thruster_tau]
+    for j in range(x.shape[0]):
+        out[j] = d[j]
     return out
 
 
@@ -167,16 +216,15 @@ def batch_state_derivative(x, cmd, prm, current, tau_e):
 
 @njit(cache=True)
 def batch_rk4(x, cmd, prm, current, tau_e, h, nstep, active):
-    """Advance the `active` vehicles of x (n, 6|8) in place by `nstep` classical RK4 steps of h [s],
-    with the commands, current and disturbance held (zero-order hold)."""
+    """Advance the `active` vehicles of x (n, 6|8) in place by `nstep` classical RK4 steps of h [s]
+    (`rk4_step`), with the commands, current and disturbance held (zero-order hold)."""
+    lag = x.shape[1] == 8
+    row = np.zeros(8)
     for i in range(x.shape[0]):
         if not active[i]:
             continue
-        xi = x[i].copy()
+        row[: x.shape[1]] = x[i]
         for _ in range(nstep):
-            k1 = state_derivative(0.0, xi, cmd[i], prm[i], current[i], tau_e[i])
-            k2 = state_derivative(0.0, xi + 0.5 * h * k1, cmd[i], prm[i], current[i], tau_e[i])
-            k3 = state_derivative(0.0, xi + 0.5 * h * k2, cmd[i], prm[i], current[i], tau_e[i])
-            k4 = state_derivative(0.0, xi + h * k3, cmd[i], prm[i], current[i], tau_e[i])
-            xi = xi + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        x[i] = xi
+            rk4_step(row, prm[i], lag, h, cmd[i, 0], cmd[i, 1], current[i, 0], current[i, 1], tau_e[i, 0],
+                     tau_e[i, 1], tau_e[i, 2])
+        x[i] = row[: x.shape[1]]

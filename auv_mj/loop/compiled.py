@@ -1,0 +1,379 @@
+"""The compiled closed loop: a whole batch of runs in Numba, without Python per control update.
+
+`auv_mj.loop.simulation.simulate` (``engine="compiled"``, the default) hands its batch to `run`:
+the autopilot (`auv_mj.loop.autopilot.autopilot_update`), the disturbances, the divergence check,
+the metrics (`auv_mj.loop.metrics.accumulate`), the log (`simulation.record_row`) and the plant
+run inside one compiled function per block of control updates. Python only refills the random
+draws every `auv_mj.loop.disturbances.BLOCK` updates (when a random source is on) and reports
+progress; without random sources a run is one call.
+
+One control update of run i at t = k T (the same steps, formulas and draws as the reference loop
+in `simulation`, ``engine="reference"``):
+
+    state      plant state (x, y, psi, u, v, r)                         analytic: `_ANALYTIC` x row
+                                                                        MuJoCo: qpos, qvel of run i
+    measure    + noise_sigma * n_k                                      disturbances.py, model §6
+    autopilot  guidance, law, surge, allocation, anti-windup            autopilot.py (model §2-§3)
+    diverged?  non-finite, |U| > MAX_SPEED, |r| > MAX_YAW_RATE, |s1|, |y1| > limit: the run stops
+    thrust     commanded thrusts                                        allocation.py, model §1.4
+    forces     tau_E = bias m_ii + delta_k sin(w t)                     disturbances.py, model §6
+    current    V_c + w_k, w_{k+1} = a w_k + sigma sqrt(1 - a^2) n_k     disturbances.py, model §6
+    metrics    accumulate(true errors, N, sigma, saturated)             metrics.py, model §5.1
+    log        record_row (if the run is recorded)                      simulation.LOG
+    plant      `substeps` steps of dt with thrusts, forces and current held (zero-order hold):
+               analytic: classical RK4 of M nu_r_dot + C nu_r + D nu_r = tau (`dynamics.rk4_step`,
+               model §1.1, the same step as `AnalyticPlant`);
+               MuJoCo: MuJoCo's C ``mj_step`` on the run's own MjData (and MjModel when runs differ
+               in parameters or current), called directly from the compiled code (`_call_mj_step`).
+
+Threads: the runs of a batch are independent; the compiled loop releases the GIL, so with several
+threads each one steps its own interleaved share of the runs (``nthread``; workers of a process
+pool use one thread each).
+"""
+
+from __future__ import annotations
+
+import copy
+import ctypes
+import glob
+import math
+import os
+from collections import namedtuple
+
+from concurrent.futures import ThreadPoolExecutor
+
+import mujoco
+import numpy as np
+from llvmlite import ir
+from numba import carray, njit, types
+from numba.extending import intrinsic
+
+from auv_mj.guidance.path_table import path_frame
+from auv_mj.loop import autopilot as _autopilot
+from auv_mj.loop.autopilot import OUTPUT, autopilot_update
+from auv_mj.loop.disturbances import BLOCK
+from auv_mj.loop.metrics import ACCUMULATOR, LAST_OUT, accumulate
+from auv_mj.loop.trajectory import LOG, record_row
+from controllers import registry
+from controllers.base import LAW_INPUT
+from auv_mj.physics import hydro
+from auv_mj.physics import model as mjmodel
+from auv_mj.physics.dynamics import PARAMS, rk4_step
+
+__all__ = ["run", "PlantArrays", "Environment", "LoopSettings", "RunState", "ANALYTIC", "MUJOCO", "REASONS"]
+
+ANALYTIC, MUJOCO = 0, 1
+#: divergence reasons by code (0: none)
+REASONS = ("", "non-finite state", "speed above {speed} m/s", "yaw rate above {rate} rad/s",
+           "path error beyond {limit} m")
+_A = OUTPUT.index
+_NI, _NO = LAW_INPUT.size, OUTPUT.size
+
+#: the plant of the batch: kind (ANALYTIC | MUJOCO), physics step dt [s], thruster lag flag;
+#: analytic: states x (n, 8) = (x, y, psi, u, v, r, T_port, T_stbd) and true parameters (n, PARAMS);
+#: MuJoCo: the address of mj_step and, per run, the addresses of its MjModel, MjData and of the
+#: MjData arrays qpos, qvel, ctrl, userdata and of the model's opt.wind
+PlantArrays = namedtuple("PlantArrays", ("kind", "dt", "lag", "x", "prm", "mj_step", "model", "data", "qpos",
+                                         "qvel", "ctrl", "userdata", "wind"))
+#: per-run disturbance settings (`Disturbances`) and the current block of random draws
+Environment = namedtuple("Environment", ("bias", "frequency", "current0", "current_sigma", "current_a",
+                                         "noise_sigma", "delta", "gm_noise", "noise", "has_force", "has_gm",
+                                         "has_current", "has_noise"))
+#: loop constants: control period [s], physics steps per period, divergence limits, metrics settings
+LoopSettings = namedtuple("LoopSettings", ("period", "substeps", "limit", "max_speed", "max_rate", "transient",
+                                           "band"))
+#: per-run results and loop memory: active flags, divergence time and reason code, the current's
+#: Gauss-Markov state (n, 2), metrics accumulators (n, ACCUMULATOR), log (recorded, K, LOG) and
+#: each run's log row (-1: not recorded)
+RunState = namedtuple("RunState", ("active", "diverged_at", "reason", "gm", "acc", "log", "slot"))
+
+
+# -- calling MuJoCo's C API from compiled code ------------------------------------------------------
+
+@intrinsic
+def _call_mj_step(typingctx, fn, m, d):
+    """``mj_step(m, d)`` through the C function pointer `fn` (addresses as integers)."""
+    sig = types.void(types.intp, types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):
+        ptr = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [ptr, ptr])
+        f = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(f, [builder.inttoptr(args[1], ptr), builder.inttoptr(args[2], ptr)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@intrinsic
+def _f64_ptr(typingctx, addr):
+    """The float64 pointer at address `addr` (for `numba.carray` views of MuJoCo's arrays)."""
+    sig = types.CPointer(types.float64)(types.intp)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+
+    return sig, codegen
+
+
+def mj_step_address() -> int:
+    """Address of ``mj_step`` in the libmujoco that the ``mujoco`` package loaded."""
+    libs = sorted(glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*")))
+    if not libs:
+        raise RuntimeError("libmujoco not found next to the mujoco package")
+    lib = ctypes.CDLL(libs[0])
+    return ctypes.cast(lib.mj_step, ctypes.c_void_p).value
+
+
+# -- one run -----------------------------------------------------------------------------------------
+
+@njit(cache=True)
+def _read_state(plant, i, out):
+    """The true state (x, y, psi, u, v, r) of run i into out (6,)."""
+    if plant.kind == ANALYTIC:
+        for j in range(6):
+            out[j] = plant.x[i, j]
+    else:
+        q = carray(_f64_ptr(plant.qpos[i]), (3,))
+        qd = carray(_f64_ptr(plant.qvel[i]), (3,))
+        c, s = math.cos(q[2]), math.sin(q[2])
+        out[0], out[1], out[2] = q[0], q[1], q[2]
+        out[3] = c * qd[0] + s * qd[1]
+        out[4] = -s * qd[0] + c * qd[1]
+        out[5] = qd[2]
+
+
+@njit(cache=True)
+def _step_plant(plant, i, nsub, t_p, t_s, tau, cur, has_current):
+    """`nsub` physics steps of run i with thrusts, disturbance force and current held."""
+    if plant.kind == ANALYTIC:
+        x, p = plant.x[i], plant.prm[i]
+        for _ in range(nsub):
+            rk4_step(x, p, plant.lag, plant.dt, t_p, t_s, cur[0], cur[1], tau[0], tau[1], tau[2])
+    else:
+        ctrl = carray(_f64_ptr(plant.ctrl[i]), (2,))
+        ud = carray(_f64_ptr(plant.userdata[i]), (3,))
+        ctrl[0], ctrl[1] = t_p, t_s
+        ud[0], ud[1], ud[2] = tau[0], tau[1], tau[2]
+        if has_current:
+            wind = carray(_f64_ptr(plant.wind[i]), (3,))
+            wind[0], wind[1], wind[2] = cur[0], cur[1], 0.0
+        for _ in range(nsub):
+            _call_mj_step(plant.mj_step, plant.model[i], plant.data[i])
+
+
+@njit(cache=True)
+def _divergence(state, s1, y1, ls):
+    """Reason code (`REASONS`) of a diverged state, 0 if fine (the reference's `_diverged`)."""
+    for j in range(6):
+        if not math.isfinite(state[j]):
+            return 1
+    if math.hypot(state[3], state[4]) > ls.max_speed:
+        return 2
+    if abs(state[5]) > ls.max_rate:
+        return 3
+    if not abs(s1) <= ls.limit or not abs(y1) <= ls.limit:
+        return 4
+    return 0
+
+
+def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs):
+    """Control updates k0 <= k < k1 of run i (module docstring)."""
+    T = ls.period
+    state = np.empty(6)
+    meas = np.empty(6)
+    inp = np.empty(_NI)
+    out = np.empty(_NO)
+    tau = np.empty(3)
+    cur = np.zeros(2)
+    for k in range(k0, k1):
+        kb = k - k0
+        t = k * T
+        _read_state(plant, i, state)
+        if env.has_noise:
+            for j in range(6):
+                meas[j] = state[j] + env.noise_sigma[i, j] * env.noise[kb, i, j]
+        else:
+            for j in range(6):
+                meas[j] = state[j]
+        autopilot_update(i, meas, cfg, ap, inp, out, True)
+        if env.has_noise:   # metrics and logs use the true errors, the autopilot the measured ones
+            s1, y1 = path_frame(state[0], state[1], out[_A.x_t], out[_A.y_t], out[_A.psi_f])
+        else:
+            s1, y1 = out[_A.s1], out[_A.y1]
+        code = _divergence(state, s1, y1, ls)
+        if code:
+            rs.active[i] = False
+            rs.diverged_at[i] = t
+            rs.reason[i] = code
+            return
+        for j in range(3):
+            tau[j] = env.bias[i, j]
+        if env.has_force:
+            d = env.delta[kb, i] * math.sin(env.frequency[i] * t)
+            for j in range(3):
+                tau[j] += d
+        if env.has_gm:
+            sg, a = env.current_sigma[i], env.current_a[i]
+            for j in range(2):
+                if k == 0:      # start in the stationary distribution
+                    rs.gm[i, j] = sg * env.gm_noise[kb, i, j]
+                else:
+                    rs.gm[i, j] = a * rs.gm[i, j] + sg * math.sqrt(1.0 - a * a) * env.gm_noise[kb, i, j]
+                cur[j] = env.current0[i, j] + rs.gm[i, j]
+        elif env.has_current:
+            cur[0], cur[1] = env.current0[i, 0], env.current0[i, 1]
+        sat = out[_A.saturated] > 0.5
+        accumulate(rs.acc[i], t, s1, y1, out[_A.N], out[_A.sigma], sat, T, ls.transient, ls.band)
+        if rs.slot[i] >= 0:
+            record_row(rs.log[rs.slot[i], k], t, state, out, s1, y1, tau, cur)
+        _step_plant(plant, i, ls.substeps, out[_A.thrust_port], out[_A.thrust_stbd], tau, cur, env.has_current)
+
+
+def _run_runs_py(ids, k0, k1, plant, cfg, ap, env, ls, rs):
+    """Updates k0 <= k < k1 of the runs `ids` (the GIL is released: threads run disjoint runs)."""
+    for j in range(ids.shape[0]):
+        i = ids[j]
+        if rs.active[i]:
+            _run_one(i, k0, k1, plant, cfg, ap, env, ls, rs)
+
+
+_run_one = njit(cache=True)(_run_one_py)
+_run_runs = njit(cache=True, nogil=True)(_run_runs_py)
+_CUSTOM: dict[str, object] = {}
+_POOL: dict[int, ThreadPoolExecutor] = {}
+
+
+def _loop(law: str):
+    """The loop for heading law `law`: the cached one for built-in laws; for a law registered at run
+    time, a copy compiled (once per process) with its autopilot kernel."""
+    if registry.is_builtin(law):
+        return _run_runs
+    if law not in _CUSTOM:
+        one = njit(_autopilot.respecialise(_run_one_py, autopilot_update=_autopilot.kernels_for(law)["update"]))
+        _CUSTOM[law] = njit(nogil=True)(_autopilot.respecialise(_run_runs_py, _run_one=one))
+    return _CUSTOM[law]
+
+
+def _threads(nthread: int | None, n: int) -> int:
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    k = (1 if n < 16 else cores) if nthread is None else (cores if nthread == 0 else nthread)
+    return max(1, min(k, n))
+
+
+# -- the Python side: build the arrays, run the blocks ----------------------------------------------
+
+class _MujocoRuns:
+    """One MjData per run (and one MjModel per run when runs differ in parameters or current),
+    with the addresses the compiled loop needs. Holds the MuJoCo objects alive."""
+
+    def __init__(self, params, dt: float, integrator: str, state0: np.ndarray, own_models: bool):
+        hydro.install()
+        n = len(params)
+        base = mjmodel.build_model(params[0], dt, integrator)
+        if own_models:
+            self.models = []
+            for p in params:
+                m = copy.copy(base)
+                for name, (index, value) in mjmodel.plant_fields(p, m).items():
+                    getattr(m, name)[index] = value
+                self.models.append(m)
+        else:
+            self.models = [base] * n
+        self.datas = [mujoco.MjData(m) for m in self.models]
+        lag = params[0].thruster_tau > 0
+        for d, m, s in zip(self.datas, self.models, state0):
+            mujoco.mj_resetData(m, d)
+            c, sn = math.cos(s[2]), math.sin(s[2])
+            d.qpos[0:3] = s[0:3]
+            d.qvel[0:3] = (c * s[3] - sn * s[4], sn * s[3] + c * s[4], s[5])
+            d.ctrl[:] = 0.0
+            d.userdata[:] = 0.0
+            m.opt.wind[:] = 0.0
+        addr = lambda objs: np.array(objs, dtype=np.int64)  # noqa: E731
+        self.arrays = PlantArrays(
+            MUJOCO, float(dt), bool(lag), np.zeros((0, 8)), np.zeros((0, PARAMS.size)), int(mj_step_address()),
+            addr([m._address for m in self.models]), addr([d._address for d in self.datas]),
+            addr([d.qpos.ctypes.data for d in self.datas]), addr([d.qvel.ctypes.data for d in self.datas]),
+            addr([d.ctrl.ctypes.data for d in self.datas]), addr([d.userdata.ctypes.data for d in self.datas]),
+            addr([m.opt.wind.ctypes.data for m in self.models]))
+
+
+def _analytic_arrays(prm: np.ndarray, dt: float, lag: bool, state0: np.ndarray) -> PlantArrays:
+    x = np.zeros((state0.shape[0], 8))
+    x[:, :6] = state0
+    empty = np.zeros(state0.shape[0], dtype=np.int64)
+    return PlantArrays(ANALYTIC, float(dt), bool(lag), x, np.ascontiguousarray(prm), 0, empty, empty, empty, empty,
+                       empty, empty, empty)
+
+
+def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0: np.ndarray, K: int,
+        substeps: int, metrics_cfg, limits: tuple[float, float, float], keep: np.ndarray, nthread: int | None,
+        progress=None):
+    """Run the batch; returns (RunState, K) with the accumulators, divergence data and log.
+
+    Parameters
+    ----------
+    autopilot : auv_mj.loop.autopilot.Autopilot (reset)
+    dist : auv_mj.loop.disturbances.Disturbances
+    plant : {"mujoco", "analytic"}
+    params : list of the runs' true VehicleParams
+    dt, integrator : physics step [s] and MuJoCo integrator
+    state0 : (n, 6) initial states
+    K, substeps : control updates and physics steps per update
+    metrics_cfg : MetricsConfig
+    limits : (divergence distance [m], max speed [m/s], max yaw rate [rad/s])
+    keep : (n,) bool, runs whose log is kept
+    nthread : threads (None: 1 below 16 runs, else all; 0: all)
+    progress : callable progress(k, K), called between blocks
+    """
+    from auv_mj.physics.dynamics import param_vector
+
+    n = autopilot.n
+    state0 = np.ascontiguousarray(state0, dtype=float).reshape(n, 6)
+    lag = params[0].thruster_tau > 0
+    if plant == "mujoco":
+        own = any(p != params[0] for p in params) or dist.has_current
+        holder = _MujocoRuns(params, dt, integrator, state0, own)
+        arrays = holder.arrays
+    elif plant == "analytic":
+        holder = None
+        arrays = _analytic_arrays(param_vector(params), dt, lag, state0)
+    else:
+        raise ValueError(f"plant must be 'mujoco' or 'analytic' (got {plant!r})")
+    slot = np.where(keep, np.cumsum(keep) - 1, -1).astype(np.int64)
+    acc = np.zeros((n, ACCUMULATOR.size))
+    acc[:, LAST_OUT] = -np.inf
+    rs = RunState(np.ones(n, dtype=np.bool_), np.full(n, np.nan), np.zeros(n, dtype=np.int64), np.zeros((n, 2)), acc,
+                  np.full((int(keep.sum()), K, LOG.size), np.nan), slot)
+    ls = LoopSettings(float(autopilot.period), int(substeps), float(limits[0]), float(limits[1]), float(limits[2]),
+                      float(metrics_cfg.transient), float(metrics_cfg.settling_band))
+    random = dist._force is not None or dist._current is not None or dist._noise is not None
+    chunk = BLOCK if (random or progress is not None) else max(K, 1)
+    threads = _threads(nthread, n)
+    loop = _loop(autopilot.law.name)
+    ids = [np.arange(j, n, threads, dtype=np.int64) for j in range(threads)]   # interleaved: balanced
+    pool = _POOL.setdefault(threads, ThreadPoolExecutor(threads)) if threads > 1 else None
+    for k0 in range(0, K, chunk):
+        k1 = min(k0 + chunk, K)
+        delta, gm, noise = dist.block_draws() if random else (np.zeros((0, n)), np.zeros((0, n, 2)),
+                                                               np.zeros((0, n, 6)))
+        env = Environment(np.ascontiguousarray(dist.bias, dtype=float), np.ascontiguousarray(dist.frequency, dtype=float),
+                          np.ascontiguousarray(dist.current0, dtype=float),
+                          np.ascontiguousarray(dist.current_sigma, dtype=float),
+                          np.ascontiguousarray(dist.current_a, dtype=float),
+                          np.ascontiguousarray(dist.noise_sigma, dtype=float), delta, gm, noise,
+                          dist._force is not None, dist._current is not None, bool(dist.has_current),
+                          dist._noise is not None)
+        if pool is None:
+            loop(ids[0], k0, k1, arrays, autopilot.config, autopilot.state, env, ls, rs)
+        else:
+            for f in [pool.submit(loop, part, k0, k1, arrays, autopilot.config, autopilot.state, env, ls, rs)
+                      for part in ids]:
+                f.result()
+        if progress is not None:
+            progress(k1, K)
+        if not rs.active.any():
+            break
+    del holder
+    return rs

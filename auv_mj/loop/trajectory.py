@@ -1,0 +1,37 @@
+"""The trajectory log: one row per control update and run (``trajectory.csv``), declared once.
+
+`LOG` names the columns (the contract's base and closed-loop columns, then extras); `record_row`
+fills one row from the true state, the autopilot output and the environment, for the reference
+loop (`auv_mj.loop.simulation`) and the compiled loop (`auv_mj.loop.compiled`) alike.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from auv_mj.layout import Layout
+from auv_mj.loop.autopilot import OUTPUT
+
+__all__ = ["LOG", "record_row"]
+
+#: trajectory.csv columns: the contract's base and closed-loop columns, then extras
+LOG = Layout("trajectory", ("t", "x", "y", "psi", "u", "v", "r", "thrust_port", "thrust_stbd",
+                            "s", "x_e", "y_e", "psi_d", "u_d", "F_u", "N", "sigma",
+                            "e_psi", "r_d", "x_t", "y_t", "F_u_applied", "N_applied", "saturated",
+                            "tau_x", "tau_y", "tau_n", "current_x", "current_y"))
+_L, _A = LOG.index, OUTPUT.index
+
+
+@njit(cache=True)
+def record_row(row, t, state, a, s1, y1, tau_e, current):
+    """One `LOG` row: time, true state (6,), autopilot output `a` (OUTPUT), true errors, environment."""
+    row[_L.t] = t
+    row[_L.x], row[_L.y], row[_L.psi] = state[0], state[1], state[2]
+    row[_L.u], row[_L.v], row[_L.r] = state[3], state[4], state[5]
+    row[_L.thrust_port], row[_L.thrust_stbd] = a[_A.thrust_port], a[_A.thrust_stbd]
+    row[_L.s], row[_L.x_e], row[_L.y_e], row[_L.psi_d], row[_L.u_d] = a[_A.s], s1, y1, a[_A.psi_d], a[_A.u_d]
+    row[_L.F_u], row[_L.N], row[_L.sigma], row[_L.e_psi] = a[_A.F_u], a[_A.N], a[_A.sigma], a[_A.e]
+    row[_L.r_d], row[_L.x_t], row[_L.y_t] = a[_A.r_d], a[_A.x_t], a[_A.y_t]
+    row[_L.F_u_applied], row[_L.N_applied], row[_L.saturated] = a[_A.F_u_applied], a[_A.N_applied], a[_A.saturated]
+    row[_L.tau_x], row[_L.tau_y], row[_L.tau_n] = tau_e[0], tau_e[1], tau_e[2]
+    row[_L.current_x], row[_L.current_y] = current[0], current[1]

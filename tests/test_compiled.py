@@ -1,0 +1,96 @@
+"""The compiled loop gives the reference loop's trajectories and metrics (every scenario, controller, plant)."""
+
+import numpy as np
+import pytest
+
+from auv_mj.loop.scenario import builtin_scenarios, load_scenario
+from auv_mj.loop.simulation import simulate
+
+CONTROLLERS = ("pd", "smc", "tsmc", "sta-sosmc")
+DISTURBED = ["disturbance.preset=paper", "disturbance.current=[0.1, -0.05]", "disturbance.current_sigma=0.05",
+             "disturbance.current_tau=30", "disturbance.noise.position=0.1", "disturbance.noise.heading=0.01",
+             "disturbance.noise.yaw_rate=0.001"]
+TOL = 1e-9
+
+
+def _flat(d, prefix=""):
+    for k, v in d.items():
+        if isinstance(v, dict):
+            yield from _flat(v, prefix + k + ".")
+        else:
+            yield prefix + k, v
+
+
+def assert_same(ref, new):
+    for a, b in zip(ref, new, strict=True):
+        assert (a.status, a.reason, a.diverged_at) == (b.status, b.reason, b.diverged_at)
+        ma, mb = dict(_flat(a.metrics)), dict(_flat(b.metrics))
+        assert ma.keys() == mb.keys()
+        for k, x in ma.items():
+            if x is None or not np.isfinite(x):
+                assert x == mb[k], k
+            else:
+                assert mb[k] == pytest.approx(x, rel=TOL, abs=TOL), k
+        if a.log is None:
+            assert b.log is None
+            continue
+        assert a.log.keys() == b.log.keys()
+        for col, values in a.log.items():
+            np.testing.assert_allclose(b.log[col], values, rtol=0, atol=TOL, err_msg=col)
+
+
+@pytest.mark.parametrize("name", builtin_scenarios())
+def test_compiled_loop_equals_the_reference_loop(name):
+    """Every controller on both plants, undisturbed and with every disturbance source on."""
+    for controller in CONTROLLERS:
+        for extra in ([], DISTURBED):
+            runs = [load_scenario(name, ["duration=6", f"controller.name={controller}", f"seed={k}", *extra])
+                    for k in range(2)]
+            for plant in ("analytic", "mujoco"):
+                assert_same(simulate(runs, plant=plant, engine="reference"), simulate(runs, plant=plant))
+
+
+@pytest.mark.parametrize("plant", ["analytic", "mujoco"])
+def test_divergence_and_partial_recording_match(plant):
+    good = load_scenario("paper-ellipse", ["duration=30", "controller.name=sta-sosmc", "disturbance.preset=paper"])
+    off = load_scenario("paper-ellipse", ["duration=30", "controller.gains.k_p=0", "controller.gains.k_d=0",
+                                          "metrics.divergence_distance=3"])
+    spinning = load_scenario("paper-ellipse", ["duration=30", "initial_state=[0, 0, 0, 0, 0, 100]",
+                                               "metrics.divergence_distance=3"])
+    batch = [off, spinning]
+    record = [True, False]
+    ref = simulate(batch, plant=plant, record=record, engine="reference")
+    new = simulate(batch, plant=plant, record=record)
+    assert [r.status for r in new] == ["diverged", "diverged"]
+    assert "path error beyond" in new[0].reason and "yaw rate" in new[1].reason
+    assert_same(ref, new)
+    assert_same(simulate([good], plant=plant, record=False, engine="reference"),
+                simulate([good], plant=plant, record=False))
+
+
+@pytest.mark.parametrize("plant", ["analytic", "mujoco"])
+def test_threads_and_batching_do_not_change_the_numbers(plant):
+    runs = [load_scenario("circle", ["duration=10", "disturbance.preset=paper", "disturbance.noise.heading=0.01",
+                                     f"seed={k}"]) for k in range(4)]
+    serial = simulate(runs, plant=plant, nthread=1)
+    threaded = simulate(runs, plant=plant, nthread=0)
+    singles = [simulate([s], plant=plant)[0] for s in runs]
+    for a, b, c in zip(serial, threaded, singles):
+        for col in ("x", "y", "psi", "N", "y_e"):
+            np.testing.assert_array_equal(a.log[col], b.log[col])
+            np.testing.assert_array_equal(a.log[col], c.log[col])
+
+
+def test_uncertainty_per_run_reaches_the_mujoco_plant():
+    """Runs that differ in their true parameters (per-run MjModel copies) match the reference Batch."""
+    runs = [load_scenario("paper-ellipse", ["duration=10", f"disturbance.uncertainty={u}"]) for u in (0.0, 0.3, -0.2)]
+    ref = simulate(runs, plant="mujoco", engine="reference")
+    new = simulate(runs, plant="mujoco")
+    assert_same(ref, new)
+    assert abs(new[1].log["y"][-1] - new[0].log["y"][-1]) > 1e-4   # the plants really differ
+
+
+def test_progress_is_reported_between_blocks():
+    calls = []
+    simulate([load_scenario("circle", ["duration=60"])], plant="analytic", progress=lambda k, K: calls.append((k, K)))
+    assert calls and calls[-1][0] == calls[-1][1] == 1200
