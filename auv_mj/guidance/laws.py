@@ -47,7 +47,9 @@ one angle wrap of the project, `wrap` (and its array twin `wrap_angle`).
 Packed arrays (declared once here, `auv_mj.layout.Layout`): `SETTINGS` (a `GuidanceConfig` as the
 kernel reads it), `STATE` (the per-run integrators: target arc length, ILOS/ALOS integral,
 derivative filter) and `OUTPUT` (what the guidance hands the heading law, one row per run).
-`guidance_update` is the per-run kernel that the autopilot (`auv_mj.loop.autopilot`) calls;
+`guidance_update` is the per-run kernel that the autopilot (`auv_mj.loop.autopilot`) calls: the
+virtual target (`path_update`) or, with ``switching`` on, MSS-style waypoint guidance on the path's
+leg list (`waypoint_update`; the legs come with the path table, `path_table.WAYPOINT_LEG`);
 `Guidance` is the guidance alone for n runs (tests, tools).
 """
 
@@ -60,13 +62,13 @@ import numpy as np
 from numba import njit
 
 from auv_mj.errors import ConfigError
-from auv_mj.guidance.path_table import COLUMNS, PathTable, lookup_at, path_frame
+from auv_mj.guidance.path_table import COLUMNS, WAYPOINT_LEG, PathTable, lookup_at, path_frame
 from auv_mj.layout import Layout
 from auv_mj.physics.dynamics import P, param_vector
 from auv_mj.physics.vehicle import VehicleParams
 
 __all__ = ["GuidanceConfig", "GuidanceOutput", "Guidance", "LAWS", "wrap", "wrap_angle", "OUTPUTS",
-           "SETTINGS", "STATE", "OUTPUT", "guidance_update"]
+           "SETTINGS", "STATE", "OUTPUT", "SWITCHING", "guidance_update", "path_update", "waypoint_update"]
 
 LAWS = ("serret-frenet", "los", "ilos", "alos")
 SERRET_FRENET, LOS, ILOS, ALOS = (LAWS.index(name) for name in ("serret-frenet", "los", "ilos", "alos"))
@@ -75,14 +77,20 @@ MIN_SPEED = 0.05  # below this speed [m/s] the sideslip is undefined and taken a
 #: a GuidanceConfig as the kernel reads it (law = index in LAWS, booleans as 0/1)
 SETTINGS = Layout("guidance_settings", ("law", "speed", "k_s", "approach_angle", "k_delta", "lookahead",
                                         "ilos_kappa", "alos_gamma", "sideslip", "derivative_filter",
-                                        "sideslip_rate"))
-#: per-run guidance states: target arc length s [m], ILOS y_int [m] / ALOS beta_hat [rad], filter [rad/s]
-STATE = Layout("guidance_state", ("s", "integral", "r_filt"))
+                                        "sideslip_rate", "switching", "switch_radius"))
+#: per-run guidance states: target arc length s [m], ILOS y_int [m] / ALOS beta_hat [rad], filter
+#: [rad/s], and, with waypoint switching, the active leg k (legs flown so far; = n_legs once an open
+#: list is done)
+STATE = Layout("guidance_state", ("s", "integral", "r_filt", "leg"))
+#: waypoint switching (`waypoint_update`): off (path following with the virtual target), when the
+#: along-track distance to the next waypoint is below R_switch (MSS), or inside a circle of acceptance
+SWITCHING = ("off", "along-track", "circle")
+SWITCH_OFF, SWITCH_ALONG, SWITCH_CIRCLE = range(len(SWITCHING))
 #: guidance output, one row per run (see GuidanceOutput)
 OUTPUT = Layout("guidance_output", ("s", "x_t", "y_t", "psi_f", "kappa", "s1", "y1", "s_dot", "psi_d", "r_d",
                                     "r_d_dot", "u_d", "u_d_dot"))
 OUTPUTS = OUTPUT.fields
-_S, _G, _O, _PT = SETTINGS.index, STATE.index, OUTPUT.index, COLUMNS.index
+_S, _G, _O, _PT, _W = SETTINGS.index, STATE.index, OUTPUT.index, COLUMNS.index, WAYPOINT_LEG.index
 S, X_T, Y_T, PSI_F, KAPPA, S1, Y1 = _O.s, _O.x_t, _O.y_t, _O.psi_f, _O.kappa, _O.s1, _O.y1
 S_DOT, PSI_D, R_D, R_D_DOT, U_D, U_D_DOT = _O.s_dot, _O.psi_d, _O.r_d, _O.r_d_dot, _O.u_d, _O.u_d_dot
 
@@ -136,6 +144,13 @@ class GuidanceConfig:
         (sway time constant m22/Y_v = 2.7 s).
     derivative_filter : float
         Time constant of the dirty derivative that gives psi_d_ddot [s].
+    switching : {"off", "along-track", "circle"}
+        Waypoint guidance as in Fossen's MSS (``LOSpsi``/``ILOSpsi``/``ALOSpsi``; `waypoint_update`)
+        for the los, ilos and alos laws on a waypoint path, instead of the virtual target: the active
+        leg switches when the along-track distance to its end waypoint is below `switch_radius`
+        ("along-track") or the vehicle is within `switch_radius` of it ("circle").
+    switch_radius : float
+        R_switch [m], below the shortest leg.
     """
 
     law: str = "serret-frenet"
@@ -149,6 +164,8 @@ class GuidanceConfig:
     sideslip: bool = True
     sideslip_rate: bool = False
     derivative_filter: float = 0.5
+    switching: str = "off"
+    switch_radius: float = 5.0
 
     def __post_init__(self):
         checks = [
@@ -161,6 +178,10 @@ class GuidanceConfig:
             ("ilos_kappa", 0 <= self.ilos_kappa <= 10, "in [0, 10]"),
             ("alos_gamma", 0 <= self.alos_gamma <= 1, "in [0, 1] 1/s"),
             ("derivative_filter", 0 < self.derivative_filter <= 10, "in (0, 10] s"),
+            ("switching", self.switching in SWITCHING, f"one of {', '.join(SWITCHING)}"),
+            ("switching", self.switching == "off" or self.law in ("los", "ilos", "alos"),
+             f"'off' with law = {self.law!r} (waypoint switching steers with los, ilos or alos)"),
+            ("switch_radius", 0 < self.switch_radius <= 1000, "in (0, 1000] m"),
         ]
         for key, ok, allowed in checks:
             if not ok:
@@ -169,8 +190,8 @@ class GuidanceConfig:
 
     def vector(self) -> np.ndarray:
         """The settings packed by `SETTINGS` (what the kernel reads)."""
-        values = {f: getattr(self, f) for f in SETTINGS.fields if f != "law"}
-        return SETTINGS.pack(values, law=LAWS.index(self.law))
+        values = {f: getattr(self, f) for f in SETTINGS.fields if f not in ("law", "switching")}
+        return SETTINGS.pack(values, law=LAWS.index(self.law), switching=SWITCHING.index(self.switching))
 
 
 class GuidanceOutput:
@@ -246,7 +267,8 @@ def _guidance_batch(state, surge_force, states, first, path, prm, nom, period, o
 
 @njit(cache=True)
 def guidance_update(meas, surge_force, st, first, path, prm, nom, period, out):
-    """One guidance update of one run (formulas in the module docstring).
+    """One guidance update of one run (formulas in the module docstring): `path_update` (the virtual
+    target) or, with waypoint switching on, `waypoint_update` (the active leg of a waypoint list).
 
     Parameters
     ----------
@@ -259,28 +281,34 @@ def guidance_update(meas, surge_force, st, first, path, prm, nom, period, out):
     period : float, control period [s]
     out : (OUTPUT.size,) written
     """
-    law = int(prm[_S.law])
-    speed, k_s, theta_a, k_delta = prm[_S.speed], prm[_S.k_s], prm[_S.approach_angle], prm[_S.k_delta]
-    lookahead, ilos_kappa, alos_gamma = prm[_S.lookahead], prm[_S.ilos_kappa], prm[_S.alos_gamma]
-    sideslip, tau_f, slip_rate = prm[_S.sideslip] > 0.5, prm[_S.derivative_filter], prm[_S.sideslip_rate] > 0.5
+    if prm[_S.switching] > 0.5:
+        waypoint_update(meas, surge_force, st, first, path, prm, nom, period, out)
+    else:
+        path_update(meas, surge_force, st, first, path, prm, nom, period, out)
+
+
+@njit(cache=True)
+def _sideslip(meas, surge_force, nom, slip_rate):
+    """(U, beta, beta_dot): speed over ground in the body frame [m/s], sideslip [rad] (paper eq. 12
+    typo: atan2(v, u)), and its rate from the nominal model (paper eqs. 4-5) if `slip_rate`."""
     m11, m22, X_u, X_uu, Y_v, Y_vv = nom[P.m11], nom[P.m22], nom[P.X_u], nom[P.X_uu], nom[P.Y_v], nom[P.Y_vv]
-    x, y, psi, u, v, r = meas[0], meas[1], meas[2], meas[3], meas[4], meas[5]
-    s = st[_G.s]
-    integral = st[_G.integral]
-    pt = lookup_at(path, s)
-    px, py, psi_f, kappa = pt[_PT.x], pt[_PT.y], pt[_PT.psi], pt[_PT.kappa]
-    s1, y1 = path_frame(x, y, px, py, psi_f)   # along-track, cross-track (+ = left)
+    u, v, r = meas[3], meas[4], meas[5]
     U = math.hypot(u, v)
     moving = U > MIN_SPEED
-    beta = math.atan2(v, u) if moving else 0.0  # sideslip (paper eq. 12 typo: atan2(v, u))
-    psi_tilde = wrap(psi + beta - psi_f)
-    s_dot = U * math.cos(psi_tilde) + k_s * s1  # virtual-target law
-    y1_dot = -kappa * s_dot * s1 + U * math.sin(psi_tilde)
-    # sideslip rate from the nominal model (paper eqs. 4-5): (u v_dot - v u_dot) / U^2
+    beta = math.atan2(v, u) if moving else 0.0
     u_dot = (surge_force + m22 * v * r - X_u * u - X_uu * u * abs(u)) / m11
     v_dot = (-m11 * u * r - Y_v * v - Y_vv * v * abs(v)) / m22
     beta_dot = (u * v_dot - v * u_dot) / (U * U) if moving and slip_rate else 0.0
+    return U, beta, beta_dot
 
+
+@njit(cache=True)
+def _steering(law, y1, y1_dot, integral, beta, beta_dot, prm):
+    """The law's heading offset from the path direction and its pieces (module docstring):
+    (offset, d offset/dt, subtracted sideslip, its rate, integrator rate)."""
+    theta_a, k_delta = prm[_S.approach_angle], prm[_S.k_delta]
+    lookahead, ilos_kappa, alos_gamma = prm[_S.lookahead], prm[_S.ilos_kappa], prm[_S.alos_gamma]
+    sideslip = prm[_S.sideslip] > 0.5
     integ_dot = 0.0
     slip, d_slip = 0.0, 0.0
     if law == SERRET_FRENET:    # delta = -theta_a tanh(k_delta y1)
@@ -302,17 +330,97 @@ def guidance_update(meas, surge_force, st, first, path, prm, nom, period, out):
             slip, d_slip = integral, integ_dot
         elif sideslip:
             slip, d_slip = beta, beta_dot
+    return offset, d_offset, slip, d_slip, integ_dot
 
-    psi_d = psi_f + offset - slip
-    r_d = kappa * s_dot + d_offset - d_slip
+
+@njit(cache=True)
+def _emit(st, first, prm, period, out, s, px, py, psi_f, kappa, s1, y1, s_dot, psi_d, r_d, integ_dot):
+    """Write the outputs and advance the integrator and the derivative filter (explicit Euler)."""
     if first:
         st[_G.r_filt] = r_d
-    r_d_dot = (r_d - st[_G.r_filt]) / tau_f         # dirty derivative of r_d
-
+    r_d_dot = (r_d - st[_G.r_filt]) / prm[_S.derivative_filter]    # dirty derivative of r_d
     out[_O.s], out[_O.x_t], out[_O.y_t], out[_O.psi_f], out[_O.kappa] = s, px, py, psi_f, kappa
     out[_O.s1], out[_O.y1], out[_O.s_dot], out[_O.psi_d] = s1, y1, s_dot, psi_d
-    out[_O.r_d], out[_O.r_d_dot], out[_O.u_d], out[_O.u_d_dot] = r_d, r_d_dot, speed, 0.0
-    # advance the target, the law's integrator and the derivative filter (explicit Euler)
-    st[_G.s] = s + period * s_dot
-    st[_G.integral] = integral + period * integ_dot
+    out[_O.r_d], out[_O.r_d_dot], out[_O.u_d], out[_O.u_d_dot] = r_d, r_d_dot, prm[_S.speed], 0.0
+    st[_G.integral] += period * integ_dot
     st[_G.r_filt] += period * r_d_dot
+
+
+@njit(cache=True)
+def path_update(meas, surge_force, st, first, path, prm, nom, period, out):
+    """`guidance_update` with the virtual target (docs/model.md §2.1-2.2): the path-frame errors at
+    the target p(s), the law's heading, and the target advanced by s_dot."""
+    law = int(prm[_S.law])
+    x, y, psi = meas[0], meas[1], meas[2]
+    s = st[_G.s]
+    pt = lookup_at(path, s)
+    px, py, psi_f, kappa = pt[_PT.x], pt[_PT.y], pt[_PT.psi], pt[_PT.kappa]
+    s1, y1 = path_frame(x, y, px, py, psi_f)   # along-track, cross-track (+ = left)
+    U, beta, beta_dot = _sideslip(meas, surge_force, nom, prm[_S.sideslip_rate] > 0.5)
+    psi_tilde = wrap(psi + beta - psi_f)
+    s_dot = U * math.cos(psi_tilde) + prm[_S.k_s] * s1  # virtual-target law
+    y1_dot = -kappa * s_dot * s1 + U * math.sin(psi_tilde)
+    offset, d_offset, slip, d_slip, integ_dot = _steering(law, y1, y1_dot, st[_G.integral], beta, beta_dot, prm)
+    psi_d = psi_f + offset - slip
+    r_d = kappa * s_dot + d_offset - d_slip
+    _emit(st, first, prm, period, out, s, px, py, psi_f, kappa, s1, y1, s_dot, psi_d, r_d, integ_dot)
+    st[_G.s] = s + period * s_dot
+
+
+@njit(cache=True)
+def _reached(legs, j, x, y, mode, radius):
+    """Whether (x, y) satisfies the switching criterion at the end of leg j."""
+    L = legs[j]
+    if mode == SWITCH_CIRCLE:
+        return math.hypot(x - L[_W.x1], y - L[_W.y1]) < radius
+    along = (x - L[_W.x0]) * math.cos(L[_W.bearing]) + (y - L[_W.y0]) * math.sin(L[_W.bearing])
+    return L[_W.length] - along < radius
+
+
+@njit(cache=True)
+def waypoint_update(meas, surge_force, st, first, path, prm, nom, period, out):
+    """`guidance_update` on a leg list with an active leg, as Fossen's MSS ``LOSpsi``/``ILOSpsi``/
+    ``ALOSpsi`` (docs/model.md §2.2): the path-frame errors are taken from the active leg k (its
+    start waypoint and bearing pi_h), the heading is the law's, pi_h + offset - slip.
+
+    Switching: while the criterion holds on the active leg (`_reached`: along-track distance to
+    its end waypoint below R_switch, or inside the circle of acceptance), the next leg becomes
+    active; this is tested before the errors are formed, so the first sample that meets the
+    criterion already steers on the new leg (MSS switches after forming that sample's command).
+    The integral state (ILOS y_int, ALOS beta_hat) is carried across the switch, as in MSS. An open
+    list ends when its last leg meets the criterion (k = n_legs): the bearing of the last leg is
+    then held, the errors taken from its line extended beyond the last waypoint (MSS: "constant
+    bearing"). A closed list continues with its first leg, the bearing gaining the lap's turning.
+
+    Outputs: s is the polyline distance of the point abeam on the active line, (x_t, y_t) that point,
+    psi_f = pi_h, kappa = 0, s1 = 0, s_dot = U cos(psi + beta - pi_h), r_d the analytic rate of
+    psi_d on the straight leg (pi_h is constant between switches).
+    """
+    legs = path.legs
+    m = legs.shape[0]
+    closed = path.legs_closed
+    law, mode, radius = int(prm[_S.law]), int(prm[_S.switching]), prm[_S.switch_radius]
+    x, y, psi = meas[0], meas[1], meas[2]
+    k = int(st[_G.leg])
+    for _ in range(m + 1):   # several legs may be passed in one sample (short legs)
+        if not closed and k >= m:
+            break
+        if not _reached(legs, k % m, x, y, mode, radius):
+            break
+        k += 1
+    st[_G.leg] = k
+    lap = k // m if closed else 0
+    j = k % m if closed else min(k, m - 1)
+    L = legs[j]
+    pi_h = L[_W.bearing] + lap * path.legs_turn
+    x_e, y1 = path_frame(x, y, L[_W.x0], L[_W.y0], pi_h)     # along-track from the leg start, cross-track
+    U, beta, beta_dot = _sideslip(meas, surge_force, nom, prm[_S.sideslip_rate] > 0.5)
+    psi_tilde = wrap(psi + beta - pi_h)
+    s_dot = U * math.cos(psi_tilde)
+    y1_dot = U * math.sin(psi_tilde)
+    offset, d_offset, slip, d_slip, integ_dot = _steering(law, y1, y1_dot, st[_G.integral], beta, beta_dot, prm)
+    c, sn = math.cos(pi_h), math.sin(pi_h)
+    s = lap * path.legs_length + L[_W.s0] + x_e
+    _emit(st, first, prm, period, out, s, L[_W.x0] + x_e * c, L[_W.y0] + x_e * sn, pi_h, 0.0, 0.0, y1, s_dot,
+          pi_h + offset - slip, d_offset - d_slip, integ_dot)
+    st[_G.s] = s

@@ -20,14 +20,15 @@ from __future__ import annotations
 
 import math
 from collections import namedtuple
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
 
 from auv_mj.layout import Layout
 
-__all__ = ["PathTable", "PathArrays", "COLUMNS", "lookup", "path_frame", "DEFAULT_DS"]
+__all__ = ["PathTable", "PathArrays", "COLUMNS", "WAYPOINT_LEG", "waypoint_legs", "lookup", "path_frame",
+           "DEFAULT_DS"]
 
 DEFAULT_DS = 0.25  # [m]
 #: one sample of the table: position [m], tangent angle psi_F [rad], curvature c_c [1/m], dc_c/ds [1/m^2]
@@ -35,8 +36,33 @@ COLUMNS = Layout("path_sample", ("x", "y", "psi", "kappa", "dkappa"))
 _C = COLUMNS.index
 X, Y, PSI, KAPPA, DKAPPA = _C.x, _C.y, _C.psi, _C.kappa, _C.dkappa
 
-#: what the compiled kernels receive of a table (one argument instead of five)
-PathArrays = namedtuple("PathArrays", ("data", "ds", "length", "closed", "turn"))
+#: one leg of a waypoint polyline (waypoint switching guidance): start and end waypoints [m], bearing
+#: [rad] (unwrapped along the list), length [m] and the polyline distance at its start [m]
+WAYPOINT_LEG = Layout("waypoint_leg", ("x0", "y0", "x1", "y1", "bearing", "length", "s0"))
+
+#: what the compiled kernels receive of a table (one argument instead of several): the samples, and
+#: the waypoint legs (n_legs, WAYPOINT_LEG) of a waypoint path (0 rows otherwise), whether they close
+#: a loop, the net turning [rad] and the polyline length [m] of one lap of them
+PathArrays = namedtuple("PathArrays", ("data", "ds", "length", "closed", "turn", "legs", "legs_closed",
+                                       "legs_turn", "legs_length"))
+
+
+def waypoint_legs(points, closed: bool) -> tuple[np.ndarray, float, float]:
+    """(rows (n_legs, WAYPOINT_LEG), net turning per lap [rad], polyline length [m]) of a waypoint
+    list; a closed list adds the leg from the last waypoint back to the first. Bearings are
+    unwrapped: each differs from the previous by the deflection at their waypoint, in (-pi, pi)."""
+    P = np.asarray(points, float)
+    ring = np.vstack([P, P[:1]]) if closed else P
+    d = np.diff(ring, axis=0)
+    length = np.hypot(d[:, 0], d[:, 1])
+    raw = np.arctan2(d[:, 1], d[:, 0])
+    defl = np.remainder(np.diff(raw) + math.pi, 2.0 * math.pi) - math.pi
+    bearing = raw[0] + np.concatenate([[0.0], np.cumsum(defl)])
+    turn = 0.0
+    if closed:
+        turn = float(bearing[-1] - bearing[0] + (math.remainder(raw[0] - raw[-1], 2.0 * math.pi)))
+    rows = np.column_stack([ring[:-1], ring[1:], bearing, length, np.concatenate([[0.0], np.cumsum(length)[:-1]])])
+    return np.ascontiguousarray(rows), turn, float(length.sum())
 
 
 @dataclass(frozen=True)
@@ -53,6 +79,10 @@ class PathTable:
     closed : bool
     turn : float
         Net change of psi_F over one traversal [rad] (laps of a closed path add it).
+    legs : (n_legs, WAYPOINT_LEG) array
+        A waypoint path's legs (`waypoint_legs`), for waypoint-switching guidance; 0 rows otherwise.
+    legs_turn, legs_length : float
+        Net turning [rad] and polyline length [m] of one lap of the legs.
     """
 
     data: np.ndarray
@@ -60,6 +90,9 @@ class PathTable:
     length: float
     closed: bool
     turn: float
+    legs: np.ndarray = field(default_factory=lambda: np.zeros((0, WAYPOINT_LEG.size)))
+    legs_turn: float = 0.0
+    legs_length: float = 0.0
 
     @classmethod
     def from_path(cls, path, ds: float = DEFAULT_DS) -> PathTable:
@@ -69,12 +102,19 @@ class PathTable:
         pt = path.at_arc_length(s)
         data = np.column_stack([getattr(pt, f) for f in COLUMNS.fields]).astype(float)
         turn = float(data[-1, PSI] - data[0, PSI])
-        return cls(np.ascontiguousarray(data), length / n, length, bool(path.closed), turn)
+        extra = {}
+        points = getattr(path, "points", None)     # a waypoint path: its legs, for waypoint switching
+        if points is not None:
+            rows, legs_turn, legs_length = waypoint_legs(points, path.closed)
+            extra = {"legs": rows, "legs_turn": legs_turn, "legs_length": legs_length}
+        return cls(np.ascontiguousarray(data), length / n, length, bool(path.closed), turn, **extra)
 
     @property
     def arrays(self) -> PathArrays:
         """The table as the `PathArrays` tuple the compiled kernels take."""
-        return PathArrays(self.data, float(self.ds), float(self.length), bool(self.closed), float(self.turn))
+        return PathArrays(self.data, float(self.ds), float(self.length), bool(self.closed), float(self.turn),
+                          np.ascontiguousarray(self.legs, dtype=float), bool(self.closed), float(self.legs_turn),
+                          float(self.legs_length))
 
     def evaluate(self, s) -> np.ndarray:
         """(..., 5) array of `COLUMNS` (x, y, psi_F, c_c, dc_c/ds) at arc lengths `s` (any shape)."""

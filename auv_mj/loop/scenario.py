@@ -220,8 +220,26 @@ def _check_path(scenario: Scenario, source: str, warn: bool = True) -> None:
     except ConfigError as exc:
         key = "path" + (f".{exc.key}" if exc.key and exc.key != "path" else "")
         raise ConfigError(exc.reason, source=exc.source or source, key=key) from None
+    check_switching(scenario, path, source)
     if warn:
         check_turns(scenario, path)
+
+
+def check_switching(scenario: Scenario, path, source: str) -> None:
+    """Waypoint switching needs a waypoint path, and R_switch below its shortest leg (as MSS checks)."""
+    if scenario.guidance.switching == "off":
+        return
+    points = getattr(path, "points", None)
+    if points is None:
+        raise ConfigError(f"waypoint switching needs a waypoint path (type = waypoints, lawnmower or racetrack; "
+                          f"got {path.name!r})", source=source, key="guidance.switching")
+    import numpy as np
+
+    ring = np.vstack([points, points[:1]]) if path.closed else np.asarray(points)
+    shortest = float(np.min(np.hypot(*np.diff(ring, axis=0).T)))
+    if not scenario.guidance.switch_radius < shortest:
+        raise ConfigError(f"must be below the shortest leg, {shortest:.4g} m (got {scenario.guidance.switch_radius:g})",
+                          source=source, key="guidance.switch_radius")
 
 
 def path_min_radius(path) -> float:

@@ -34,6 +34,7 @@ from auv_mj.guidance.path_table import path_frame
 from auv_mj.layout import Layout
 from auv_mj.loop.autopilot import OUTPUT, Autopilot
 from auv_mj.loop.disturbances import Disturbances
+from auv_mj.loop.leg_metrics import LegMetricsAccumulator, leg_table
 from auv_mj.loop.metrics import MetricsAccumulator
 from auv_mj.loop.scenario import Scenario, batch_key
 from auv_mj.physics.plants import make_plant
@@ -120,6 +121,8 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
                           [s.controller.surge for s in runs], s0.controller.allocation, nominal, T)
     dist = Disturbances([s.disturbance for s in runs], [s.seed for s in runs], true_params, T)
     acc = MetricsAccumulator(n, T, s0.metrics)
+    table = leg_table(path, s0.guidance.switching != "off")
+    legs = None if table is None else LegMetricsAccumulator(n, T, table, path.points)   # survey paths only
     noisy = dist.noise_sigma.any()
     limit = s0.metrics.divergence_distance
     keep = np.broadcast_to(np.asarray(record, dtype=bool), (n,)).copy()
@@ -160,6 +163,8 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
             current = dist.current()
             pl.set_current(current)
         acc.update(t, s1, y1, cmd.N, cmd.sigma, sat, active)
+        if legs is not None:
+            legs.update(cmd.s, y1, active)
         if record_any:
             _record(log, rec_ids, k, t, state, cmd.array, s1, y1, tau_e, current)
         if all_active:
@@ -178,7 +183,10 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
         if keep[i]:
             last = K if not div else int(round(diverged_at[i] / T))
             run_log = {c: col.copy() for c, col in LOG.view(log[slot[i], :last]).items()}
-        results.append(RunResult(s, plant, "diverged" if div else "ok", acc.result(i, div), run_log,
+        metrics = acc.result(i, div)
+        if legs is not None:
+            metrics["legs"] = None if div else legs.result(i)
+        results.append(RunResult(s, plant, "diverged" if div else "ok", metrics, run_log,
                                  float(diverged_at[i]) if div else None, reasons[i]))
     return results
 
