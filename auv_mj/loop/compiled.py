@@ -19,6 +19,7 @@ in `simulation`, ``engine="reference"``):
     forces     tau_E = bias m_ii + delta_k sin(w t)                     disturbances.py, model §6
     current    V_c + w_k, w_{k+1} = a w_k + sigma sqrt(1 - a^2) n_k     disturbances.py, model §6
     metrics    accumulate(true errors, N, sigma, saturated)             metrics.py, model §5.1
+               and, on survey paths, the per-leg metrics                leg_metrics.py
     log        record_row (if the run is recorded)                      simulation.LOG
     plant      `substeps` steps of dt with thrusts, forces and current held (zero-order hold):
                analytic: classical RK4 of M nu_r_dot + C nu_r + D nu_r = tau (`dynamics.rk4_step`,
@@ -52,6 +53,7 @@ from auv_mj.guidance.path_table import path_frame
 from auv_mj.loop import autopilot as _autopilot
 from auv_mj.loop.autopilot import OUTPUT, autopilot_update
 from auv_mj.loop.disturbances import BLOCK
+from auv_mj.loop.leg_metrics import LEG_ACCUMULATOR, LEG_TABLE, leg_accumulate_one
 from auv_mj.loop.metrics import ACCUMULATOR, LAST_OUT, accumulate
 from auv_mj.loop.trajectory import LOG, record_row
 from controllers import registry
@@ -85,7 +87,9 @@ LoopSettings = namedtuple("LoopSettings", ("period", "substeps", "limit", "max_s
 #: per-run results and loop memory: active flags, divergence time and reason code, the current's
 #: Gauss-Markov state (n, 2), metrics accumulators (n, ACCUMULATOR), log (recorded, K, LOG) and
 #: each run's log row (-1: not recorded)
-RunState = namedtuple("RunState", ("active", "diverged_at", "reason", "gm", "acc", "log", "slot"))
+RunState = namedtuple("RunState", ("active", "diverged_at", "reason", "gm", "acc", "log", "slot", "legs"))
+#: per-leg metrics of survey paths (`auv_mj.loop.leg_metrics`): on, leg rows, lap length, closed
+LegArrays = namedtuple("LegArrays", ("on", "rows", "length", "closed"))
 
 
 # -- calling MuJoCo's C API from compiled code ------------------------------------------------------
@@ -177,7 +181,7 @@ def _divergence(state, s1, y1, ls):
     return 0
 
 
-def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs):
+def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs, lg):
     """Control updates k0 <= k < k1 of run i (module docstring)."""
     T = ls.period
     state = np.empty(6)
@@ -225,17 +229,19 @@ def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs):
             cur[0], cur[1] = env.current0[i, 0], env.current0[i, 1]
         sat = out[_A.saturated] > 0.5
         accumulate(rs.acc[i], t, s1, y1, out[_A.N], out[_A.sigma], sat, T, ls.transient, ls.band)
+        if lg.on:
+            leg_accumulate_one(rs.legs[i], lg.rows, lg.length, lg.closed, out[_A.s], y1)
         if rs.slot[i] >= 0:
             record_row(rs.log[rs.slot[i], k], t, state, out, s1, y1, tau, cur)
         _step_plant(plant, i, ls.substeps, out[_A.thrust_port], out[_A.thrust_stbd], tau, cur, env.has_current)
 
 
-def _run_runs_py(ids, k0, k1, plant, cfg, ap, env, ls, rs):
+def _run_runs_py(ids, k0, k1, plant, cfg, ap, env, ls, rs, lg):
     """Updates k0 <= k < k1 of the runs `ids` (the GIL is released: threads run disjoint runs)."""
     for j in range(ids.shape[0]):
         i = ids[j]
         if rs.active[i]:
-            _run_one(i, k0, k1, plant, cfg, ap, env, ls, rs)
+            _run_one(i, k0, k1, plant, cfg, ap, env, ls, rs, lg)
 
 
 _run_one = njit(cache=True)(_run_one_py)
@@ -309,7 +315,7 @@ def _analytic_arrays(prm: np.ndarray, dt: float, lag: bool, state0: np.ndarray) 
 
 def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0: np.ndarray, K: int,
         substeps: int, metrics_cfg, limits: tuple[float, float, float], keep: np.ndarray, nthread: int | None,
-        progress=None):
+        progress=None, legs=None):
     """Run the batch; returns (RunState, K) with the accumulators, divergence data and log.
 
     Parameters
@@ -326,6 +332,7 @@ def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0:
     keep : (n,) bool, runs whose log is kept
     nthread : threads (None: 1 below 16 runs, else all; 0: all)
     progress : callable progress(k, K), called between blocks
+    legs : auv_mj.loop.leg_metrics.LegMetricsAccumulator or None (survey paths)
     """
     from auv_mj.physics.dynamics import param_vector
 
@@ -344,8 +351,14 @@ def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0:
     slot = np.where(keep, np.cumsum(keep) - 1, -1).astype(np.int64)
     acc = np.zeros((n, ACCUMULATOR.size))
     acc[:, LAST_OUT] = -np.inf
+    if legs is not None:
+        lg = LegArrays(True, np.ascontiguousarray(legs.rows, dtype=float), float(legs.length), bool(legs.closed))
+        leg_acc = legs.acc
+    else:
+        lg = LegArrays(False, np.zeros((1, LEG_TABLE.size)), 1.0, False)
+        leg_acc = np.zeros((n, 1, LEG_ACCUMULATOR.size))
     rs = RunState(np.ones(n, dtype=np.bool_), np.full(n, np.nan), np.zeros(n, dtype=np.int64), np.zeros((n, 2)), acc,
-                  np.full((int(keep.sum()), K, LOG.size), np.nan), slot)
+                  np.full((int(keep.sum()), K, LOG.size), np.nan), slot, leg_acc)
     ls = LoopSettings(float(autopilot.period), int(substeps), float(limits[0]), float(limits[1]), float(limits[2]),
                       float(metrics_cfg.transient), float(metrics_cfg.settling_band))
     random = dist._force is not None or dist._current is not None or dist._noise is not None
@@ -366,9 +379,9 @@ def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0:
                           dist._force is not None, dist._current is not None, bool(dist.has_current),
                           dist._noise is not None)
         if pool is None:
-            loop(ids[0], k0, k1, arrays, autopilot.config, autopilot.state, env, ls, rs)
+            loop(ids[0], k0, k1, arrays, autopilot.config, autopilot.state, env, ls, rs, lg)
         else:
-            for f in [pool.submit(loop, part, k0, k1, arrays, autopilot.config, autopilot.state, env, ls, rs)
+            for f in [pool.submit(loop, part, k0, k1, arrays, autopilot.config, autopilot.state, env, ls, rs, lg)
                       for part in ids]:
                 f.result()
         if progress is not None:

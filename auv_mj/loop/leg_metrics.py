@@ -84,17 +84,22 @@ def leg_accumulate(acc, rows, length, closed, s, y1, active):
     for i in range(acc.shape[0]):
         if not active[i]:
             continue
-        j = leg_of(rows, length, closed, s[i])
-        if j < 0:
-            continue
-        a = acc[i, j]
-        e = y1[i]
-        a[_A.sq] += e * e
-        a[_A.max_abs] = max(a[_A.max_abs], abs(e))
-        a[_A.count] += 1.0
-        out = rows[j, _L.outward] * e
-        a[_A.outward_max] = out if a[_A.seen] == 0.0 else max(a[_A.outward_max], out)
-        a[_A.seen] = 1.0
+        leg_accumulate_one(acc[i], rows, length, closed, s[i], y1[i])
+
+
+@njit(cache=True)
+def leg_accumulate_one(acc, rows, length, closed, s, e):
+    """Add one sample (arc length s, cross-track error e) of one run: acc (n_legs, LEG_ACCUMULATOR)."""
+    j = leg_of(rows, length, closed, s)
+    if j < 0:
+        return
+    a = acc[j]
+    a[_A.sq] += e * e
+    a[_A.max_abs] = max(a[_A.max_abs], abs(e))
+    a[_A.count] += 1.0
+    out = rows[j, _L.outward] * e
+    a[_A.outward_max] = out if a[_A.seen] == 0.0 else max(a[_A.outward_max], out)
+    a[_A.seen] = 1.0
 
 
 class LegMetricsAccumulator:

@@ -34,6 +34,7 @@ from auv_mj.guidance.path_table import path_frame
 from auv_mj.loop.autopilot import OUTPUT, Autopilot
 from auv_mj.loop.trajectory import LOG, record_row
 from auv_mj.loop.disturbances import Disturbances
+from auv_mj.loop.leg_metrics import LegMetricsAccumulator, leg_table
 from auv_mj.loop.metrics import MetricsAccumulator
 from auv_mj.loop.scenario import Scenario, batch_key
 from auv_mj.loop import compiled
@@ -123,6 +124,8 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
                           [s.controller.surge for s in runs], s0.controller.allocation, nominal, T)
     dist = Disturbances([s.disturbance for s in runs], [s.seed for s in runs], true_params, T)
     acc = MetricsAccumulator(n, T, s0.metrics)
+    table = leg_table(path, s0.guidance.switching != "off")
+    legs = None if table is None else LegMetricsAccumulator(n, T, table, path.points)   # survey paths only
     limit = s0.metrics.divergence_distance
     keep = np.broadcast_to(np.asarray(record, dtype=bool), (n,)).copy()
     slot = np.cumsum(keep) - 1                       # run -> row of the log array
@@ -130,10 +133,12 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
         if plant not in PLANTS:
             raise ValueError(f"plant must be one of {PLANTS} (got {plant!r})")
         rs = compiled.run(autopilot, dist, plant, true_params, s0.dt, s0.integrator, state0, K, sub, s0.metrics,
-                          (limit, MAX_SPEED, MAX_YAW_RATE), keep, nthread, progress)
+                          (limit, MAX_SPEED, MAX_YAW_RATE), keep, nthread, progress, legs)
         acc.acc = rs.acc
+        if legs is not None:
+            legs.acc = rs.legs
         reasons = [compiled.REASONS[c].format(speed=MAX_SPEED, rate=MAX_YAW_RATE, limit=limit) for c in rs.reason]
-        return _results(runs, plant, acc, rs.diverged_at, reasons, keep, slot, rs.log, T, K)
+        return _results(runs, plant, acc, legs, rs.diverged_at, reasons, keep, slot, rs.log, T, K)
     options = {"integrator": s0.integrator, "nthread": nthread} if plant == "mujoco" else {}
     pl = make_plant(plant, true_params, n=n, dt=s0.dt, **options)
     pl.reset(state0)
@@ -174,6 +179,8 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
             current = dist.current()
             pl.set_current(current)
         acc.update(t, s1, y1, cmd.N, cmd.sigma, sat, active)
+        if legs is not None:
+            legs.update(cmd.s, y1, active)
         if record_any:
             _record(log, rec_ids, k, t, state, cmd.array, s1, y1, tau_e, current)
         if all_active:
@@ -185,10 +192,10 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
         if progress is not None and k % every == 0:
             progress(k, K)
 
-    return _results(runs, plant, acc, diverged_at, reasons, keep, slot, log, T, K)
+    return _results(runs, plant, acc, legs, diverged_at, reasons, keep, slot, log, T, K)
 
 
-def _results(runs, plant, acc, diverged_at, reasons, keep, slot, log, T, K) -> list[RunResult]:
+def _results(runs, plant, acc, legs, diverged_at, reasons, keep, slot, log, T, K) -> list[RunResult]:
     results = []
     for i, s in enumerate(runs):
         div = not np.isnan(diverged_at[i])
@@ -196,7 +203,10 @@ def _results(runs, plant, acc, diverged_at, reasons, keep, slot, log, T, K) -> l
         if keep[i]:
             last = K if not div else int(round(diverged_at[i] / T))
             run_log = {c: col.copy() for c, col in LOG.view(log[slot[i], :last]).items()}
-        results.append(RunResult(s, plant, "diverged" if div else "ok", acc.result(i, div), run_log,
+        metrics = acc.result(i, div)
+        if legs is not None:
+            metrics["legs"] = None if div else legs.result(i)
+        results.append(RunResult(s, plant, "diverged" if div else "ok", metrics, run_log,
                                  float(diverged_at[i]) if div else None, reasons[i]))
     return results
 
