@@ -223,6 +223,8 @@ def run_controller(scenario: Scenario, cfg: HILConfig, *, sock: socket.socket | 
                 counts[exc.reason] += 1
                 continue
             if pkt.layout is proto.STOP:
+                if session is None:
+                    continue                               # no run yet: a stop left over from another
                 stopped = True
                 break
             if pkt.layout is not proto.STATE:
@@ -347,6 +349,7 @@ def run_plant(scenario: Scenario, cfg: HILConfig, *, sock: socket.socket | None 
         time.sleep(0.01)
         link.drain(0)
         if time.perf_counter() - t_start > cfg.timeout:
+            _send(sock, proto.encode(proto.STOP, session, link.sent), peer)   # a late controller exits
             sock.close()
             raise HILError(f"no command from a controller at {cfg.host}:{cfg.controller_port} within "
                            f"{cfg.timeout:g} s (start one with: auv-mj hil SCENARIO --role controller)")
