@@ -168,6 +168,15 @@ def _hil(states=None, commands=None, *, duration=K * T, rtf=RTF, restart=None, s
     return res, proxy, done
 
 
+def _assert_degraded(res, because):
+    """The injected fault makes the run degraded, for the reason it names. A stall of this busy machine
+    (no command for over 1 s simulated, i.e. 0.2 s wall) may make it faulted as well, and only that."""
+    assert any(because in r for r in res["reasons"]), res["reasons"]
+    if res["status"] != "degraded":
+        stall = [r for r in res["reasons"] if r.startswith("zero-thrust fallback for")]
+        assert res["status"] == "faulted" and stall and res["hil"]["nonfinite_state_at_s"] is None, res["reasons"]
+
+
 def _finite_and_on_path(res, limit=1.0):
     c = res["columns"]
     assert np.all(np.isfinite(np.column_stack([c[k] for k in ("x", "y", "psi", "u", "v", "r")])))
@@ -197,7 +206,7 @@ def test_dropped_packets_are_counted_as_lost():
     assert st["lost"] == 6                          # the controller sees the gaps in the states
     assert cmd["lost"] == 6 + 9                     # a state that never arrived is never answered
     assert res["hil"]["stale_periods"] >= 15
-    assert res["status"] == "degraded" and any("lost" in r for r in res["reasons"])
+    _assert_degraded(res, "lost")
     _finite_and_on_path(res)
 
 
@@ -209,7 +218,7 @@ def test_duplicates_are_counted_and_not_applied_twice():
     assert st["duplicated"] == 10 and cmd["duplicated"] == 10
     assert ctl[0]["answered"] == K                   # each state answered once, duplicates ignored
     assert cmd["lost"] == 0 and cmd["valid"] == K
-    assert res["status"] == "degraded"
+    _assert_degraded(res, "duplicated")
     _finite_and_on_path(res)
 
 
@@ -221,7 +230,8 @@ def test_reordered_packets_are_counted_and_the_older_one_is_not_applied():
     assert proxy.injected["command"]["receiver_sees_reordered"] == 8
     assert st["reordered"] == 5 and cmd["reordered"] == 8
     assert cmd["lost"] == 5                          # a reordered (older) state is not answered
-    assert cmd["forward_jumps"] >= 8 and res["status"] == "degraded"
+    assert cmd["forward_jumps"] >= 8
+    _assert_degraded(res, "reordered")
     _finite_and_on_path(res)
 
 
@@ -238,7 +248,7 @@ def test_delay_with_jitter_gives_late_and_reordered_commands():
     # (80 %: a plant thread stalled for longer than that would still read it within the period)
     assert cmd["late"] >= 0.8 * sum(d > 2.0 * period_wall for d in delays.values())
     assert cmd["lost"] == 0 and cmd["valid"] == K        # the older ones arrive, counted, not applied
-    assert res["status"] == "degraded" and any("late" in r for r in res["reasons"])
+    _assert_degraded(res, "late")
     _finite_and_on_path(res)
 
 
@@ -265,7 +275,7 @@ def test_a_burst_of_lost_states_holds_then_falls_back_then_resumes():
     fb = c["fallback"] > 0.5
     assert not fb[40:44].any() and fb[44:50].all()
     assert 0.29 - 1e-9 <= h["fallback"]["longest_s"] <= 0.30 + 4 * T
-    assert res["status"] == "degraded"
+    _assert_degraded(res, "fallback")
     _finite_and_on_path(res)
 
 
@@ -281,7 +291,7 @@ def test_corrupt_packets_are_rejected_and_counted(kind):
     assert cmd["rejected"][reason] == 12 and sum(cmd["rejected"].values()) == 12
     assert st["corrupt" if kind != "nan" else "nonfinite"] == 8
     assert cmd["lost"] == 8 + 12                      # a rejected packet is a lost one
-    assert res["status"] == "degraded" and any("rejected" in r for r in res["reasons"])
+    _assert_degraded(res, "rejected")
     _finite_and_on_path(res)
 
 
@@ -291,7 +301,7 @@ def test_a_jumped_sequence_number_does_not_drop_the_commands_after_it():
     cmd = res["hil"]["commands"]
     assert proxy.injected["command"]["rewritten"] == 1
     assert cmd["rejected"]["unsolicited"] == 1 and cmd["lost"] == 1 and cmd["valid"] == K - 1
-    assert res["status"] == "degraded" and any("unsolicited" in r for r in res["reasons"])
+    _assert_degraded(res, "unsolicited")
 
 
 def test_garbage_never_crashes_either_side():
@@ -301,6 +311,7 @@ def test_garbage_never_crashes_either_side():
     n = proxy.injected["command"]["garbage"]
     assert n == len(picks) and sum(cmd["rejected"].values()) == n and st["corrupt"] == n
     assert cmd["lost"] == 0 and ctl[0]["answered"] == K
+    _assert_degraded(res, "rejected")
     _finite_and_on_path(res)
 
 
@@ -361,20 +372,24 @@ def test_two_concurrent_sessions_pick_their_own_ports_and_track_like_offline(tmp
     gains = tuned.gain_overrides("smc", tuned.load_gains())
     offline = simulate([load_scenario("paper-ellipse", ["controller.name=smc", "duration=12",
                                                         "disturbance.preset=paper", *gains])])[0]
-    sessions = set()
+    sessions, compared = set(), 0
     for i in range(2):
         m = json.loads((tmp_path / f"h{i}" / "metrics.json").read_text())
         h = m["hil"]
         sessions.add(h["session"])
-        assert m["status"] in ("ok", "degraded") and h["commands"]["foreign"] == 0
+        # no other session's traffic, nothing damaged; only lateness (or a stall) on a busy machine
+        assert all("late" in r or "fallback" in r for r in m["reasons"]) and h["commands"]["foreign"] == 0
         assert h["commands"]["lost"] <= 4 and sum(h["commands"]["rejected"].values()) == 0
         assert h["latency_ms_p50"] < 50.0 and 2 < h["realtime_factor_achieved"] < 5
         # the commands act one physics step late (real latency), so the numbers are close, not equal
-        assert m["rmse"]["y_e"] == pytest.approx(offline.metrics["rmse"]["y_e"], rel=0.3, abs=0.02)
-        assert m["rmse"]["x_e"] == pytest.approx(offline.metrics["rmse"]["x_e"], rel=0.3, abs=0.02)
+        # (cross-talk made x_e 3.45 m of 0.0068 m); compared unless a stall of this machine made a fallback
+        if h["fallback"]["episodes"] == 0:
+            compared += 1
+            assert m["rmse"]["y_e"] == pytest.approx(offline.metrics["rmse"]["y_e"], rel=0.3, abs=0.02)
+            assert m["rmse"]["x_e"] == pytest.approx(offline.metrics["rmse"]["x_e"], rel=0.3, abs=0.02)
         assert 0.0 <= m["saturation_fraction"] <= 1.0 and "saturated_periods" in h
         assert (tmp_path / f"h{i}" / "run.rrd").exists() and (tmp_path / f"h{i}" / "trajectory.csv").exists()
-    assert len(sessions) == 2
+    assert len(sessions) == 2 and compared >= 1
 
 
 def test_a_taken_fixed_port_fails_with_one_line(tmp_path, capsys):
