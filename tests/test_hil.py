@@ -354,6 +354,38 @@ def test_a_nonfinite_plant_state_ends_the_run_faulted(monkeypatch):
 
 # --- command line -------------------------------------------------------------------------------------
 
+def test_the_plants_metrics_json_reports_the_faults(tmp_path):
+    """The issue's case end to end: `auv-mj hil --role plant` through the proxy with NaN values (valid
+    CRC) in 1 in 20 of the states and commands; metrics.json must not say ok, and must count them."""
+    scenario = load_scenario("circle", ["duration=6"])
+    ctrl_sock = hil.bind(LOOPBACK, 0)
+    picks_s, picks_c = set(range(12, 100, 20)), set(range(20, 100, 20))      # 5 states, 4 other commands
+    errors = []
+
+    def controller():
+        try:
+            hil.run_controller(scenario, hil.HILConfig(plant_port=0, timeout=10.0), sock=ctrl_sock)
+        except Exception as exc:  # noqa: BLE001 - reported by the test
+            errors.append(exc)
+
+    with UDPProxy((LOOPBACK, ctrl_sock.getsockname()[1]), Fault(nan=picks_s), Fault(nan=picks_c)) as proxy:
+        worker = threading.Thread(target=controller)
+        worker.start()
+        rc = cli.main(["hil", "circle", "--role", "plant", "--plant-port", "0", "--controller-port",
+                       str(proxy.controller_port), "--duration", "6", "--realtime-factor", str(RTF),
+                       "--out", str(tmp_path / "h")])
+        worker.join(10)
+    assert rc == 0 and not errors
+    m = json.loads((tmp_path / "h" / "metrics.json").read_text())
+    h = m["hil"]
+    assert m["status"] in ("degraded", "faulted") and m["reason"] == "; ".join(m["reasons"])
+    assert h["commands"]["rejected"]["nonfinite"] == 4 and h["states_at_controller"]["nonfinite"] == 5
+    assert h["commands"]["lost"] == 9 and proxy.injected["command"]["nonfinite"] == 4
+    traj = np.loadtxt(tmp_path / "h" / "trajectory.csv", delimiter=",", skiprows=1)
+    assert traj.shape[0] == K and np.isfinite(traj[:, 1:7]).all()      # x .. r never NaN
+    _assert_degraded({"status": m["status"], "reasons": m["reasons"], "hil": h}, "nonfinite")
+
+
 def test_two_concurrent_sessions_pick_their_own_ports_and_track_like_offline(tmp_path):
     # two `auv-mj hil` at once (their plants in threads here, each with its controller process)
     args = ["paper-ellipse", "--controller", "smc", "--gains", "tuned", "--duration", "12",
