@@ -109,3 +109,24 @@ def test_leg_metrics_agree_with_the_log(switching, tmp_path):
 
     entities = {c.entity_path for c in RrdReader(str(out / "run.rrd")).stream().to_chunks()}
     assert {"/world/path/legs", "/world/path/waypoints", "/world/path/turns"} <= entities
+
+
+def test_lawnmower_from_a_waypoint_csv(tmp_path):
+    """The issue's case: a lawnmower with 90-degree corners from a CSV, flown as legs, stays within
+    the turns' corner cut of the planned legs plus the controller's bound (the spline through the
+    same points strayed 18.6 m from them)."""
+    from auv_mj.guidance.legs import lawnmower_waypoints
+
+    pts = lawnmower_waypoints(60.0, 40.0, 20.0)
+    (tmp_path / "lines.csv").write_text("x,y\n" + "\n".join(f"{x:g},{y:g}" for x, y in pts) + "\n")
+    (tmp_path / "mission.toml").write_text('name = "csv-survey"\nduration = 230.0\n[path]\ntype = "waypoints"\n'
+                                           'csv = "lines.csv"\nturn_radius = 7.5\n[controller]\nname = "smc"\n')
+    s = load_scenario(str(tmp_path / "mission.toml"))
+    path = s.make_path()
+    assert len(path.turns) == 4 and path.length < 230.0
+    (r,) = simulate([s], plant="analytic")
+    keep = r.log["s"] <= path.length
+    xy = np.column_stack([r.log["x"], r.log["y"]])[keep]
+    cut = max(g.corner_distance * np.cos(abs(g.deflection) / 2) for g in path.turns)   # 2.27 m
+    assert _poly_distance(xy, path.points, False).max() <= cut + BOUND["smc"]
+    assert all(leg["max_abs_y_e"] <= BOUND["smc"] for leg in r.metrics["legs"])
