@@ -88,7 +88,26 @@ def test_leg_metrics_agree_with_the_log(switching, tmp_path):
     extra = [] if switching == "off" else ["guidance.law=ilos", f"guidance.switching={switching}"]
     s = load_scenario("lawnmower", ["controller.name=smc", *SHORT["lawnmower"], *extra])
     (r,) = simulate([s], plant="analytic")
-    again = leg_metrics_from_log(s.make_path(), r.log["s"], r.log["y_e"], s.control_period, switching != "off")
+    leg = None
+    if switching != "off":
+        # the active leg, read off the log: the leg whose line holds the target (x_t, y_t) (the
+        # three legs of the short lawnmower lie on distinct lines), and the list is done once the
+        # last leg comes within R_switch of the last waypoint
+        P = s.make_path().points
+        m = len(P) - 1
+        t_xy = np.column_stack([r.log["x_t"], r.log["y_t"]])
+        off = []
+        for a, b in zip(P[:-1], P[1:]):
+            u = (b - a) / np.hypot(*(b - a))
+            off.append(np.abs((t_xy - a) @ np.array([-u[1], u[0]])))
+        off = np.array(off)
+        leg = np.argmin(off, axis=0).astype(float)
+        assert np.all(off.min(axis=0) < 1e-9) and np.all(np.diff(leg) >= 0)
+        total = float(np.sum(np.hypot(*np.diff(s.make_path().points, axis=0).T)))
+        done = (leg == m - 1) & (r.log["s"] > total - s.guidance.switch_radius)
+        assert done.any()
+        leg[int(np.argmax(done)):] = m
+    again = leg_metrics_from_log(s.make_path(), r.log["s"], r.log["y_e"], s.control_period, leg)
     assert again == r.metrics["legs"]
     # by hand for one leg: the samples whose s lies on leg 2's span
     path = s.make_path()

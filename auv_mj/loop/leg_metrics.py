@@ -1,11 +1,10 @@
 """Per-leg metrics of a survey run (a path of legs, `auv_mj.guidance.legs.WaypointLegs`).
 
-Each sample t_k (control period T) is attributed to a leg by the guidance's arc length s (the
-virtual target's s in path following; with waypoint switching, the distance along the waypoint
-polyline of the point abeam on the active leg): leg j holds s in [s_start_j, s_end_j], its straight
-part on the path (path following) or the whole segment between waypoints j and j+1 (switching);
-samples in a turn belong to no leg. Closed paths fold s into one lap, so laps add up per leg. Per
-leg, over its samples,
+Each sample t_k (control period T) is attributed to a leg. In path following, by the virtual
+target's arc length s: leg j holds s in [s_start_j, s_end_j], its straight part on the path, and
+samples in a turn belong to no leg. With waypoint switching, by the guidance's active leg (the
+segment between waypoints j and j+1; none once an open list is done). Closed paths fold laps onto
+their legs, so laps add up per leg. Per leg, over its samples,
 
     rmse_y_e            sqrt(mean y_e^2)                                    [m]
     max_abs_y_e         max |y_e|                                           [m]
@@ -79,12 +78,19 @@ def leg_of(rows, length, closed, s):
 
 
 @njit(cache=True)
-def leg_accumulate(acc, rows, length, closed, s, y1, active):
-    """Add one sample of every active run: acc (n, n_legs, LEG_ACCUMULATOR), s and y1 (n,)."""
+def leg_accumulate(acc, rows, length, closed, s, leg, y1, active):
+    """Add one sample of every active run: acc (n, n_legs, LEG_ACCUMULATOR); s, leg and y1 (n,).
+    The leg is `leg` (the active leg, switching) where it is >= 0, else found from the arc length s."""
+    m = rows.shape[0]
     for i in range(acc.shape[0]):
         if not active[i]:
             continue
-        j = leg_of(rows, length, closed, s[i])
+        if leg[i] >= 0:
+            j = int(leg[i]) % m if closed else int(leg[i])
+            if j >= m:
+                continue          # an open list is done: the bearing is held beyond the last waypoint
+        else:
+            j = leg_of(rows, length, closed, s[i])
         if j < 0:
             continue
         a = acc[i, j]
@@ -106,8 +112,10 @@ class LegMetricsAccumulator:
         self.acc = np.zeros((n, len(self.rows), LEG_ACCUMULATOR.size))
         self.n_wp = len(waypoints)
 
-    def update(self, s: np.ndarray, y1: np.ndarray, active: np.ndarray) -> None:
-        leg_accumulate(self.acc, self.rows, self.length, self.closed, np.ascontiguousarray(s, dtype=float),
+    def update(self, s: np.ndarray, y1: np.ndarray, active: np.ndarray, leg: np.ndarray | None = None) -> None:
+        """Add a sample: arc lengths `s` (path following) or the active legs `leg` (switching), (n,)."""
+        leg = np.full(len(s), -1.0) if leg is None else np.ascontiguousarray(leg, dtype=float)
+        leg_accumulate(self.acc, self.rows, self.length, self.closed, np.ascontiguousarray(s, dtype=float), leg,
                        np.ascontiguousarray(y1, dtype=float), active)
 
     def result(self, i: int) -> list[dict]:
@@ -129,11 +137,13 @@ def _summaries(acc, rows, T, n_wp, closed) -> list[dict]:
     return out
 
 
-def leg_metrics_from_log(path, s: np.ndarray, y_e: np.ndarray, period: float, switching: bool = False):
-    """The per-leg metrics of one logged run (for checks): the same definitions, from arrays."""
-    rows, length, closed = leg_table(path, switching)
+def leg_metrics_from_log(path, s: np.ndarray, y_e: np.ndarray, period: float, leg: np.ndarray | None = None):
+    """The per-leg metrics of one logged run (for checks): the same definitions, from arrays; `leg`
+    the active leg per sample for a run with waypoint switching."""
+    rows, length, closed = leg_table(path, leg is not None)
     acc = np.zeros((1, len(rows), LEG_ACCUMULATOR.size))
+    legs = np.full(len(s), -1.0) if leg is None else np.asarray(leg, float)
     for k in range(len(s)):
-        leg_accumulate(acc, rows, length, closed, s[k:k + 1].astype(float), y_e[k:k + 1].astype(float),
-                       np.ones(1, dtype=np.bool_))
+        leg_accumulate(acc, rows, length, closed, s[k:k + 1].astype(float), legs[k:k + 1],
+                       y_e[k:k + 1].astype(float), np.ones(1, dtype=np.bool_))
     return _summaries(acc[0], rows, period, len(path.points), closed)

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from auv_mj.guidance.laws import STATE as GUIDANCE_STATE
 from auv_mj.guidance.path_table import path_frame
 from auv_mj.layout import Layout
 from auv_mj.loop.autopilot import OUTPUT, Autopilot
@@ -48,6 +49,7 @@ LOG = Layout("trajectory", ("t", "x", "y", "psi", "u", "v", "r", "thrust_port", 
                             "tau_x", "tau_y", "tau_n", "current_x", "current_y"))
 LOG_COLUMNS = LOG.fields
 _L, _A = LOG.index, OUTPUT.index
+_LEG = GUIDANCE_STATE.col("leg")
 MAX_SPEED = 20.0      # [m/s] beyond this a run has diverged (the hull's top speed is ~1.4 m/s)
 MAX_YAW_RATE = 20.0   # [rad/s]
 
@@ -121,7 +123,8 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
                           [s.controller.surge for s in runs], s0.controller.allocation, nominal, T)
     dist = Disturbances([s.disturbance for s in runs], [s.seed for s in runs], true_params, T)
     acc = MetricsAccumulator(n, T, s0.metrics)
-    table = leg_table(path, s0.guidance.switching != "off")
+    switching = s0.guidance.switching != "off"
+    table = leg_table(path, switching)
     legs = None if table is None else LegMetricsAccumulator(n, T, table, path.points)   # survey paths only
     noisy = dist.noise_sigma.any()
     limit = s0.metrics.divergence_distance
@@ -163,8 +166,8 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
             current = dist.current()
             pl.set_current(current)
         acc.update(t, s1, y1, cmd.N, cmd.sigma, sat, active)
-        if legs is not None:
-            legs.update(cmd.s, y1, active)
+        if legs is not None:   # switching: the active leg of this sample is the guidance state's
+            legs.update(cmd.s, y1, active, autopilot.state.guidance[:, _LEG] if switching else None)
         if record_any:
             _record(log, rec_ids, k, t, state, cmd.array, s1, y1, tau_e, current)
         if all_active:
