@@ -14,11 +14,11 @@ TOL = 1e-9
 
 
 def _flat(d, prefix=""):
-    for k, v in d.items():
-        if isinstance(v, dict):
-            yield from _flat(v, prefix + k + ".")
+    for k, v in (enumerate(d) if isinstance(d, list) else d.items()):
+        if isinstance(v, (dict, list)):
+            yield from _flat(v, f"{prefix}{k}.")
         else:
-            yield prefix + k, v
+            yield f"{prefix}{k}", v
 
 
 def assert_same(ref, new):
@@ -94,3 +94,14 @@ def test_progress_is_reported_between_blocks():
     calls = []
     simulate([load_scenario("circle", ["duration=60"])], plant="analytic", progress=lambda k, K: calls.append((k, K)))
     assert calls and calls[-1][0] == calls[-1][1] == 1200
+
+
+@pytest.mark.parametrize("law", ["los", "ilos", "alos"])
+def test_waypoint_switching_and_leg_metrics_match(law):
+    runs = [load_scenario("lawnmower", ["duration=120", f"guidance.law={law}", "guidance.switching=along-track",
+                                        "controller.name=sta-sosmc", "disturbance.preset=paper", f"seed={k}"])
+            for k in range(2)]
+    for plant in ("analytic", "mujoco"):
+        ref, new = simulate(runs, plant=plant, engine="reference"), simulate(runs, plant=plant)
+        assert_same(ref, new)
+        assert new[0].metrics["legs"][0]["time_s"] > 0

@@ -88,7 +88,26 @@ def test_leg_metrics_agree_with_the_log(switching, tmp_path):
     extra = [] if switching == "off" else ["guidance.law=ilos", f"guidance.switching={switching}"]
     s = load_scenario("lawnmower", ["controller.name=smc", *SHORT["lawnmower"], *extra])
     (r,) = simulate([s], plant="analytic")
-    again = leg_metrics_from_log(s.make_path(), r.log["s"], r.log["y_e"], s.control_period, switching != "off")
+    leg = None
+    if switching != "off":
+        # the active leg, read off the log: the leg whose line holds the target (x_t, y_t) (the
+        # three legs of the short lawnmower lie on distinct lines), and the list is done once the
+        # last leg comes within R_switch of the last waypoint
+        P = s.make_path().points
+        m = len(P) - 1
+        t_xy = np.column_stack([r.log["x_t"], r.log["y_t"]])
+        off = []
+        for a, b in zip(P[:-1], P[1:]):
+            u = (b - a) / np.hypot(*(b - a))
+            off.append(np.abs((t_xy - a) @ np.array([-u[1], u[0]])))
+        off = np.array(off)
+        leg = np.argmin(off, axis=0).astype(float)
+        assert np.all(off.min(axis=0) < 1e-9) and np.all(np.diff(leg) >= 0)
+        total = float(np.sum(np.hypot(*np.diff(s.make_path().points, axis=0).T)))
+        done = (leg == m - 1) & (r.log["s"] > total - s.guidance.switch_radius)
+        assert done.any()
+        leg[int(np.argmax(done)):] = m
+    again = leg_metrics_from_log(s.make_path(), r.log["s"], r.log["y_e"], s.control_period, leg)
     assert again == r.metrics["legs"]
     # by hand for one leg: the samples whose s lies on leg 2's span
     path = s.make_path()
@@ -109,3 +128,24 @@ def test_leg_metrics_agree_with_the_log(switching, tmp_path):
 
     entities = {c.entity_path for c in RrdReader(str(out / "run.rrd")).stream().to_chunks()}
     assert {"/world/path/legs", "/world/path/waypoints", "/world/path/turns"} <= entities
+
+
+def test_lawnmower_from_a_waypoint_csv(tmp_path):
+    """The issue's case: a lawnmower with 90-degree corners from a CSV, flown as legs, stays within
+    the turns' corner cut of the planned legs plus the controller's bound (the spline through the
+    same points strayed 18.6 m from them)."""
+    from auv_mj.guidance.legs import lawnmower_waypoints
+
+    pts = lawnmower_waypoints(60.0, 40.0, 20.0)
+    (tmp_path / "lines.csv").write_text("x,y\n" + "\n".join(f"{x:g},{y:g}" for x, y in pts) + "\n")
+    (tmp_path / "mission.toml").write_text('name = "csv-survey"\nduration = 230.0\n[path]\ntype = "waypoints"\n'
+                                           'csv = "lines.csv"\nturn_radius = 7.5\n[controller]\nname = "smc"\n')
+    s = load_scenario(str(tmp_path / "mission.toml"))
+    path = s.make_path()
+    assert len(path.turns) == 4 and path.length < 230.0
+    (r,) = simulate([s], plant="analytic")
+    keep = r.log["s"] <= path.length
+    xy = np.column_stack([r.log["x"], r.log["y"]])[keep]
+    cut = max(g.corner_distance * np.cos(abs(g.deflection) / 2) for g in path.turns)   # 2.27 m
+    assert _poly_distance(xy, path.points, False).max() <= cut + BOUND["smc"]
+    assert all(leg["max_abs_y_e"] <= BOUND["smc"] for leg in r.metrics["legs"])

@@ -49,6 +49,7 @@ from llvmlite import ir
 from numba import carray, njit, types
 from numba.extending import intrinsic
 
+from auv_mj.guidance.laws import STATE as GUIDANCE_STATE
 from auv_mj.guidance.path_table import path_frame
 from auv_mj.loop import autopilot as _autopilot
 from auv_mj.loop.autopilot import OUTPUT, autopilot_update
@@ -70,6 +71,7 @@ REASONS = ("", "non-finite state", "speed above {speed} m/s", "yaw rate above {r
            "path error beyond {limit} m")
 _A = OUTPUT.index
 _NI, _NO = LAW_INPUT.size, OUTPUT.size
+_LEG = GUIDANCE_STATE.col("leg")
 
 #: the plant of the batch: kind (ANALYTIC | MUJOCO), physics step dt [s], thruster lag flag;
 #: analytic: states x (n, 8) = (x, y, psi, u, v, r, T_port, T_stbd) and true parameters (n, PARAMS);
@@ -89,7 +91,7 @@ LoopSettings = namedtuple("LoopSettings", ("period", "substeps", "limit", "max_s
 #: each run's log row (-1: not recorded)
 RunState = namedtuple("RunState", ("active", "diverged_at", "reason", "gm", "acc", "log", "slot", "legs"))
 #: per-leg metrics of survey paths (`auv_mj.loop.leg_metrics`): on, leg rows, lap length, closed
-LegArrays = namedtuple("LegArrays", ("on", "rows", "length", "closed"))
+LegArrays = namedtuple("LegArrays", ("on", "rows", "length", "closed", "switching"))
 
 
 # -- calling MuJoCo's C API from compiled code ------------------------------------------------------
@@ -230,7 +232,8 @@ def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs, lg):
         sat = out[_A.saturated] > 0.5
         accumulate(rs.acc[i], t, s1, y1, out[_A.N], out[_A.sigma], sat, T, ls.transient, ls.band)
         if lg.on:
-            leg_accumulate_one(rs.legs[i], lg.rows, lg.length, lg.closed, out[_A.s], y1)
+            leg = ap.guidance[i, _LEG] if lg.switching else -1.0   # switching: the active leg
+            leg_accumulate_one(rs.legs[i], lg.rows, lg.length, lg.closed, out[_A.s], leg, y1)
         if rs.slot[i] >= 0:
             record_row(rs.log[rs.slot[i], k], t, state, out, s1, y1, tau, cur)
         _step_plant(plant, i, ls.substeps, out[_A.thrust_port], out[_A.thrust_stbd], tau, cur, env.has_current)
@@ -315,7 +318,7 @@ def _analytic_arrays(prm: np.ndarray, dt: float, lag: bool, state0: np.ndarray) 
 
 def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0: np.ndarray, K: int,
         substeps: int, metrics_cfg, limits: tuple[float, float, float], keep: np.ndarray, nthread: int | None,
-        progress=None, legs=None):
+        progress=None, legs=None, switching: bool = False):
     """Run the batch; returns (RunState, K) with the accumulators, divergence data and log.
 
     Parameters
@@ -333,6 +336,7 @@ def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0:
     nthread : threads (None: 1 below 16 runs, else all; 0: all)
     progress : callable progress(k, K), called between blocks
     legs : auv_mj.loop.leg_metrics.LegMetricsAccumulator or None (survey paths)
+    switching : waypoint switching guidance (legs by the guidance's active leg)
     """
     from auv_mj.physics.dynamics import param_vector
 
@@ -352,10 +356,11 @@ def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0:
     acc = np.zeros((n, ACCUMULATOR.size))
     acc[:, LAST_OUT] = -np.inf
     if legs is not None:
-        lg = LegArrays(True, np.ascontiguousarray(legs.rows, dtype=float), float(legs.length), bool(legs.closed))
+        lg = LegArrays(True, np.ascontiguousarray(legs.rows, dtype=float), float(legs.length), bool(legs.closed),
+                       bool(switching))
         leg_acc = legs.acc
     else:
-        lg = LegArrays(False, np.zeros((1, LEG_TABLE.size)), 1.0, False)
+        lg = LegArrays(False, np.zeros((1, LEG_TABLE.size)), 1.0, False, False)
         leg_acc = np.zeros((n, 1, LEG_ACCUMULATOR.size))
     rs = RunState(np.ones(n, dtype=np.bool_), np.full(n, np.nan), np.zeros(n, dtype=np.int64), np.zeros((n, 2)), acc,
                   np.full((int(keep.sum()), K, LOG.size), np.nan), slot, leg_acc)
