@@ -188,19 +188,11 @@ def memory_benchmark(runs: int = 1000, durations: tuple[float, ...] = (30.0, 60.
     return out
 
 
-def tuning_benchmark(population: int = 30, iterations: int = 2, duration: float = 630.0) -> dict:
-    """Iterations of `auv-mj tune paper-ellipse --controller sta-sosmc --population 30` at dt = 0.01 s:
-    wall per iteration, closed-loop throughput vs bare batched stepping, the speed-up over evaluating
-    the population one run at a time, and the resident memory after each iteration."""
-    import numpy as np_
-
-    from auv_mj.loop.scenario import load_scenario
-    from auv_mj.loop.simulation import simulate
+def _tuning_iterations(problem, population: int, iterations: int) -> tuple[list[float], list[float]]:
+    """Wall time and parent resident memory of `iterations` salp-swarm iterations of `problem`."""
     from auv_mj.tuning.baselines import make_optimizer
     from auv_mj.tuning.executors import parse_executor
-    from auv_mj.tuning.problem import TuningProblem
 
-    problem = TuningProblem(("paper-ellipse",), "sta-sosmc", overrides=(f"duration={duration}",))
     opt = make_optimizer("ssa", problem.bounds, population=population, iterations=max(iterations, 2), seed=0)
     walls, rss = [], []
     with parse_executor("local") as pool:  # one pool for all iterations, as `auv-mj tune` does
@@ -209,6 +201,27 @@ def tuning_benchmark(population: int = 30, iterations: int = 2, duration: float 
             opt.tell(problem.evaluate(opt.ask(), executor=pool))
             walls.append(time.perf_counter() - t0)
             rss.append(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
+    return walls, rss
+
+
+def tuning_benchmark(population: int = 30, iterations: int = 2, duration: float = 630.0) -> dict:
+    """Iterations of `auv-mj tune paper-ellipse --controller sta-sosmc --population 30` at dt = 0.01 s,
+    on the MuJoCo plant and on the analytic fast path (``--plant analytic``): wall per iteration
+    and its projection to 50 iterations (``projected_50_iterations_s = {"mujoco": s, "analytic":
+    s}``), closed-loop throughput vs bare batched stepping, the speed-up over evaluating the
+    population one run at a time, and the resident memory after each iteration."""
+    import numpy as np_
+
+    from auv_mj.loop.scenario import load_scenario
+    from auv_mj.loop.simulation import simulate
+    from auv_mj.tuning.problem import TuningProblem
+
+    walls, rss = {}, []
+    for plant in ("mujoco", "analytic"):
+        problem = TuningProblem(("paper-ellipse",), "sta-sosmc", plant=plant, overrides=(f"duration={duration}",))
+        w, r = _tuning_iterations(problem, population, iterations)
+        walls[plant] = float(np_.median(w))
+        rss += r
     s = load_scenario("paper-ellipse", [f"duration={duration}", "controller.name=sta-sosmc"])
     steps_iter = population * s.updates * s.substeps
     t0 = time.perf_counter()
@@ -216,13 +229,13 @@ def tuning_benchmark(population: int = 30, iterations: int = 2, duration: float 
     one = time.perf_counter() - t0
     model = mjmodel.build_model(s.vehicle_params())
     _, bare_b = _bare_rates(model, 1000, population, 1000)
-    it = float(np_.median(walls))
+    it = walls["mujoco"]
     return {
         "command": (f"auv-mj tune paper-ellipse --controller sta-sosmc --population {population} "
                     f"(dt 0.01 s, {duration:g} s missions)"),
-        "wall_per_iteration_s": it,
-        "projected_50_iterations_s": 50 * it,
-        "closed_loop_steps_per_s": steps_iter / it,
+        "wall_per_iteration_s": dict(walls),
+        "projected_50_iterations_s": {plant: 50 * w for plant, w in walls.items()},
+        "closed_loop_steps_per_s": {plant: steps_iter / w for plant, w in walls.items()},
         "bare_batch_steps_per_s": bare_b,
         "ratio_to_bare_batch": steps_iter / it / bare_b,
         "one_run_at_a_time_s_per_iteration": population * one,
@@ -231,7 +244,63 @@ def tuning_benchmark(population: int = 30, iterations: int = 2, duration: float 
     }
 
 
-SECTIONS = ("plant", "closed_loop", "memory", "tuning")
+def compiled_benchmark(duration: float = 630.0, batch: int = 64, batch_duration: float = 100.0,
+                       runs_per_core: int = 16, core_duration: float = 100.0) -> dict:
+    """The compiled closed loop (`auv_mj.loop.compiled`), PD on paper-ellipse, dt 0.01 s.
+
+    - ``analytic_steps_per_s_per_core``: physics steps per second of the whole closed loop on the
+      analytic plant, one thread, a batch of `runs_per_core` runs (metrics only);
+    - ``mission_630s_ms``: one 630 s mission on the analytic plant, wall time of `simulate` [ms];
+    - ``mujoco_closed_loop_ratio_to_bare_batch``: the closed loop on MuJoCo (a batch of `batch`
+      runs, all cores) over bare ``mujoco.batch.Batch.step`` of the same model -- the same MjModel
+      with its hydrodynamics callback, no controller -- on as many simulations and cores;
+      ``..._ratio_to_rigid_batch`` is the same over Batch stepping with the callback switched off
+      (rigid body + MuJoCo's fluid model only), the reference of the ``closed_loop`` section;
+    - the Python-per-update reference loop (``engine="reference"``) on the same work, for scale.
+    """
+    from auv_mj.loop.scenario import load_scenario
+    from auv_mj.loop.simulation import simulate
+
+    warm = load_scenario("paper-ellipse", ["duration=1"])
+    for plant in ("analytic", "mujoco"):
+        simulate([warm, warm], plant=plant, record=False)   # load the compiled kernels first
+    s = load_scenario("paper-ellipse", [f"duration={duration}"])
+    mission = _timed(lambda: simulate([s], plant="analytic", record=False))
+    mission_ref = _timed(lambda: simulate([s], plant="analytic", record=False, engine="reference"))
+    core_runs = [load_scenario("paper-ellipse", [f"duration={core_duration}", f"seed={k}"])
+                 for k in range(runs_per_core)]
+    steps_core = runs_per_core * core_runs[0].updates * core_runs[0].substeps
+    core = _timed(lambda: simulate(core_runs, plant="analytic", record=False, nthread=1))
+    seeds = [load_scenario("paper-ellipse", [f"duration={batch_duration}", f"seed={k}"]) for k in range(batch)]
+    steps_b = batch * seeds[0].updates * seeds[0].substeps
+    mj = _timed(lambda: simulate(seeds, plant="mujoco", record=False, nthread=0))
+    mj_ref = _timed(lambda: simulate(seeds, plant="mujoco", record=False, nthread=0, engine="reference"))
+    model = mjmodel.build_model(s.vehicle_params())
+    b = mj_batch.Batch(model, nsim=batch, nthread=0)
+
+    def bare(nstep=1000):
+        b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
+        b.step(nstep=nstep)
+
+    hydro.install()
+    bare_b = batch * 1000 / _timed(bare)
+    _, rigid_b = _bare_rates(model, 1000, batch, 1000)
+    return {
+        "mission": f"paper-ellipse, PD, dt {s.dt:g} s, control period {s.control_period:g} s",
+        "analytic_steps_per_s_per_core": steps_core / core,
+        "mission_630s_ms": 1e3 * mission * 630.0 / duration,
+        "reference_mission_630s_ms": 1e3 * mission_ref * 630.0 / duration,
+        "mujoco_batch_runs": batch,
+        "mujoco_closed_loop_steps_per_s": steps_b / mj,
+        "mujoco_bare_batch_steps_per_s": bare_b,
+        "mujoco_closed_loop_ratio_to_bare_batch": steps_b / mj / bare_b,
+        "mujoco_rigid_batch_steps_per_s": rigid_b,
+        "mujoco_closed_loop_ratio_to_rigid_batch": steps_b / mj / rigid_b,
+        "mujoco_reference_loop_ratio_to_bare_batch": steps_b / mj_ref / bare_b,
+    }
+
+
+SECTIONS = ("plant", "closed_loop", "compiled", "memory", "tuning")
 
 
 def run_benchmarks(quick: bool = False, sections: tuple[str, ...] = SECTIONS) -> dict:
@@ -246,6 +315,10 @@ def run_benchmarks(quick: bool = False, sections: tuple[str, ...] = SECTIONS) ->
     if "closed_loop" in sections:
         report["closed_loop"] = closed_loop_benchmark(duration=630.0 * scale, batch=64 if not quick else 8,
                                                       batch_duration=100.0 * scale)
+    if "compiled" in sections:
+        report["compiled"] = compiled_benchmark(duration=630.0 * scale, batch=64 if not quick else 8,
+                                                batch_duration=100.0 * scale, runs_per_core=16 if not quick else 2,
+                                                core_duration=100.0 * scale)
     if "memory" in sections:
         report["memory"] = memory_benchmark(runs=1000 if not quick else 50, durations=(30.0 * scale, 60.0 * scale))
     if "tuning" in sections:
@@ -267,6 +340,8 @@ def format_report(report: dict) -> str:
                 text = f"{value:,.0f}" if "per_s" in key else f"{value:.3g}"
             elif isinstance(value, list):
                 text = ", ".join(f"{v:.4g}" for v in value)
+            elif isinstance(value, dict):
+                text = ", ".join(f"{k} {v:,.0f}" if "per_s" in key else f"{k} {v:.4g}" for k, v in value.items())
             else:
                 text = str(value)
             lines.append(f"  {key:<44s} {text}")

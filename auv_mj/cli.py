@@ -241,6 +241,10 @@ def cmd_tune(args) -> int:
           f"({summary['wall_s']:.1f} s of evaluation)")
     for k, v in zip(problem.params, summary["best_x"]):
         print(f"  {k} = {v:.6g}")
+    check = summary.get("plant_check")
+    if check is not None:
+        print(f"on MuJoCo the same gains: J = {check['cost']:.6g} ({100 * check['relative_difference']:+.3g} % "
+              f"vs the analytic plant)")
     print(f"wrote {out}/best.toml, history.csv, convergence.png, checkpoint.json")
     return 0
 
@@ -570,7 +574,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="performance figures, as ratios measured in one run")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--quick", action="store_true", help="shorter measurements (smoke test)")
-    p.add_argument("--only", default=None, help="comma-separated sections: plant,closed_loop,memory,tuning")
+    p.add_argument("--only", default=None, help="comma-separated sections: plant,closed_loop,compiled,memory,tuning")
     p.set_defaults(func=cmd_bench)
     return parser
 

@@ -105,3 +105,19 @@ def test_waypoint_switching_and_leg_metrics_match(law):
         ref, new = simulate(runs, plant=plant, engine="reference"), simulate(runs, plant=plant)
         assert_same(ref, new)
         assert new[0].metrics["legs"][0]["time_s"] > 0
+
+
+def test_tune_on_the_analytic_fast_path_reports_the_mujoco_cost(tmp_path):
+    import tomllib
+
+    from auv_mj import cli
+
+    out = tmp_path / "t"
+    assert cli.main(["tune", "circle", "--controller", "pd", "--population", "4", "--iterations", "2",
+                     "--plant", "analytic", "--set", "duration=30", "--executor", "serial", "--out", str(out)]) == 0
+    check = tomllib.loads((out / "best.toml").read_text())["tuning"]["plant_check"]
+    assert check["plant"] == "mujoco" and np.isfinite(check["cost"])
+    # the two plants integrate the same model (to ~1e-7 m with RK4 at dt 0.01 s): the costs agree closely
+    assert check["relative_difference"] == pytest.approx((check["cost"] - check["cost_analytic"])
+                                                         / check["cost_analytic"])
+    assert abs(check["relative_difference"]) < 0.01

@@ -19,6 +19,7 @@ along their end tangents, as `auv_mj.guidance.paths` does.
 from __future__ import annotations
 
 import math
+import weakref
 from collections import namedtuple
 from dataclasses import dataclass, field
 
@@ -39,6 +40,8 @@ X, Y, PSI, KAPPA, DKAPPA = _C.x, _C.y, _C.psi, _C.kappa, _C.dkappa
 #: one leg of a waypoint polyline (waypoint switching guidance): start and end waypoints [m], bearing
 #: [rad] (unwrapped along the list), length [m] and the polyline distance at its start [m]
 WAYPOINT_LEG = Layout("waypoint_leg", ("x0", "y0", "x1", "y1", "bearing", "length", "s0"))
+
+_TABLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()   # path -> {ds: PathTable}
 
 #: what the compiled kernels receive of a table (one argument instead of several): the samples, and
 #: the waypoint legs (n_legs, WAYPOINT_LEG) of a waypoint path (0 rows otherwise), whether they close
@@ -96,6 +99,21 @@ class PathTable:
 
     @classmethod
     def from_path(cls, path, ds: float = DEFAULT_DS) -> PathTable:
+        """The table of `path` (built once per path object and spacing; tables are read-only)."""
+        try:
+            cached = _TABLES[path].get(ds)
+        except (KeyError, TypeError):
+            cached = None
+        if cached is None:
+            cached = cls._build(path, ds)
+            try:
+                _TABLES.setdefault(path, {})[ds] = cached
+            except TypeError:   # not weak-referenceable: no caching
+                pass
+        return cached
+
+    @classmethod
+    def _build(cls, path, ds: float) -> PathTable:
         length = float(path.length)
         n = max(int(math.ceil(length / ds)), 2)
         s = np.linspace(0.0, length, n + 1)
@@ -138,7 +156,15 @@ def path_frame(x, y, px, py, psi_f):
 @njit(cache=True)
 def lookup(data, ds, length, closed, turn, s):
     """(x, y, psi_F, c_c, dc_c/ds) at arc length `s`, as a (5,) `COLUMNS` array (module docstring)."""
+    pt = hermite(data, ds, length, closed, turn, s)
     out = np.empty(5)
+    out[X], out[Y], out[PSI], out[KAPPA], out[DKAPPA] = pt
+    return out
+
+
+@njit(cache=True)
+def hermite(data, ds, length, closed, turn, s):
+    """`lookup` as a tuple in `COLUMNS` order (no allocation: the form the compiled loop uses)."""
     n = data.shape[0] - 1
     offset = 0.0
     if closed:
@@ -149,12 +175,7 @@ def lookup(data, ds, length, closed, turn, s):
         k = 0 if s < 0.0 else n
         d = s if s < 0.0 else s - length
         psi = data[k, PSI]
-        out[X] = data[k, X] + d * math.cos(psi)
-        out[Y] = data[k, Y] + d * math.sin(psi)
-        out[PSI] = psi
-        out[KAPPA] = 0.0
-        out[DKAPPA] = 0.0
-        return out
+        return data[k, X] + d * math.cos(psi), data[k, Y] + d * math.sin(psi), psi, 0.0, 0.0
     k = min(int(s / ds), n - 1)
     t = s / ds - k
     t2, t3 = t * t, t * t * t
@@ -162,16 +183,16 @@ def lookup(data, ds, length, closed, turn, s):
     h10 = t3 - 2.0 * t2 + t
     h01 = -2.0 * t3 + 3.0 * t2
     h11 = t3 - t2
-    a, b = data[k], data[k + 1]
-    out[X] = h00 * a[X] + h10 * ds * math.cos(a[PSI]) + h01 * b[X] + h11 * ds * math.cos(b[PSI])
-    out[Y] = h00 * a[Y] + h10 * ds * math.sin(a[PSI]) + h01 * b[Y] + h11 * ds * math.sin(b[PSI])
-    out[PSI] = h00 * a[PSI] + h10 * ds * a[KAPPA] + h01 * b[PSI] + h11 * ds * b[KAPPA] + offset
-    out[KAPPA] = h00 * a[KAPPA] + h10 * ds * a[DKAPPA] + h01 * b[KAPPA] + h11 * ds * b[DKAPPA]
-    out[DKAPPA] = (1.0 - t) * a[DKAPPA] + t * b[DKAPPA]
-    return out
+    ax, ay, apsi, ak, adk = data[k, X], data[k, Y], data[k, PSI], data[k, KAPPA], data[k, DKAPPA]
+    bx, by, bpsi, bk, bdk = data[k + 1, X], data[k + 1, Y], data[k + 1, PSI], data[k + 1, KAPPA], data[k + 1, DKAPPA]
+    x = h00 * ax + h10 * ds * math.cos(apsi) + h01 * bx + h11 * ds * math.cos(bpsi)
+    y = h00 * ay + h10 * ds * math.sin(apsi) + h01 * by + h11 * ds * math.sin(bpsi)
+    psi = h00 * apsi + h10 * ds * ak + h01 * bpsi + h11 * ds * bk + offset
+    kappa = h00 * ak + h10 * ds * adk + h01 * bk + h11 * ds * bdk
+    return x, y, psi, kappa, (1.0 - t) * adk + t * bdk
 
 
 @njit(cache=True)
 def lookup_at(path, s):
-    """`lookup` on a `PathArrays` tuple."""
-    return lookup(path.data, path.ds, path.length, path.closed, path.turn, s)
+    """`hermite` on a `PathArrays` tuple: (x, y, psi_F, c_c, dc_c/ds) in `COLUMNS` order."""
+    return hermite(path.data, path.ds, path.length, path.closed, path.turn, s)

@@ -13,6 +13,9 @@ Outputs: ``best.toml`` (the tuned gains in scenario-file form, plus the command)
 
 from __future__ import annotations
 
+import dataclasses
+import math
+
 import json
 import time
 from pathlib import Path
@@ -78,10 +81,24 @@ def tune(problem: TuningProblem, out: Path, method: str = "ssa", population: int
             _write_checkpoint(out, problem, opt, meta, walls)
             if progress is not None:
                 progress(opt)
-    return _finish(out, problem, opt, meta, walls, command)
+        check = plant_check(problem, opt.best_x, opt.best_cost, pool) if problem.plant == "analytic" else None
+    return _finish(out, problem, opt, meta, walls, command, check)
 
 
-def _finish(out: Path, problem: TuningProblem, opt, meta: dict, walls: list[float], command: str) -> dict:
+def plant_check(problem: TuningProblem, x, cost: float, pool) -> dict | None:
+    """The fast path's check: the best gains found on the analytic plant, re-run on MuJoCo (the same
+    scenarios and seeds): both costs and their relative difference."""
+    if x is None:
+        return None
+    t0 = time.perf_counter()
+    on_mujoco = float(dataclasses.replace(problem, plant="mujoco").evaluate(np.atleast_2d(x), pool)[0])
+    return {"plant": "mujoco", "cost": on_mujoco, "cost_analytic": float(cost),
+            "relative_difference": (on_mujoco - cost) / abs(cost) if cost else math.nan,
+            "wall_s": time.perf_counter() - t0}
+
+
+def _finish(out: Path, problem: TuningProblem, opt, meta: dict, walls: list[float], command: str,
+            check: dict | None = None) -> dict:
     if opt.best_x is None:
         raise RuntimeError("no candidate had a finite cost")
     best = problem.gains(opt.best_x)
@@ -102,12 +119,17 @@ def _finish(out: Path, problem: TuningProblem, opt, meta: dict, walls: list[floa
               f"decision variables: {', '.join(problem.params)}\n"
               f"command: {command}\n"
               f"use: auv-mj run SCENARIO --gains best.toml, or paste the table into a scenario file")
-    outputs.write_toml(out / "best.toml", {"controller": controller, "tuning": {
-        "cost": opt.best_cost, "nfev": opt.nfev, "x": dict(zip(problem.params, map(float, opt.best_x))),
-        "command": command, **meta}}, header=header)
+    if check is not None:
+        header += (f"\nfound on the analytic plant; on MuJoCo the same gains cost J = {check['cost']:.6g} "
+                   f"({100 * check['relative_difference']:+.3g} %)")
+    tuning = {"cost": opt.best_cost, "nfev": opt.nfev, "x": dict(zip(problem.params, map(float, opt.best_x))),
+              "command": command, **meta}
+    if check is not None:
+        tuning["plant_check"] = check
+    outputs.write_toml(out / "best.toml", {"controller": controller, "tuning": tuning}, header=header)
     _plot(out / "convergence.png", history, problem, meta)
     return {"best_x": opt.best_x, "best_cost": opt.best_cost, "nfev": opt.nfev, "gains": best,
-            "history": history, "wall_s": float(np.sum(walls))}
+            "history": history, "wall_s": float(np.sum(walls)), "plant_check": check}
 
 
 def _plot(path: Path, history: list[dict], problem: TuningProblem, meta: dict) -> None:
