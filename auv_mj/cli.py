@@ -277,8 +277,9 @@ def cmd_hil(args) -> int:
     default_port = {"plant_port": 0 if both else hil.DEFAULT_PLANT_PORT,
                     "controller_port": 0 if both else hil.DEFAULT_CONTROLLER_PORT}
     ports = {k: default_port[k] if getattr(args, k) is None else getattr(args, k) for k in default_port}
+    bind_host = args.bind or ("127.0.0.1" if both else "0.0.0.0")
     cfg = hil.HILConfig(args.host, ports["plant_port"], ports["controller_port"], args.realtime_factor,
-                        args.timeout, session, args.stale_limit, "127.0.0.1" if both else "0.0.0.0")
+                        args.timeout, session, args.stale_limit, bind_host)
     if args.role == "controller":
         res = hil.run_controller(scenario, cfg, announce=lambda port: print(f"listening on UDP {port}", flush=True))
         st = res["states"]
@@ -296,7 +297,7 @@ def cmd_hil(args) -> int:
             cmd = [sys.executable, "-m", "auv_mj.cli", "hil", args.scenario, "--role", "controller",
                    "--host", "127.0.0.1", "--plant-port", str(sock.getsockname()[1]),
                    "--controller-port", str(cfg.controller_port), "--timeout", str(args.timeout),
-                   "--session", f"{cfg.session:016x}"]
+                   "--session", f"{cfg.session:016x}", "--bind", bind_host]
             for opt in ("controller", "seed", "duration", "gains"):
                 if getattr(args, opt, None) is not None:
                     cmd += [f"--{opt}", str(getattr(args, opt))]
@@ -544,6 +545,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="UDP port of the controller (default: a free one with --role both, else 47811; 0 = any)")
     p.add_argument("--session", default=None, metavar="HEX",
                    help="session id (default: the plant draws one, a controller adopts the first plant heard)")
+    p.add_argument("--bind", default=None, metavar="ADDR",
+                   help="local address to listen on (default: 127.0.0.1 with --role both, else 0.0.0.0)")
     p.add_argument("--stale-limit", type=float, default=0.25, metavar="S",
                    help="simulated seconds a command is held before the zero-thrust fallback (default 0.25)")
     p.add_argument("--realtime-factor", type=_positive_float, default=1.0,
