@@ -39,6 +39,7 @@ periods (periods whose state was not answered within the period).
 
 from __future__ import annotations
 
+import errno
 import math
 import select
 import socket
@@ -162,8 +163,9 @@ def bind(host: str, port: int) -> socket.socket:
         sock.bind((host, port))
     except OSError as exc:
         sock.close()
-        raise HILError(f"cannot listen on UDP {host}:{port} ({exc.strerror}); is another HIL session "
-                       f"using it? (--role both picks free ports itself)") from None
+        hint = ("; is another HIL session using it? (--role both picks free ports itself)"
+                if exc.errno == errno.EADDRINUSE else "")
+        raise HILError(f"cannot listen on UDP {host}:{port} ({exc.strerror}){hint}") from None
     return sock
 
 
