@@ -375,6 +375,13 @@ def cmd_view(args) -> int:
     exe = Path(sys.executable).with_name("rerun")
     cmd = [str(exe) if exe.exists() else "rerun"]
     if args.web:
+        for opt, port in (("--web-port", args.web_port), ("--grpc-port", args.grpc_port)):
+            try:
+                with socket.create_server((args.bind, port)):
+                    pass
+            except OSError as exc:
+                raise ConfigError(f"{opt} {port}: cannot listen on {args.bind}:{port} ({exc.strerror or exc}); "
+                                  "pick a free port") from None
         # --serve-web: Rerun hosts its web viewer over HTTP and the recordings on a gRPC proxy; no browser
         # is started on this machine (the viewer runs in the user's browser, wherever it is).
         cmd += ["--serve-web", "--bind", args.bind, "--web-viewer-port", str(args.web_port),

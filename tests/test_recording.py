@@ -289,6 +289,17 @@ def test_view_web_serves_the_viewer_on_loopback(tmp_path):
         proc.wait(timeout=10)
 
 
+def test_view_web_on_a_busy_port_says_so(tmp_path):
+    f = tmp_path / "a.rrd"
+    f.write_bytes(b"")
+    with socket.create_server(("127.0.0.1", 0)) as busy:
+        port = busy.getsockname()[1]
+        res = subprocess.run([sys.executable, "-m", "auv_mj.cli", "view", str(f), "--web", "--web-port", str(port)],
+                             capture_output=True, text=True, timeout=60)
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert f"--web-port {port}" in res.stderr
+
+
 def test_view_without_display_says_use_web(tmp_path):
     f = tmp_path / "a.rrd"
     f.write_bytes(b"")
