@@ -128,7 +128,7 @@ def run_study(out: Path, cfg: StudyConfig = FULL, plant: str = "mujoco", executo
         folder = out / "runs" / s.name / s.controller.name / f"seed{s.seed}"
         if r.log is not None and cfg.decimate > 1:
             r.log = {k: v[:: cfg.decimate] for k, v in r.log.items()}
-        artifacts.write_run(r, folder)
+        artifacts.write_run(r, folder, recording_id=artifacts.run_recording_id(r, cfg.decimate))
     artifacts.write_combined(results, out)   # every controller on one map and in each plot
     rows = study.summarize(results)
     paper = load_paper_tables()
