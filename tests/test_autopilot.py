@@ -9,13 +9,19 @@ import pytest
 from numba import njit
 
 import controllers
-from auv_mj.envs import dmc
+from auv_mj.envs import DM_CONTROL_MISSING
 from auv_mj.experiments import hil
 from auv_mj.layout import Layout
 from auv_mj.loop.autopilot import OUTPUT, Autopilot
 from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import simulate
 from controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout
+
+try:
+    from auv_mj.envs import dmc
+except ModuleNotFoundError:   # Python >= 3.13: no dm-control (labmaze has no wheels)
+    dmc = None
+needs_dm_control = pytest.mark.skipif(dmc is None, reason=DM_CONTROL_MISSING)
 
 # a disturbed run without measurement noise: the autopilot saw exactly the logged true states
 RUN = ["duration=8", "controller.name=sta-sosmc", "disturbance.bias=0.1", "disturbance.current=[0.1, -0.05]",
@@ -92,6 +98,7 @@ def test_the_hil_controller_answers_with_the_same_commands(logged):
     assert result["answered"] == len(states)
 
 
+@needs_dm_control
 def test_the_dm_control_policy_gives_the_same_commands(logged):
     s, r, states = logged
     env = dmc.load("paper-ellipse", random=0, time_limit=10.0)
@@ -109,6 +116,7 @@ def test_the_dm_control_policy_gives_the_same_commands(logged):
     np.testing.assert_allclose(a[:, 1], r.log["thrust_stbd"], rtol=0, atol=1e-9)
 
 
+@needs_dm_control
 def test_the_dm_control_task_advances_the_target_with_the_shared_guidance():
     env = dmc.load("paper-ellipse", random=2, time_limit=2.0)
     env.reset()   # the suite's Task.initialize_episode already calls after_step once

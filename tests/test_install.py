@@ -122,6 +122,11 @@ def test_dm_control_tests_skip_without_dm_control(tmp_path):
     # exit status 5: nothing left to run once the module skipped itself
     assert res.returncode == 5 and "1 skipped" in res.stdout and "passed" not in res.stdout, res.stdout + res.stderr
     assert "dm-control is not installed" in res.stdout
+    # and every other test module still collects (tests needing dm_control skip themselves)
+    res = subprocess.run([sys.executable, "-m", "pytest", "-q", "--collect-only", "-p", "no_dm_control",
+                          "-p", "no:cacheprovider", str(ROOT / "tests")], capture_output=True, text=True, cwd=ROOT,
+                         env=env)
+    assert res.returncode == 0 and "ERROR collecting" not in res.stdout, res.stdout[-3000:] + res.stderr[-3000:]
 
 
 @pytest.mark.parametrize("layout", ["namespace folder", "package", "module"])
