@@ -48,54 +48,49 @@ def test_a_fresh_autopilot_replays_the_runs_commands(logged):
     assert r.metrics["saturation_fraction"] == pytest.approx(out[:, OUTPUT.col("saturated")].mean())
 
 
-def _free_ports(n=2):
-    socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(n)]
-    for sk in socks:
-        sk.bind(("127.0.0.1", 0))
-    ports = [sk.getsockname()[1] for sk in socks]
-    for sk in socks:
-        sk.close()
-    return ports
-
-
 def test_the_hil_controller_answers_with_the_same_commands(logged):
-    """The HIL controller process's loop, driven over UDP by a scripted plant."""
+    """The HIL controller process's loop, driven over UDP (protocol v2) by a scripted plant."""
+    from auv_mj.experiments import hil_protocol as proto
+
     s, r, states = logged
-    plant_port, ctrl_port = _free_ports()
-    cfg = hil.HILConfig(plant_port=plant_port, controller_port=ctrl_port, timeout=5.0)
-    result = {}
-    worker = threading.Thread(target=lambda: result.update(hil.run_controller(s, cfg)))
+    session = proto.new_session()
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.bind(("127.0.0.1", plant_port))
+    sock.bind(("127.0.0.1", 0))
+    ctrl_sock = hil.bind("127.0.0.1", 0)
+    ctrl = ("127.0.0.1", ctrl_sock.getsockname()[1])
+    cfg = hil.HILConfig(plant_port=sock.getsockname()[1], controller_port=ctrl[1], timeout=5.0, session=session)
+    result = {}
+    worker = threading.Thread(target=lambda: result.update(hil.run_controller(s, cfg, sock=ctrl_sock)))
     worker.start()
     answers = []
     try:
         sock.settimeout(0.2)
-        for _ in range(50):   # the controller may not listen yet: repeat the first state until answered
-            sock.sendto(hil.STATE.pack(0, 0.0, *states[0]), ("127.0.0.1", ctrl_port))
+        for _ in range(50):   # the start-up state, repeated until answered
+            sock.sendto(proto.encode(proto.STATE, session, 0, (0.0, *states[0]), proto.HANDSHAKE), ctrl)
             try:
-                first = hil.COMMAND.unpack(sock.recv(256))
+                first = proto.decode(sock.recv(256), session)
                 break
             except TimeoutError:
                 continue
-        assert first[0] == 0
-        answers.append(first[1:])
+        assert first.seq == 0
+        answers.append(first.values)
         sock.settimeout(5.0)
         for k, x in enumerate(states[1:], start=1):
-            sock.sendto(hil.STATE.pack(k, k * s.control_period, *x), ("127.0.0.1", ctrl_port))
-            seq, *fields = hil.COMMAND.unpack(sock.recv(256))
-            assert seq == k
-            answers.append(fields)
+            sock.sendto(proto.encode(proto.STATE, session, k, (k * s.control_period, *x)), ctrl)
+            pkt = proto.decode(sock.recv(256), session)
+            assert pkt.seq == k
+            answers.append(pkt.values)
     finally:
-        sock.sendto(hil.STOP, ("127.0.0.1", ctrl_port))
+        sock.sendto(proto.encode(proto.STOP, session, len(states)), ctrl)
         worker.join(10.0)
         sock.close()
     a = np.array(answers)
-    np.testing.assert_array_equal(a[:, 0], r.log["thrust_port"])
-    np.testing.assert_array_equal(a[:, 1], r.log["thrust_stbd"])
-    np.testing.assert_array_equal(a[:, 4], r.log["N"])
-    np.testing.assert_array_equal(a[:, 6], r.log["saturated"])   # HIL reports saturation
-    assert result["answered"] == len(states)
+    C = proto.COMMAND.index
+    np.testing.assert_array_equal(a[:, C("thrust_port")], r.log["thrust_port"])
+    np.testing.assert_array_equal(a[:, C("thrust_stbd")], r.log["thrust_stbd"])
+    np.testing.assert_array_equal(a[:, C("N")], r.log["N"])
+    np.testing.assert_array_equal(a[:, C("saturated")], r.log["saturated"])   # HIL reports saturation
+    assert result["answered"] == len(states) and result["states"]["duplicated"] == 0
 
 
 @needs_dm_control
