@@ -81,26 +81,32 @@ def leg_of(rows, length, closed, s):
 def leg_accumulate(acc, rows, length, closed, s, leg, y1, active):
     """Add one sample of every active run: acc (n, n_legs, LEG_ACCUMULATOR); s, leg and y1 (n,).
     The leg is `leg` (the active leg, switching) where it is >= 0, else found from the arc length s."""
-    m = rows.shape[0]
     for i in range(acc.shape[0]):
         if not active[i]:
             continue
-        if leg[i] >= 0:
-            j = int(leg[i]) % m if closed else int(leg[i])
-            if j >= m:
-                continue          # an open list is done: the bearing is held beyond the last waypoint
-        else:
-            j = leg_of(rows, length, closed, s[i])
-        if j < 0:
-            continue
-        a = acc[i, j]
-        e = y1[i]
-        a[_A.sq] += e * e
-        a[_A.max_abs] = max(a[_A.max_abs], abs(e))
-        a[_A.count] += 1.0
-        out = rows[j, _L.outward] * e
-        a[_A.outward_max] = out if a[_A.seen] == 0.0 else max(a[_A.outward_max], out)
-        a[_A.seen] = 1.0
+        leg_accumulate_one(acc[i], rows, length, closed, s[i], leg[i], y1[i])
+
+
+@njit(cache=True)
+def leg_accumulate_one(acc, rows, length, closed, s, leg, e):
+    """Add one sample of one run, acc (n_legs, LEG_ACCUMULATOR): cross-track error e on the active
+    leg `leg` (switching) if it is >= 0, else on the leg found from the arc length s."""
+    m = rows.shape[0]
+    if leg >= 0:
+        j = int(leg) % m if closed else int(leg)
+        if j >= m:
+            return          # an open list is done: the bearing is held beyond the last waypoint
+    else:
+        j = leg_of(rows, length, closed, s)
+    if j < 0:
+        return
+    a = acc[j]
+    a[_A.sq] += e * e
+    a[_A.max_abs] = max(a[_A.max_abs], abs(e))
+    a[_A.count] += 1.0
+    out = rows[j, _L.outward] * e
+    a[_A.outward_max] = out if a[_A.seen] == 0.0 else max(a[_A.outward_max], out)
+    a[_A.seen] = 1.0
 
 
 class LegMetricsAccumulator:
