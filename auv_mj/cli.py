@@ -1,7 +1,11 @@
 """The ``auv-mj`` command line (contracts: shared/contracts.md).
 
-Exit codes: 0 done; 2 bad input or usage (one line on stderr, no traceback, nothing half-written);
-1 an internal failure (with a traceback). A diverged simulation is a result, not a failure.
+Exit codes: 0 done; 2 bad input or usage (one line on stderr naming the option or file, no traceback,
+nothing left behind); 1 an internal failure (with a traceback), or ``verify`` found a folder
+incomplete or changed. A diverged simulation is a result, not a failure.
+
+Output folders (``--out``) are validated before any work, locked while a command writes, and closed by
+a ``manifest.json`` (`auv_mj.io.outputs.OutputFolder`).
 """
 
 from __future__ import annotations
@@ -18,11 +22,42 @@ from auv_mj.errors import ConfigError  # noqa: E402
 __all__ = ["main", "build_parser"]
 
 
+class UsageError(ConfigError):
+    """A command-line usage error, reported with the (sub)command's name as its only prefix."""
+
+    def __init__(self, prog: str, message: str):
+        self.prog = prog
+        super().__init__(f"{message} (see '{prog} --help')")
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse that reports usage errors as one line and exit status 2."""
 
     def error(self, message: str):  # noqa: D401
-        raise ConfigError(f"{self.prog}: {message}")
+        raise UsageError(self.prog, message)
+
+
+class _Help(argparse.RawDescriptionHelpFormatter):
+    """Help with every option's default: ``(default: X)`` appended unless the text states it."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if "default" in text or action.default is argparse.SUPPRESS or not action.option_strings:
+            return text
+        if action.nargs == 0:
+            return f"{text} (default: off)" if action.default is False else text
+        if action.default is None or action.default == []:
+            return f"{text} (default: none)"
+        return f"{text} (default: %(default)s)"
+
+
+def _version() -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version("auv-mj")
+    except metadata.PackageNotFoundError:  # pragma: no cover - a checkout without install
+        return "unknown"
 
 
 def _positive_float(text: str) -> float:
@@ -35,6 +70,24 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _check_controller(name: str, option: str) -> str:
+    import controllers
+
+    try:
+        controllers.get_law(name)
+    except ConfigError as exc:
+        raise ConfigError(exc.reason, source=option) from None
+    return name
+
+
+def _output_folder(args, resumable: bool = False):
+    """The validated --out folder of a command (nothing is created until ``.open(label)``)."""
+    from auv_mj.io import outputs
+
+    return outputs.OutputFolder(args.out, overwrite=args.overwrite, resume=resumable and args.resume,
+                                command=getattr(args, "argv_list", None), resumable=resumable)
+
+
 # -- commands -------------------------------------------------------------------------------------
 
 def cmd_maneuver(args) -> int:
@@ -44,6 +97,7 @@ def cmd_maneuver(args) -> int:
     from auv_mj.io import recording
     from auv_mj.physics.vehicle import load_vehicle
 
+    folder = _output_folder(args)
     if args.name not in maneuvers.MANEUVERS:
         raise ConfigError(f"unknown manoeuvre '{args.name}' (one of: {', '.join(maneuvers.MANEUVERS)})",
                           key="NAME")
@@ -52,67 +106,100 @@ def cmd_maneuver(args) -> int:
     duration = args.duration if args.duration is not None else maneuvers.MANEUVERS[args.name].duration
     if duration / args.dt > 5e7:
         raise ConfigError(f"--duration/--dt gives more than 5e7 steps ({duration / args.dt:.3g})")
-    params = load_vehicle(args.vehicle)
-    plant = plants.make_plant(args.plant, params, dt=args.dt)
-    result = maneuvers.run_maneuver(args.name, plant, duration=duration)
-    out = outputs.output_dir(args.out, f"{args.name}-{args.plant}")
-    outputs.write_csv(out / "trajectory.csv", result.columns)
-    outputs.write_json(out / "summary.json", result.summary)
-    c = result.columns
-    rec = recording.RunRecording(f"{args.name}-{args.plant}")
-    rec.vehicle(c["t"], c["x"], c["y"], c["psi"], params.semi_axes)
-    rec.series("position", c["t"], {"x": c["x"], "y": c["y"]})
-    rec.series("heading", c["t"], {"psi": c["psi"]})
-    rec.series("velocity", c["t"], {"u": c["u"], "v": c["v"], "r": c["r"]})
-    rec.series("thrust", c["t"], {"thrust_port": c["thrust_port"], "thrust_stbd": c["thrust_stbd"]})
-    rec.save(out / "run.rrd")
+    if duration < args.dt:
+        raise ConfigError(f"--duration must be at least one time step --dt = {args.dt:g} s (got {duration:g})")
+    try:
+        params = load_vehicle(args.vehicle)
+    except ConfigError as exc:
+        raise (ConfigError(exc.reason, source="--vehicle") if exc.source is None else exc) from None
+    with folder.open(f"{args.name}-{args.plant}") as out:
+        plant = plants.make_plant(args.plant, params, dt=args.dt)
+        result = maneuvers.run_maneuver(args.name, plant, duration=duration)
+        outputs.write_csv(out / "trajectory.csv", result.columns)
+        outputs.write_json(out / "summary.json", result.summary)
+        c = result.columns
+        rec = recording.RunRecording(f"{args.name}-{args.plant}")
+        rec.vehicle(c["t"], c["x"], c["y"], c["psi"], params.semi_axes)
+        rec.series("position", c["t"], {"x": c["x"], "y": c["y"]})
+        rec.series("heading", c["t"], {"psi": c["psi"]})
+        rec.series("velocity", c["t"], {"u": c["u"], "v": c["v"], "r": c["r"]})
+        rec.series("thrust", c["t"], {"thrust_port": c["thrust_port"], "thrust_stbd": c["thrust_stbd"]})
+        rec.save(out / "run.rrd")
     _print_summary(result.summary)
-    print(f"wrote {out}/trajectory.csv, summary.json, run.rrd")
+    print(f"wrote {out}/trajectory.csv, summary.json, run.rrd, manifest.json")
     return 0
+
+
+def _load_labelled(scenario: str, labelled: list[tuple[str, str | None]]):
+    """Load a scenario with overrides, each tagged with the option the user typed (None: ``--set``),
+    so that an error names ``--controller`` rather than ``--set controller.name=...``."""
+    from auv_mj.loop.scenario import load_scenario
+
+    try:
+        return load_scenario(scenario, [o for o, _ in labelled])
+    except ConfigError as exc:
+        if exc.source and exc.source.startswith("--set "):
+            for override, label in labelled:
+                if label is not None and exc.source == f"--set {override}":
+                    raise ConfigError(exc.reason, source=label) from None
+        raise
+
+
+def _gains_table(gains: str | None) -> dict:
+    """The gains of ``--gains`` ('tuned', 'defaults' or a file); errors name the option."""
+    from auv_mj.experiments import tuned
+
+    if not gains:
+        return {}
+    try:
+        return tuned.load_gains(None if gains == "tuned" else gains)
+    except ConfigError as exc:
+        if exc.source is None or (exc.source == gains and exc.reason == "file not found"):
+            raise ConfigError(exc.reason, source=f"--gains {gains}", key=exc.key) from None
+        raise
 
 
 def _scenario_from_args(args, extra: list[str] | None = None):
     """Load SCENARIO with the CLI's shortcuts applied as overrides (--set wins over shortcuts)."""
-    from auv_mj.loop.scenario import load_scenario
+    from auv_mj.experiments import tuned
 
-    overrides = list(extra or [])
+    labelled: list[tuple[str, str | None]] = [(o, None) for o in (extra or [])]
     if getattr(args, "controller", None):
-        overrides.append(f"controller.name={args.controller}")
+        labelled.append((f"controller.name={args.controller}", "--controller"))
     if getattr(args, "seed", None) is not None:
         if args.seed < 0:
             raise ConfigError(f"--seed must be >= 0 (got {args.seed})")
-        overrides.append(f"seed={args.seed}")
+        labelled.append((f"seed={args.seed}", "--seed"))
     if getattr(args, "duration", None) is not None:
-        overrides.append(f"duration={args.duration}")
+        labelled.append((f"duration={args.duration}", "--duration"))
     if getattr(args, "gains", None):
-        from auv_mj.experiments import tuned
-
-        table = tuned.load_gains(None if args.gains == "tuned" else args.gains)
+        table = _gains_table(args.gains)
         name = getattr(args, "controller", None)
         if name is None and len(table) == 1:  # a best.toml names its controller
             name = next(iter(table))
-            overrides.append(f"controller.name={name}")
-        name = name or load_scenario(args.scenario, overrides).controller.name
+            labelled.append((f"controller.name={name}", f"--gains {args.gains}"))
+        name = name or _load_labelled(args.scenario, labelled).controller.name
         if name not in table:
-            raise ConfigError(f"--gains: no gains for controller '{name}' (has: {', '.join(table)})")
-        overrides.extend(tuned.gain_overrides(name, table))
-    overrides.extend(getattr(args, "set", None) or [])
-    return load_scenario(args.scenario, overrides)
+            raise ConfigError(f"no gains for controller '{name}' (has: {', '.join(table)})",
+                              source=f"--gains {args.gains}")
+        labelled.extend((o, f"--gains {args.gains}") for o in tuned.gain_overrides(name, table))
+    labelled.extend((o, None) for o in (getattr(args, "set", None) or []))
+    return _load_labelled(args.scenario, labelled)
 
 
 def cmd_run(args) -> int:
     import time
 
     from auv_mj.io import artifacts
-    from auv_mj.io import outputs
     from auv_mj.loop.simulation import simulate
 
+    folder = _output_folder(args)
     scenario = _scenario_from_args(args)
-    t0 = time.perf_counter()
-    (result,) = simulate([scenario], plant=args.plant)
-    wall = time.perf_counter() - t0
-    out = outputs.output_dir(args.out, f"{scenario.name}-{scenario.controller.name}-{args.plant}")
-    artifacts.write_run(result, out)
+    with folder.open(f"{scenario.name}-{scenario.controller.name}-{args.plant}") as out:
+        t0 = time.perf_counter()
+        (result,) = simulate([scenario], plant=args.plant)
+        wall = time.perf_counter() - t0
+        artifacts.write_run(result, out)
     m = result.metrics
     print(f"{scenario.name} / {scenario.controller.name} / {args.plant} / seed {scenario.seed}: "
           f"{result.status}{' (' + result.reason + f' at t = {result.diverged_at:g} s)' if result.reason else ''}"
@@ -121,7 +208,7 @@ def cmd_run(args) -> int:
         print(f"  {key.upper():<5s} x_e {m[key]['x_e']:10.4g}   y_e {m[key]['y_e']:10.4g}")
     print(f"  control TV {m['control_tv']:.4g} N m, saturation {100 * m['saturation_fraction']:.3g} %, "
           f"settling {m['settling_time']:.4g} s")
-    print(f"wrote {out}/trajectory.csv, metrics.json, run.rrd")
+    print(f"wrote {out}/trajectory.csv, metrics.json, run.rrd, manifest.json")
     return 0
 
 
@@ -130,53 +217,68 @@ def _controllers_arg(text: str | None) -> list[str]:
 
     names = [c.strip() for c in (text or ",".join(controllers.CONTROLLERS)).split(",") if c.strip()]
     for n in names:
-        controllers.get_law(n)
+        _check_controller(n, "--controllers")
     if not names:
         raise ConfigError("--controllers: give at least one controller")
+    if len(set(names)) != len(names):
+        raise ConfigError(f"--controllers: a controller is listed twice ({text})")
     return names
 
 
+def _check_executor(text: str) -> str:
+    from auv_mj.tuning.executors import parse_executor
+
+    try:
+        parse_executor(text)
+    except ConfigError as exc:
+        raise ConfigError(exc.reason, source="--executor") from None
+    return text
+
+
 def cmd_compare(args) -> int:
-    from auv_mj.io import artifacts
-    from auv_mj.io import outputs
     from auv_mj.experiments import study
     from auv_mj.experiments import tuned
-    from auv_mj.loop.scenario import load_scenario
 
+    folder = _output_folder(args, resumable=True)
     if args.seeds < 1 or args.seeds > 10_000:
         raise ConfigError(f"--seeds must be in [1, 10000] (got {args.seeds})")
     names = args.scenarios or ["paper-ellipse", "sinusoid", "bulb-turn"]
     ctrls = _controllers_arg(args.controllers)
-    gains = tuned.load_gains(None if args.gains == "tuned" else args.gains) if args.gains else {}
+    _check_executor(args.executor)
+    gains = _gains_table(args.gains)
     scenarios = []
     for name in names:
         for ctrl in ctrls:
             for seed in range(args.seeds):
-                extra = [f"controller.name={ctrl}", *tuned.gain_overrides(ctrl, gains), f"seed={seed}"]
+                labelled = [(f"controller.name={ctrl}", "--controllers"),
+                            *((o, f"--gains {args.gains}") for o in tuned.gain_overrides(ctrl, gains)),
+                            (f"seed={seed}", "--seeds")]
                 if args.duration is not None:
-                    extra.append(f"duration={args.duration}")
-                scenarios.append(load_scenario(name, extra + list(args.set)))
+                    labelled.append((f"duration={args.duration}", "--duration"))
+                labelled.extend((o, None) for o in args.set)
+                scenarios.append(_load_labelled(name, labelled))
     record = [args.record == "all" or (args.record == "first" and i % args.seeds == 0)
               for i in range(len(scenarios))]
-    out = outputs.output_dir(args.out, "compare")
-    results = study.run_many(scenarios, plant=args.plant, record=record, executor=args.executor, desc="compare")
-    for r in results:
-        s = r.scenario
-        artifacts.write_run(r, out / "runs" / s.name / s.controller.name / f"seed{s.seed}")
-    rows = study.summarize(results)
-    study.write_table(rows, out, title=f"auv-mj compare ({args.plant}, {args.seeds} seed(s), mean ± std)")
-    study.write_figures(results, out)
+    with folder.open("compare") as out:
+        folders = [out / "runs" / s.name / s.controller.name / f"seed{s.seed}" for s in scenarios]
+        results, reused = study.run_into_folders(scenarios, folders, plant=args.plant, record=record,
+                                                 executor=args.executor, desc="compare", resume=args.resume)
+        rows = study.summarize(results)
+        study.write_table(rows, out, title=f"auv-mj compare ({args.plant}, {args.seeds} seed(s), mean ± std)")
+        study.write_figures(results, out)
     print(study.format_markdown(rows))
-    print(f"wrote {out}/table.md, table.csv, figures/, and one folder per run")
+    if args.resume:
+        print(f"resumed: {reused} of {len(results)} runs were complete and kept")
+    print(f"wrote {out}/table.md, table.csv, figures/, one folder per run, manifest.json")
     return 0
 
 
 def cmd_reproduce(args) -> int:
     from dataclasses import replace
 
-    from auv_mj.io import outputs
     from auv_mj.experiments import reproduce
 
+    folder = _output_folder(args, resumable=True)
     cfg = reproduce.QUICK if args.quick else reproduce.FULL
     if args.seeds is not None:
         if args.seeds < 1:
@@ -184,54 +286,75 @@ def cmd_reproduce(args) -> int:
         cfg = replace(cfg, seeds=args.seeds)
     if args.full_rate_all:
         cfg = replace(cfg, record="all")
-    out = outputs.output_dir(args.out, "reproduce-quick" if args.quick else "reproduce")
-    summary = reproduce.run_study(out, cfg, plant=args.plant, executor=args.executor, gains_file=args.gains)
+    _check_executor(args.executor)
+    if args.gains not in (None, "defaults", "tuned"):
+        _gains_table(args.gains)
+    gains_file = None if args.gains == "tuned" else args.gains
+    with folder.open("reproduce-quick" if args.quick else "reproduce") as out:
+        summary = reproduce.run_study(out, cfg, plant=args.plant, executor=args.executor, gains_file=gains_file,
+                                      resume=args.resume)
     print(summary["markdown"])
+    if args.resume:
+        print(f"resumed: {summary['reused']} of {summary['runs']} runs were complete and kept")
     print(f"{summary['runs']} runs ({summary['diverged']} diverged) in {summary['wall_s']:.1f} s; "
-          f"wrote {out}/table.md, table.csv, ranking.json, figures/, runs/")
+          f"wrote {out}/table.md, table.csv, ranking.json, figures/, runs/, manifest.json")
     return 0
 
 
-def cmd_tune(args) -> int:
-    import shlex
+def _weights_arg(text: str | None):
+    from auv_mj.tuning.problem import CostWeights
 
-    from auv_mj.io import outputs
-    from auv_mj.tuning.problem import CostWeights, TuningProblem
+    if not text:
+        return CostWeights()
+    try:
+        values = [float(w) for w in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 3:
+        raise ConfigError(f"--weights expects three numbers W1,W2,W3 (got {text!r})")
+    return CostWeights(*values)
+
+
+def cmd_tune(args) -> int:
+    from auv_mj.tuning.problem import TuningProblem
     from auv_mj.tuning.session import tune
 
+    folder = _output_folder(args, resumable=True)
     if args.seeds < 1:
         raise ConfigError(f"--seeds must be >= 1 (got {args.seeds})")
-    weights = CostWeights()
-    if args.weights:
-        try:
-            values = [float(w) for w in args.weights.split(",")]
-        except ValueError:
-            values = []
-        if len(values) != 3:
-            raise ConfigError(f"--weights expects three numbers W1,W2,W3 (got {args.weights!r})")
-        weights = CostWeights(*values)
+    _check_controller(args.controller, "--controller")
+    _check_executor(args.executor)
+    weights = _weights_arg(args.weights)
     params = tuple(p.strip() for p in args.params.split(",") if p.strip()) if args.params else ()
-    problem = TuningProblem(tuple([args.scenario, *args.also]), args.controller, params, args.seeds, weights,
-                            args.plant, tuple(args.set))
     if args.resume and args.out is None:
         raise ConfigError("--resume needs the --out folder of the interrupted tuning")
-    out = outputs.output_dir(args.out, f"tune-{args.scenario}-{args.controller}")
-    command = "auv-mj " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if args.argv is None else args.argv
+    problem = TuningProblem(tuple([args.scenario, *args.also]), args.controller, params, args.seeds, weights,
+                            args.plant, tuple(args.set))
+    if args.resume:  # check the checkpoint before the folder is touched
+        from auv_mj.tuning.session import check_resumable
+
+        check_resumable(Path(args.out), problem, args.optimizer, args.population, args.iterations, args.seed)
+    else:
+        from auv_mj.tuning.baselines import make_optimizer
+
+        make_optimizer(args.optimizer, problem.bounds, population=args.population, iterations=args.iterations,
+                       seed=args.seed)  # validates population, iterations and seed now
 
     def progress(opt):
         if sys.stderr.isatty():
             print(f"\r  iteration {opt.iteration}/{opt.iterations}  best J = {opt.best_cost:.6g}  "
                   f"({opt.nfev} evaluations)", end="", file=sys.stderr, flush=True)
 
-    summary = tune(problem, out, args.optimizer, args.population, args.iterations, args.seed, args.executor,
-                   args.resume, command, progress)
+    with folder.open(f"tune-{Path(args.scenario).stem}-{args.controller}") as out:
+        summary = tune(problem, out, args.optimizer, args.population, args.iterations, args.seed, args.executor,
+                       args.resume, folder.command_line, progress)
     if sys.stderr.isatty():
         print(file=sys.stderr)
     print(f"best J = {summary['best_cost']:.6g} after {summary['nfev']} evaluations "
           f"({summary['wall_s']:.1f} s of evaluation)")
     for k, v in zip(problem.params, summary["best_x"]):
         print(f"  {k} = {v:.6g}")
-    print(f"wrote {out}/best.toml, history.csv, convergence.png, checkpoint.json")
+    print(f"wrote {out}/best.toml, history.csv, convergence.png, checkpoint.json, manifest.json")
     return 0
 
 
@@ -242,6 +365,7 @@ def cmd_hil(args) -> int:
     from auv_mj.io import outputs
     from auv_mj.io import recording
 
+    folder = _output_folder(args) if args.role != "controller" else None
     if not 0 < args.realtime_factor <= 1000:
         raise ConfigError(f"--realtime-factor must be in (0, 1000] (got {args.realtime_factor})")
     for name in ("plant_port", "controller_port"):
@@ -253,40 +377,40 @@ def cmd_hil(args) -> int:
         res = hil.run_controller(scenario, cfg)
         print(f"controller: answered {res['answered']} states, median compute {res['compute_ms_p50']:.3g} ms")
         return 0
-    child = None
-    if args.role == "both":
-        cmd = [sys.executable, "-m", "auv_mj.cli", "hil", args.scenario, "--role", "controller",
-               "--host", "127.0.0.1", "--plant-port", str(args.plant_port),
-               "--controller-port", str(args.controller_port), "--timeout", str(args.timeout)]
-        for opt in ("controller", "seed", "duration", "gains"):
-            if getattr(args, opt, None) is not None:
-                cmd += [f"--{opt}", str(getattr(args, opt))]
-        for item in args.set:
-            cmd += ["--set", item]
-        child = subprocess.Popen(cmd, stdout=subprocess.DEVNULL)
-    try:
-        res = hil.run_plant(scenario, cfg)
-    finally:
-        if child is not None:
-            try:
-                child.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                child.kill()
-    out = outputs.output_dir(args.out, f"hil-{scenario.name}-{scenario.controller.name}")
-    outputs.write_csv(out / "trajectory.csv", res["columns"])
-    outputs.write_json(out / "metrics.json", {"scenario": scenario.name, "controller": scenario.controller.name,
-                                              "plant": "mujoco-hil", "seed": scenario.seed, "status": "ok",
-                                              "duration": scenario.duration, "dt": scenario.dt, **res["metrics"],
-                                              "hil": res["hil"], "config": scenario.to_dict()})
-    c = res["columns"]
-    rec = recording.RunRecording(f"hil-{scenario.name}-{scenario.controller.name}")
-    rec.reference_path(scenario.make_path().sample(ds=1.0))
-    rec.vehicle(c["t"], c["x"], c["y"], c["psi"], scenario.vehicle_params().semi_axes)
-    rec.series("path_errors", c["t"], {"x_e": c["x_e"], "y_e": c["y_e"]})
-    rec.series("heading", c["t"], {"psi": c["psi"], "psi_d": c["psi_d"]})
-    rec.series("thrust", c["t"], {"thrust_port": c["thrust_port"], "thrust_stbd": c["thrust_stbd"]})
-    rec.series("latency", c["t"], {"command_age_ms": c["command_age_ms"]})
-    rec.save(out / "run.rrd")
+    with folder.open(f"hil-{scenario.name}-{scenario.controller.name}") as out:
+        child = None
+        if args.role == "both":
+            cmd = [sys.executable, "-m", "auv_mj.cli", "hil", args.scenario, "--role", "controller",
+                   "--host", "127.0.0.1", "--plant-port", str(args.plant_port),
+                   "--controller-port", str(args.controller_port), "--timeout", str(args.timeout)]
+            for opt in ("controller", "seed", "duration", "gains"):
+                if getattr(args, opt, None) is not None:
+                    cmd += [f"--{opt}={getattr(args, opt)}"]
+            for item in args.set:
+                cmd += [f"--set={item}"]
+            child = subprocess.Popen(cmd, stdout=subprocess.DEVNULL)
+        try:
+            res = hil.run_plant(scenario, cfg)
+        finally:
+            if child is not None:
+                try:
+                    child.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    child.kill()
+        outputs.write_csv(out / "trajectory.csv", res["columns"])
+        outputs.write_json(out / "metrics.json", {"scenario": scenario.name, "controller": scenario.controller.name,
+                                                  "plant": "mujoco-hil", "seed": scenario.seed, "status": "ok",
+                                                  "duration": scenario.duration, "dt": scenario.dt,
+                                                  **res["metrics"], "hil": res["hil"], "config": scenario.to_dict()})
+        c = res["columns"]
+        rec = recording.RunRecording(f"hil-{scenario.name}-{scenario.controller.name}")
+        rec.reference_path(scenario.make_path().sample(ds=1.0))
+        rec.vehicle(c["t"], c["x"], c["y"], c["psi"], scenario.vehicle_params().semi_axes)
+        rec.series("path_errors", c["t"], {"x_e": c["x_e"], "y_e": c["y_e"]})
+        rec.series("heading", c["t"], {"psi": c["psi"], "psi_d": c["psi_d"]})
+        rec.series("thrust", c["t"], {"thrust_port": c["thrust_port"], "thrust_stbd": c["thrust_stbd"]})
+        rec.series("latency", c["t"], {"command_age_ms": c["command_age_ms"]})
+        rec.save(out / "run.rrd")
     h, m = res["hil"], res["metrics"]
     print(f"HIL {scenario.name} / {scenario.controller.name}: {scenario.duration:g} s simulated in {h['wall_s']:.1f} s "
           f"(real-time factor {h['realtime_factor_achieved']:.3g}, asked {h['realtime_factor_requested']:g})")
@@ -294,7 +418,7 @@ def cmd_hil(args) -> int:
           f"{h['latency_ms_max']:.3g} ms; stale periods {h['stale_periods']}, "
           f"deadline overruns {h['deadline_overruns']}")
     print(f"  RMSE x_e {m['rmse']['x_e']:.4g} m, y_e {m['rmse']['y_e']:.4g} m")
-    print(f"wrote {out}/trajectory.csv, metrics.json, run.rrd")
+    print(f"wrote {out}/trajectory.csv, metrics.json, run.rrd, manifest.json")
     return 0
 
 
@@ -349,6 +473,25 @@ def cmd_view(args) -> int:
         raise ConfigError("the Rerun viewer ('rerun') is not on PATH; install rerun-sdk==0.41.*") from None
 
 
+def cmd_verify(args) -> int:
+    from auv_mj.io import outputs
+
+    for f in args.folders:
+        if not Path(f).is_dir():
+            raise ConfigError("not a folder", source=f)
+    bad = 0
+    for f in args.folders:
+        problems = outputs.verify(f, hashes=not args.quick)
+        if problems:
+            bad += 1
+            print(f"auv-mj verify: {f}: {'; '.join(problems)}", file=sys.stderr)
+        else:
+            doc = outputs.read_manifest(f)
+            print(f"{f}: complete ({len(doc['files'])} files, written by '{doc.get('command', '?')}' "
+                  f"in {doc.get('wall_s', float('nan')):.1f} s)")
+    return 1 if bad else 0
+
+
 def cmd_bench(args) -> int:
     import json
 
@@ -369,118 +512,229 @@ def cmd_bench(args) -> int:
 
 
 # -- parser ---------------------------------------------------------------------------------------
+# One function per subcommand: `_add_<name>(sub)` declares its options (help states each default)
+# and an example; `cmd_<name>(args)` runs it. A new subcommand is one pair and one line in SUBCOMMANDS.
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="auv-mj", description="MuJoCo AUV path-following simulator and control lab.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+PLANTS = ["mujoco", "analytic"]
+EXECUTOR_HELP = "where runs are evaluated: local (processes) | serial | dask-local | dask://HOST:PORT"
 
-    p = sub.add_parser("maneuver", help="open-loop standard manoeuvre (turning-circle, zigzag, surge-step)")
+
+def _subparser(sub, name: str, summary: str, example: str):
+    return sub.add_parser(name, help=summary, description=summary, formatter_class=_Help,
+                          epilog="example:\n  " + "\n  ".join(example.strip().splitlines()))
+
+
+def _add_out(p, resumable: bool = False, what: str = "") -> None:
+    p.add_argument("--out", default=None, metavar="FOLDER",
+                   help=f"output folder{what} (default: a new runs/<timestamp>-... folder); an existing "
+                        "non-empty folder is refused unless --overwrite" + (" or --resume" if resumable else ""))
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the contents of an existing auv-mj output folder")
+    if resumable:
+        p.add_argument("--resume", action="store_true", help="continue an interrupted command in --out, "
+                       "keeping its complete results")
+
+
+def _add_scenario_shortcuts(p, controller_required: bool = False) -> None:
+    p.add_argument("--controller", default=None, required=controller_required,
+                   help="pd | smc | tsmc | sta-sosmc" + (" (required)" if controller_required else
+                                                          " (default: the scenario's)"))
+    p.add_argument("--seed", type=int, default=None, help="disturbance seed (default: the scenario's)")
+    p.add_argument("--duration", type=_positive_float, default=None,
+                   help="simulated time [s] (default: the scenario's)")
+    p.add_argument("--gains", default=None,
+                   help="'tuned' (the shipped gains), 'defaults', or a gains/best.toml file "
+                        "(default: the scenario's gains)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario key, e.g. controller.gains.k_p=80 (repeatable; default: none)")
+
+
+def _add_maneuver(sub):
+    p = _subparser(sub, "maneuver", "Open-loop standard manoeuvre (turning-circle, zigzag, surge-step).",
+                   "auv-mj maneuver turning-circle --plant analytic --out runs/tc")
     p.add_argument("name", metavar="NAME", help="turning-circle | zigzag | surge-step")
-    p.add_argument("--plant", choices=["mujoco", "analytic"], default="mujoco")
+    p.add_argument("--plant", choices=PLANTS, default="mujoco", help="simulation model")
     p.add_argument("--vehicle", default="flatfish-185", help="built-in vehicle name or a .toml file")
-    p.add_argument("--duration", type=_positive_float, default=None, help="simulated time [s]")
+    p.add_argument("--duration", type=_positive_float, default=None,
+                   help="simulated time [s] (default: the manoeuvre's, see auv-mj list maneuvers)")
     p.add_argument("--dt", type=_positive_float, default=0.01, help="physics time step [s]")
-    p.add_argument("--out", default=None, help="output folder (default: runs/<timestamp>-NAME)")
+    _add_out(p)
     p.set_defaults(func=cmd_maneuver)
 
-    p = sub.add_parser("run", help="one closed-loop run")
+
+def _add_run(sub):
+    p = _subparser(sub, "run", "One closed-loop run: trajectory.csv, metrics.json and run.rrd.",
+                   "auv-mj run paper-ellipse --controller sta-sosmc --gains tuned --duration 120 --out runs/e1")
     p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or a .toml file")
-    p.add_argument("--controller", default=None, help="pd | smc | tsmc | sta-sosmc")
-    p.add_argument("--plant", choices=["mujoco", "analytic"], default="mujoco")
-    p.add_argument("--seed", type=int, default=None)
-    p.add_argument("--duration", type=_positive_float, default=None, help="simulated time [s]")
-    p.add_argument("--gains", default=None, help="'tuned' (the shipped gains) or a gains/best.toml file")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a scenario key, e.g. controller.gains.k_p=80 (repeatable)")
-    p.add_argument("--out", default=None, help="output folder (default: runs/<timestamp>-...)")
+    _add_scenario_shortcuts(p)
+    p.add_argument("--plant", choices=PLANTS, default="mujoco", help="simulation model")
+    _add_out(p)
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("compare", help="scenarios x controllers x seeds -> comparison table and figures")
-    p.add_argument("scenarios", nargs="*", metavar="SCENARIO", help="default: paper-ellipse sinusoid bulb-turn")
+
+def _add_compare(sub):
+    p = _subparser(sub, "compare", "Scenarios x controllers x seeds: comparison table, figures, one folder per run.",
+                   "auv-mj compare circle sinusoid --controllers pd,sta-sosmc --seeds 3 --out runs/cmp")
+    p.add_argument("scenarios", nargs="*", metavar="SCENARIO",
+                   help="built-in names or .toml files (default: paper-ellipse sinusoid bulb-turn)")
     p.add_argument("--controllers", default=None, help="comma-separated (default: pd,smc,tsmc,sta-sosmc)")
-    p.add_argument("--seeds", type=int, default=3)
-    p.add_argument("--plant", choices=["mujoco", "analytic"], default="mujoco")
-    p.add_argument("--executor", default="local", help="local | serial | dask-local | dask://HOST:PORT")
-    p.add_argument("--duration", type=_positive_float, default=None)
-    p.add_argument("--gains", default=None, help="'tuned' (the shipped gains) or a gains/best.toml file")
+    p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per scenario and controller")
+    p.add_argument("--plant", choices=PLANTS, default="mujoco", help="simulation model")
+    p.add_argument("--executor", default="local", help=EXECUTOR_HELP)
+    p.add_argument("--duration", type=_positive_float, default=None,
+                   help="simulated time [s] (default: each scenario's)")
+    p.add_argument("--gains", default=None,
+                   help="'tuned' (the shipped gains), 'defaults', or a gains/best.toml file "
+                        "(default: the scenarios' gains)")
     p.add_argument("--record", choices=["all", "first", "none"], default="all",
                    help="which runs keep trajectory.csv and run.rrd (first = seed 0 of each pair)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    p.add_argument("--out", default=None)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a key of every scenario (repeatable; default: none)")
+    _add_out(p, resumable=True)
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("reproduce", help="the paper's study: Tables 1-2, ranking, figures")
-    p.add_argument("--quick", action="store_true", help="2 seeds, 150 s horizon (under a minute)")
-    p.add_argument("--seeds", type=int, default=None, help="seeds per scenario and controller (default 10)")
-    p.add_argument("--plant", choices=["mujoco", "analytic"], default="mujoco")
-    p.add_argument("--executor", default="local", help="local | serial | dask-local | dask://HOST:PORT")
+
+def _add_reproduce(sub):
+    p = _subparser(sub, "reproduce", "The paper's study: Tables 1-2, ranking against the paper, figures.",
+                   "auv-mj reproduce --quick --out runs/paper-quick\n"
+                   "auv-mj reproduce --resume --out runs/paper   # continue an interrupted study")
+    p.add_argument("--quick", action="store_true", help="2 seeds, 150 s horizon (about a minute)")
+    p.add_argument("--seeds", type=int, default=None,
+                   help="seeds per scenario and controller (default: 10, or 2 with --quick)")
+    p.add_argument("--plant", choices=PLANTS, default="mujoco", help="simulation model")
+    p.add_argument("--executor", default="local", help=EXECUTOR_HELP)
     p.add_argument("--gains", default=None,
-                   help="gains file (default: the shipped tuned gains; 'defaults': the hand-tuned defaults)")
+                   help="a gains file, or 'defaults' for the hand-tuned defaults (default: the shipped tuned gains)")
     p.add_argument("--full-rate-all", action="store_true",
-                   help="keep trajectory.csv and run.rrd of every run (default: seed 0 only)")
-    p.add_argument("--out", default=None)
+                   help="keep trajectory.csv and run.rrd of every run, not only seed 0's")
+    _add_out(p, resumable=True)
     p.set_defaults(func=cmd_reproduce)
 
-    p = sub.add_parser("tune", help="tune controller gains (salp swarm, DE or random search)")
-    p.add_argument("scenario", metavar="SCENARIO")
-    p.add_argument("--controller", required=True, help="pd | smc | tsmc | sta-sosmc")
-    p.add_argument("--optimizer", choices=["ssa", "de", "random"], default="ssa")
-    p.add_argument("--population", type=int, default=30)
-    p.add_argument("--iterations", type=int, default=50)
+
+def _add_tune(sub):
+    p = _subparser(sub, "tune", "Tune controller gains (salp swarm, differential evolution or random search).",
+                   "auv-mj tune paper-ellipse --controller sta-sosmc --population 20 --iterations 30 --out runs/t1\n"
+                   "auv-mj tune paper-ellipse --controller sta-sosmc --population 20 --iterations 30 "
+                   "--out runs/t1 --resume")
+    p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or a .toml file")
+    p.add_argument("--controller", required=True, help="pd | smc | tsmc | sta-sosmc (required)")
+    p.add_argument("--optimizer", choices=["ssa", "de", "random"], default="ssa", help="search method")
+    p.add_argument("--population", type=int, default=30, help="candidates per iteration")
+    p.add_argument("--iterations", type=int, default=50, help="iterations of the optimiser")
     p.add_argument("--seed", type=int, default=0, help="seed of the optimiser")
     p.add_argument("--params", default=None,
-                   help="decision variables, e.g. K,Lambda (default per controller; surge.k_p etc. allowed)")
+                   help="decision variables, e.g. K,Lambda; surge.k_p etc. allowed (default: per controller)")
     p.add_argument("--seeds", type=int, default=1, help="disturbance seeds per scenario (robust tuning)")
     p.add_argument("--also", action="append", default=[], metavar="SCENARIO",
-                   help="more scenarios to average the cost over (repeatable)")
-    p.add_argument("--weights", default=None, help="W1,W2,W3 of J (default 0,10,1e-4)")
-    p.add_argument("--plant", choices=["mujoco", "analytic"], default="mujoco")
-    p.add_argument("--executor", default="local", help="local | serial | dask-local | dask://HOST:PORT")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="applied to every scenario")
-    p.add_argument("--resume", action="store_true", help="continue the tuning in --out from its checkpoint")
-    p.add_argument("--out", default=None)
-    p.set_defaults(func=cmd_tune, argv=None)
+                   help="more scenarios to average the cost over (repeatable; default: none)")
+    p.add_argument("--weights", default=None, help="W1,W2,W3 of the cost J (default: 0,10,1e-4)")
+    p.add_argument("--plant", choices=PLANTS, default="mujoco", help="simulation model")
+    p.add_argument("--executor", default="local", help=EXECUTOR_HELP)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a key of every scenario (repeatable; default: none)")
+    _add_out(p, resumable=True)
+    p.set_defaults(func=cmd_tune)
 
-    p = sub.add_parser("hil", help="real-time hardware-in-the-loop: plant and controller as separate processes")
-    p.add_argument("scenario", metavar="SCENARIO")
+
+def _add_hil(sub):
+    p = _subparser(sub, "hil", "Real-time hardware-in-the-loop: plant and controller as separate processes.",
+                   "auv-mj hil circle --duration 20 --out runs/hil1\n"
+                   "auv-mj hil circle --role controller --host 10.0.0.2   # on the controller machine")
+    p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or a .toml file")
     p.add_argument("--role", choices=["both", "plant", "controller"], default="both",
-                   help="both (default: this process is the plant and starts a controller process), "
-                        "or one side only, e.g. on two machines")
-    p.add_argument("--controller", default=None)
-    p.add_argument("--seed", type=int, default=None)
-    p.add_argument("--duration", type=_positive_float, default=None)
-    p.add_argument("--gains", default=None, help="'tuned' or a gains/best.toml file")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+                   help="both: this process is the plant and starts a controller process; "
+                        "plant or controller: one side only, e.g. on two machines")
+    _add_scenario_shortcuts(p)
     p.add_argument("--host", default="127.0.0.1", help="the other side's address")
-    p.add_argument("--plant-port", type=int, default=47810)
-    p.add_argument("--controller-port", type=int, default=47811)
+    p.add_argument("--plant-port", type=int, default=47810, help="UDP port of the plant")
+    p.add_argument("--controller-port", type=int, default=47811, help="UDP port of the controller")
     p.add_argument("--realtime-factor", type=_positive_float, default=1.0,
                    help="simulated seconds per wall-clock second")
     p.add_argument("--timeout", type=_positive_float, default=10.0, help="seconds to wait for the other side")
-    p.add_argument("--out", default=None)
+    _add_out(p)
     p.set_defaults(func=cmd_hil)
 
-    p = sub.add_parser("list", help="what is built in")
-    p.add_argument("what", choices=["scenarios", "controllers", "vehicles", "maneuvers"])
+
+def _add_list(sub):
+    p = _subparser(sub, "list", "What is built in: scenarios, controllers, vehicles, manoeuvres.",
+                   "auv-mj list scenarios")
+    p.add_argument("what", choices=["scenarios", "controllers", "vehicles", "maneuvers"], help="what to list")
     p.set_defaults(func=cmd_list)
 
-    p = sub.add_parser("view", help="open .rrd files in the Rerun viewer")
-    p.add_argument("files", nargs="+", metavar="FILE.rrd")
+
+def _add_view(sub):
+    p = _subparser(sub, "view", "Open .rrd recordings in the Rerun viewer.", "auv-mj view runs/e1/run.rrd")
+    p.add_argument("files", nargs="+", metavar="FILE.rrd", help="recordings to open")
     p.set_defaults(func=cmd_view)
 
-    p = sub.add_parser("bench", help="performance figures, as ratios measured in one run")
+
+def _add_verify(sub):
+    p = _subparser(sub, "verify", "Check output folders against their manifest.json (complete and unchanged); "
+                   "exit 1 when one is not.", "auv-mj verify runs/e1 runs/paper")
+    p.add_argument("folders", nargs="+", metavar="FOLDER", help="output folders of auv-mj commands")
+    p.add_argument("--quick", action="store_true", help="compare sizes only, not SHA-256 hashes")
+    p.set_defaults(func=cmd_verify)
+
+
+def _add_bench(sub):
+    p = _subparser(sub, "bench", "Performance figures, as ratios measured in one run.",
+                   "auv-mj bench --quick --json")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--quick", action="store_true", help="shorter measurements (smoke test)")
-    p.add_argument("--only", default=None, help="comma-separated sections: plant,closed_loop,memory,tuning")
+    p.add_argument("--only", default=None, help="comma-separated sections (default: all)")
     p.set_defaults(func=cmd_bench)
+
+
+SUBCOMMANDS = (_add_maneuver, _add_run, _add_compare, _add_reproduce, _add_tune, _add_hil, _add_list,
+               _add_view, _add_verify, _add_bench)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="auv-mj", description="MuJoCo AUV path-following simulator and control lab.",
+                     formatter_class=_Help,
+                     epilog="example:\n  auv-mj run paper-ellipse --controller sta-sosmc --out runs/e1\n"
+                            "run 'auv-mj COMMAND --help' for a command's options")
+    parser.add_argument("--version", action="version", version=f"auv-mj {_version()}",
+                        help="print the version and exit")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
+    for add in SUBCOMMANDS:
+        add(sub)
     return parser
+
+
+def _join_option_values(parser: argparse.ArgumentParser, argv: list[str]) -> list[str]:
+    """``--weights -1,10,0`` -> ``--weights=-1,10,0``: a value that starts with '-' after an option
+    that takes one is that option's value (argparse would read it as an option)."""
+    sub = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
+    actions = dict(parser._option_string_actions)
+    out, i, found = [], 0, False
+    while i < len(argv):
+        tok = argv[i]
+        if sub is not None and not found and tok in sub.choices:  # the subcommand: its options apply
+            actions.update(sub.choices[tok]._option_string_actions)
+            found = True
+        action = actions.get(tok)
+        if (action is not None and action.nargs is None and i + 1 < len(argv)
+                and argv[i + 1].startswith("-") and argv[i + 1] not in actions and argv[i + 1] != "--"
+                and not argv[i + 1].startswith("--")):
+            out.append(f"{tok}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(tok)
+        i += 1
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
+    raw = list(sys.argv[1:] if argv is None else argv)
     try:
-        args = parser.parse_args(argv)
+        args = parser.parse_args(_join_option_values(parser, raw))
+        args.argv_list = ["auv-mj", *raw]
         return int(args.func(args) or 0)
+    except UsageError as exc:
+        print(f"{exc.prog}: error: {exc}", file=sys.stderr)
+        return 2
     except ConfigError as exc:
         print(f"auv-mj: error: {exc}", file=sys.stderr)
         return 2

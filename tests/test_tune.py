@@ -130,7 +130,7 @@ def test_existing_checkpoint_needs_resume(tmp_path):
     out = _tune(tmp_path, "x", "--executor", "serial")
     res = subprocess.run([sys.executable, "-m", "auv_mj.cli", "tune", "circle", "--controller", "sta-sosmc",
                           *SMALL, "--out", str(out)], capture_output=True, text=True)
-    assert res.returncode == 2 and "use --resume" in res.stderr
+    assert res.returncode == 2 and "pass --resume" in res.stderr
     res = subprocess.run([sys.executable, "-m", "auv_mj.cli", "tune", "circle", "--controller", "pd",
                           *SMALL, "--resume", "--out", str(out)], capture_output=True, text=True)
     assert res.returncode == 2 and "different tuning" in res.stderr

@@ -16,7 +16,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from auv_mj.io import artifacts
 from auv_mj.io import outputs
 from auv_mj.experiments import study
 from auv_mj.experiments import tuned
@@ -111,8 +110,12 @@ def ranking_report(rows: list[dict], paper: dict) -> tuple[str, list[dict]]:
 
 
 def run_study(out: Path, cfg: StudyConfig = FULL, plant: str = "mujoco", executor: str = "local",
-              gains_file: str | None = None, extra: list[str] | None = None) -> dict:
-    """Run the study and write everything into `out`; returns a summary dict."""
+              gains_file: str | None = None, extra: list[str] | None = None, resume: bool = False) -> dict:
+    """Run the study and write everything into `out`; returns a summary dict.
+
+    Each run is written into ``runs/<scenario>/<controller>/seed<k>/`` as soon as it finishes; with
+    `resume`, runs whose folders are complete for the same configuration are read back, not rerun.
+    """
     import time
 
     out = Path(out)
@@ -121,14 +124,10 @@ def run_study(out: Path, cfg: StudyConfig = FULL, plant: str = "mujoco", executo
     scenarios = [s for _, s in pairs]
     record = [cfg.record == "all" or (cfg.record == "first" and s.seed == 0) for s in scenarios]
     t0 = time.perf_counter()
-    results = study.run_many(scenarios, plant=plant, record=record, executor=executor, desc="reproduce")
+    folders = [out / "runs" / s.name / s.controller.name / f"seed{s.seed}" for s in scenarios]
+    results, reused = study.run_into_folders(scenarios, folders, plant=plant, record=record, executor=executor,
+                                             desc="reproduce", resume=resume, decimate=cfg.decimate)
     wall = time.perf_counter() - t0
-    for r in results:
-        s = r.scenario
-        folder = out / "runs" / s.name / s.controller.name / f"seed{s.seed}"
-        if r.log is not None and cfg.decimate > 1:
-            r.log = {k: v[:: cfg.decimate] for k, v in r.log.items()}
-        artifacts.write_run(r, folder)
     rows = study.summarize(results)
     paper = load_paper_tables()
     md_rank, agreement = ranking_report(rows, paper)
@@ -147,7 +146,7 @@ def run_study(out: Path, cfg: StudyConfig = FULL, plant: str = "mujoco", executo
     outputs.write_json(out / "ranking.json", agreement)
     study.write_figures(results, out)
     return {"rows": rows, "agreement": agreement, "wall_s": wall, "markdown": header + tables_md + md_rank,
-            "runs": len(results), "diverged": sum(r.status != "ok" for r in results)}
+            "runs": len(results), "diverged": sum(r.status != "ok" for r in results), "reused": reused}
 
 
 def _gains_status(gains_file) -> str:

@@ -71,8 +71,11 @@ def make_jobs(scenarios: Sequence[Scenario], plant: str, record: Sequence[bool],
 
 
 def run_many(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool | Sequence[bool] = False,
-             executor: str = "local", desc: str | None = None) -> list[RunResult]:
-    """Simulate all `scenarios` through the executor `executor` (see auv_mj.tuning.executors)."""
+             executor: str = "local", desc: str | None = None, on_result=None) -> list[RunResult]:
+    """Simulate all `scenarios` through the executor `executor` (see auv_mj.tuning.executors).
+
+    `on_result(i, result)`, if given, is called as each run's job finishes (``i``: input index).
+    """
     from auv_mj.tuning.executors import available_cores, map_ordered, parse_executor
 
     scenarios = list(scenarios)
@@ -81,13 +84,51 @@ def run_many(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
     workers = context.workers or available_cores() if context.kind != "serial" else 1
     nthread = 0 if context.kind == "serial" else 1
     jobs, index = make_jobs(scenarios, plant, rec, workers, nthread)
+    def job_done(j, results):
+        if on_result is not None:
+            for i, r in zip(index[j], results):
+                on_result(i, r)
+
     with context as ex:
-        parts = map_ordered(run_job, jobs, ex, desc=desc)
+        parts = map_ordered(run_job, jobs, ex, desc=desc, on_result=job_done)
     out: list[RunResult | None] = [None] * len(scenarios)
     for ids, results in zip(index, parts):
         for i, r in zip(ids, results):
             out[i] = r
     return out
+
+
+def run_into_folders(scenarios: Sequence[Scenario], folders: Sequence[Path], plant: str = "mujoco",
+                     record: bool | Sequence[bool] = False, executor: str = "local", desc: str | None = None,
+                     resume: bool = False, decimate: int = 1) -> tuple[list[RunResult], int]:
+    """`run_many` that writes each run into its folder as soon as it finishes (with the folder's own
+    manifest), and with `resume` first reads back the runs whose folders are complete for the same
+    configuration instead of simulating them again.
+
+    Returns the results in input order and how many were read back.
+    """
+    from auv_mj.io import artifacts
+
+    scenarios = list(scenarios)
+    rec = [bool(x) for x in np.broadcast_to(np.asarray(record, dtype=bool), (len(scenarios),))]
+    keys = [artifacts.run_key(s, plant, r, decimate) for s, r in zip(scenarios, rec)]
+    results: list[RunResult | None] = [None] * len(scenarios)
+    if resume:
+        for i, (s, folder) in enumerate(zip(scenarios, folders)):
+            results[i] = artifacts.load_run(folder, s, plant, keys[i])
+    todo = [i for i, r in enumerate(results) if r is None]
+
+    def write(j, r):
+        i = todo[j]
+        if r.log is not None and decimate > 1:
+            r.log = {k: v[::decimate] for k, v in r.log.items()}
+        artifacts.write_run(r, folders[i], key=keys[i])
+        results[i] = r
+
+    if todo:
+        run_many([scenarios[i] for i in todo], plant=plant, record=[rec[i] for i in todo], executor=executor,
+                 desc=desc, on_result=write)
+    return results, len(scenarios) - len(todo)
 
 
 # -- tables ---------------------------------------------------------------------------------------

@@ -37,9 +37,14 @@ def load_gains(path: str | Path | None = None) -> dict[str, dict[str, float]]:
     data = read_toml(path)
     if "controller" in data:  # a best.toml
         ctrl = data["controller"]
-        if not isinstance(ctrl, dict) or "name" not in ctrl:
+        if not isinstance(ctrl, dict) or not isinstance(ctrl.get("name"), str):
             raise ConfigError("[controller] needs a name", source=str(path), key="controller")
-        return {ctrl["name"]: dict(ctrl.get("gains", {}))}
+        if not isinstance(ctrl.get("gains", {}), dict):
+            raise ConfigError("expected a table of gains", source=str(path), key="controller.gains")
+        data = {ctrl["name"]: dict(ctrl.get("gains", {}))}
+        key = "controller.name"
+    else:
+        key = None
     import controllers
 
     out = {}
@@ -48,9 +53,12 @@ def load_gains(path: str | Path | None = None) -> dict[str, dict[str, float]]:
             continue
         if not isinstance(table, dict):
             raise ConfigError("expected a table of gains", source=str(path), key=name)
-        law = controllers.get_law(name)
         try:
-            law.validate_gains(table, prefix=name)
+            law = controllers.get_law(name)
+        except ConfigError as exc:
+            raise ConfigError(exc.reason, source=str(path), key=key or name) from None
+        try:
+            law.validate_gains(table, prefix="controller.gains" if key else name)
         except ConfigError as exc:
             raise ConfigError(exc.reason, source=str(path), key=exc.key) from None
         out[name] = {k: float(v) for k, v in table.items()}

@@ -1,6 +1,8 @@
 """A closed-loop run's files: ``trajectory.csv``, ``metrics.json`` and ``run.rrd`` (contracts.md).
 
-Every file is written atomically (temp name, then rename), so a folder never holds half a file.
+Every file is written atomically (temp name, then rename), so a folder never holds half a file. A run
+of a study also gets its own ``manifest.json`` with the run's `run_key`, written last; `load_run`
+reads such a run back (for a resumed study) only when that manifest is complete and the key matches.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ from auv_mj.io import outputs
 from auv_mj.io import recording
 from auv_mj.loop.simulation import LOG_COLUMNS, RunResult
 
-__all__ = ["write_run", "run_recording", "TRAJECTORY_COLUMNS"]
+__all__ = ["write_run", "load_run", "run_key", "run_recording", "TRAJECTORY_COLUMNS"]
 
 #: trajectory.csv columns: the contract's base and closed-loop columns first, then extras
 TRAJECTORY_COLUMNS = LOG_COLUMNS
@@ -42,11 +44,41 @@ def run_recording(result: RunResult, recording_id: str, decimate: int = 1) -> re
     return rec
 
 
+#: metrics.json keys that identify the run rather than measure it (see RunResult.metrics_document)
+_IDENTITY = ("scenario", "controller", "plant", "seed", "status", "diverged_at", "reason", "duration", "dt",
+             "control_period", "config")
+
+
+def run_key(scenario, plant: str, record: bool, decimate: int = 1) -> str:
+    """The identity of a run's results: resolved configuration, plant, what is logged, auv-mj version."""
+    return outputs.content_key({"config": scenario.to_dict(), "plant": plant, "record": bool(record),
+                                "decimate": int(decimate), "auv_mj": outputs.versions()["auv-mj"]})
+
+
+def load_run(folder: Path, scenario, plant: str, key: str) -> RunResult | None:
+    """The `RunResult` stored in `folder` if its manifest is complete for `key`, else None."""
+    import json
+
+    folder = Path(folder)
+    if outputs.complete_manifest(folder, key) is None:
+        return None
+    try:
+        doc = json.loads((folder / "metrics.json").read_text(encoding="utf-8"))
+        log = outputs.read_csv(folder / "trajectory.csv") if (folder / "trajectory.csv").is_file() else None
+    except (OSError, ValueError):
+        return None
+    metrics = {k: v for k, v in doc.items() if k not in _IDENTITY}
+    return RunResult(scenario, plant, doc["status"], metrics, log, doc.get("diverged_at"), doc.get("reason", ""))
+
+
 def write_run(result: RunResult, out: Path, *, recording_id: str | None = None, rrd: bool = True,
-              decimate: int = 1) -> Path:
-    """Write the run's ``trajectory.csv``, ``metrics.json`` and (if `rrd`) ``run.rrd`` into `out`."""
+              decimate: int = 1, key: str | None = None) -> Path:
+    """Write the run's ``trajectory.csv``, ``metrics.json`` and (if `rrd`) ``run.rrd`` into `out`;
+    with `key` (a run of a study), then the folder's ``manifest.json`` that marks it complete."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    if key is not None:
+        (out / outputs.MANIFEST).unlink(missing_ok=True)
     if result.log is not None:
         outputs.write_csv(out / "trajectory.csv", {k: result.log[k] for k in TRAJECTORY_COLUMNS})
     outputs.write_json(out / "metrics.json", result.metrics_document())
@@ -54,4 +86,8 @@ def write_run(result: RunResult, out: Path, *, recording_id: str | None = None, 
         s = result.scenario
         rid = recording_id or f"{s.name}-{s.controller.name}-{result.plant}-seed{s.seed}"
         run_recording(result, rid, decimate).save(out / "run.rrd")
+    if key is not None:
+        s = result.scenario
+        outputs.write_manifest(out, key=key, scenario=s.name, controller=s.controller.name, seed=s.seed,
+                               plant=result.plant)
     return out

@@ -1,46 +1,74 @@
-"""Output files: run folders, and CSV/JSON/TOML written atomically (temp name, then rename).
+"""Output folders and the files in them: validated, locked, written atomically, closed by a manifest.
 
-A reader never sees a half-written file: each file is written under a temporary name in the same
-folder and renamed into place (``os.replace`` is atomic on one filesystem).
+Every file auv-mj writes goes through this module. A file is written under a temporary name in its
+folder and renamed into place (``os.replace`` is atomic on one filesystem), so a reader never sees
+half a file.
+
+An output folder (``--out``) is handled by `OutputFolder`:
+
+1. **validated** before any work (`OutputFolder.__init__`): not a file, not under a file, not on a
+   virtual filesystem (``/proc``, ``/sys``, ``/dev``), its first existing ancestor writable; an
+   existing non-empty folder is refused unless ``--overwrite`` (which empties it, only if it is an
+   auv-mj folder) or ``--resume`` (which continues it). Nothing is created while validating.
+2. **locked** for the whole command (`OutputFolder.open`): an exclusive ``fcntl.flock`` on
+   ``.auv-mj.lock`` in the folder; a second writer is refused with one line naming the holder's pid.
+3. **marked** while running: an ``INCOMPLETE`` file (JSON: command, pid, start time) is the first
+   file written; a killed command leaves it, so an incomplete folder says so.
+4. **closed** by ``manifest.json``, written last: every file with its size and SHA-256, the command
+   line, the versions of auv-mj and its main dependencies, the wall time and ``"status": "complete"``.
+   Then ``INCOMPLETE`` and the lock file are removed. `verify` checks a folder against its manifest
+   (``auv-mj verify FOLDER``).
+
+A command rejected before it starts (bad input) leaves nothing behind: folders created by `open`
+are removed again when nothing but the marker was written.
+
+Sub-folders (one per run of a study) carry their own ``manifest.json`` (`write_manifest`) with a
+``key`` that identifies the run's configuration, so an interrupted study can skip the runs whose
+results are complete (`complete_manifest`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
+import errno
+import hashlib
 import io
 import json
 import math
 import os
+import shutil
+import sys
 import tempfile
+import time
 from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 import tomli_w
 
-__all__ = ["output_dir", "atomic_write_bytes", "write_csv", "read_csv", "write_json", "write_toml", "to_jsonable"]
+from auv_mj.errors import ConfigError
+
+__all__ = ["OutputFolder", "atomic_write_bytes", "write_csv", "read_csv", "write_json", "write_toml",
+           "to_jsonable", "write_manifest", "read_manifest", "complete_manifest", "verify", "versions",
+           "content_key", "MANIFEST", "INCOMPLETE", "LOCK"]
 
 RUNS_DIR = "runs"
+MANIFEST = "manifest.json"
+INCOMPLETE = "INCOMPLETE"
+LOCK = ".auv-mj.lock"
+MANIFEST_VERSION = 1
+#: file systems that hold no results (the kernel's views); refused as --out
+VIRTUAL_ROOTS = ("/proc", "/sys", "/dev")
+_BOOKKEEPING = {MANIFEST, INCOMPLETE, LOCK}
 _UMASK = os.umask(0)
 os.umask(_UMASK)
 
 
-def output_dir(out: str | os.PathLike | None, label: str) -> Path:
-    """The folder a command writes into: `out`, or a new ``runs/<timestamp>-<label>`` folder."""
-    if out is None:
-        stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-        base = Path(RUNS_DIR) / f"{stamp}-{label}"
-        path, k = base, 1
-        while path.exists():
-            k += 1
-            path = base.with_name(f"{base.name}-{k}")
-    else:
-        path = Path(out)
-    path.mkdir(parents=True, exist_ok=True)
-    return path
-
+# -- atomic files ---------------------------------------------------------------------------------
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    """Write `data` to `path` via a temporary file in the same folder and a rename."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -109,3 +137,433 @@ def write_toml(path: str | os.PathLike, obj: Mapping, header: str = "") -> Path:
     if header:
         text = "".join(f"# {line}\n" if line else "#\n" for line in header.splitlines()) + "\n" + text
     return atomic_write_bytes(path, text.encode())
+
+
+# -- manifests ------------------------------------------------------------------------------------
+
+def versions() -> dict[str, str]:
+    """Versions of auv-mj, Python and the libraries that shape the results."""
+    from importlib import metadata
+
+    out = {"python": sys.version.split()[0]}
+    for dist in ("auv-mj", "mujoco", "numpy", "numba", "scipy", "rerun-sdk"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:  # pragma: no cover - an uninstalled checkout
+            out[dist] = "unknown"
+    return out
+
+
+def content_key(obj) -> str:
+    """SHA-256 of `obj` as canonical JSON: the identity of a configuration (e.g. one run's)."""
+    text = json.dumps(to_jsonable(obj), sort_keys=True, separators=(",", ":"), allow_nan=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _listed_files(folder: Path) -> list[Path]:
+    """Files of the folder's results: everything but the bookkeeping files and temporary files."""
+    files = []
+    for p in sorted(folder.rglob("*")):
+        rel = p.relative_to(folder)
+        if not p.is_file() or (len(rel.parts) == 1 and rel.name in _BOOKKEEPING):
+            continue
+        if p.name.startswith(".") and p.name.endswith(".tmp"):  # a writer's temporary file
+            continue
+        files.append(p)
+    return files
+
+
+def write_manifest(folder: str | os.PathLike, **fields) -> Path:
+    """Write ``manifest.json`` into `folder`, listing every file below it (size, SHA-256).
+
+    `fields` are stored as well (e.g. ``key`` of a run, ``command``); ``status`` is ``complete``.
+    """
+    folder = Path(folder)
+    files = [{"path": p.relative_to(folder).as_posix(), "size": p.stat().st_size, "sha256": _sha256(p)}
+             for p in _listed_files(folder)]
+    doc = {"manifest_version": MANIFEST_VERSION, "status": "complete", **fields, "files": files}
+    return write_json(folder / MANIFEST, doc)
+
+
+def read_manifest(folder: str | os.PathLike) -> dict | None:
+    """The folder's manifest, or None when it has none (or an unreadable one)."""
+    try:
+        doc = json.loads((Path(folder) / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return doc if isinstance(doc, dict) else None
+
+
+def verify(folder: str | os.PathLike, *, hashes: bool = True) -> list[str]:
+    """What is wrong with a folder against its manifest (empty list: complete and unchanged)."""
+    folder = Path(folder)
+    problems = []
+    if (folder / INCOMPLETE).exists():
+        try:
+            info = json.loads((folder / INCOMPLETE).read_text(encoding="utf-8"))
+            what = f"by '{info.get('command', '?')}' (pid {info.get('pid', '?')}, started {info.get('started', '?')})"
+        except (OSError, ValueError, AttributeError):
+            what = "by an earlier command"
+        problems.append(f"incomplete: left unfinished {what}")
+    doc = read_manifest(folder)
+    if doc is None:
+        if not problems:
+            problems.append(f"no {MANIFEST} (not a finished auv-mj folder)")
+        return problems
+    if doc.get("status") != "complete" or not isinstance(doc.get("files"), list):
+        return problems + [f"{MANIFEST} does not mark the folder complete"]
+    listed = set()
+    for entry in doc["files"]:
+        try:
+            rel, size, digest = entry["path"], entry["size"], entry["sha256"]
+        except (KeyError, TypeError):
+            return problems + [f"{MANIFEST} is damaged"]
+        listed.add(rel)
+        p = folder / rel
+        if not p.is_file():
+            problems.append(f"{rel} is missing")
+        elif p.stat().st_size != size:
+            problems.append(f"{rel} has {p.stat().st_size} bytes (manifest: {size})")
+        elif hashes and _sha256(p) != digest:
+            problems.append(f"{rel} was modified (SHA-256 differs from the manifest)")
+    extra = [p.relative_to(folder).as_posix() for p in _listed_files(folder)]
+    extra = [r for r in extra if r not in listed]
+    if extra:
+        problems.append(f"{len(extra)} file(s) not in the manifest, e.g. {extra[0]}")
+    return problems
+
+
+def complete_manifest(folder: str | os.PathLike, key: str) -> dict | None:
+    """The manifest of a sub-folder whose results are complete for configuration `key`, else None.
+
+    Complete means: a manifest with this key, and every listed file present with its size (hashes
+    are not recomputed here: a resumed study trusts sizes, `verify` checks contents).
+    """
+    folder = Path(folder)
+    doc = read_manifest(folder)
+    if doc is None or doc.get("key") != key or doc.get("status") != "complete":
+        return None
+    if (folder / INCOMPLETE).exists():
+        return None
+    try:
+        for entry in doc["files"]:
+            if (folder / entry["path"]).stat().st_size != entry["size"]:
+                return None
+    except (OSError, KeyError, TypeError):
+        return None
+    return doc
+
+
+# -- output folders -------------------------------------------------------------------------------
+
+def _is_virtual(path: Path) -> str | None:
+    real = os.path.realpath(path)
+    for root in VIRTUAL_ROOTS:
+        if real == root or real.startswith(root + "/"):
+            return root
+    return None
+
+
+def _lock_holder(lock: Path) -> str | None:
+    """The pid text of another process holding `lock`, or None when it is free (probe only)."""
+    import fcntl
+
+    try:
+        fd = os.open(lock, os.O_RDONLY)
+    except OSError:
+        return None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except OSError:
+        try:
+            return os.read(fd, 64).decode(errors="replace").strip() or "?"
+        finally:
+            os.close(fd)
+    fcntl.flock(fd, fcntl.LOCK_UN)
+    os.close(fd)
+    return None
+
+
+def _is_auv_mj_folder(path: Path) -> bool:
+    return (path / MANIFEST).is_file() or (path / INCOMPLETE).is_file()
+
+
+class OutputFolder:
+    """The ``--out`` folder of one command: validated now, created and locked by `open`.
+
+    Parameters
+    ----------
+    out : str or path, optional
+        The folder; None means a new ``runs/<timestamp>-<label>`` folder.
+    overwrite : bool
+        Empty an existing auv-mj folder first (``--overwrite``).
+    resume : bool
+        Continue in an existing folder (``--resume``): its files are kept.
+    resumable : bool
+        The command has a ``--resume`` (named in the message that refuses a non-empty folder).
+    command : list of str, optional
+        The command line, for the marker and the manifest (default: ``sys.argv``).
+    option : str
+        The option's name in messages.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the option and the folder: a file, under a file, on a virtual filesystem,
+        not writable, not empty (without --overwrite/--resume), or in use by another command.
+    """
+
+    def __init__(self, out: str | os.PathLike | None, *, overwrite: bool = False, resume: bool = False,
+                 command: list[str] | None = None, option: str = "--out", resumable: bool = False):
+        self.given = None if out is None else str(out)
+        self.overwrite, self.resume, self.option, self.resumable = overwrite, resume, option, resumable
+        self.command = list(sys.argv) if command is None else list(command)
+        self.path: Path | None = None
+        self._fd: int | None = None
+        self._created: Path | None = None
+        self._target: Path | None = None
+        self._t0 = time.perf_counter()  # the manifest's wall time counts from validation on
+        self._started = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
+        if self.given is not None:
+            self._validate(Path(self.given))
+        else:
+            self._validate_parent(Path(RUNS_DIR))
+
+    # validation (no side effects) -----------------------------------------------------------
+    def _fail(self, message: str, path: Path | str | None = None):
+        raise ConfigError(message, source=f"{self.option} {path if path is not None else self.given}")
+
+    def _validate(self, path: Path) -> None:
+        if not str(path).strip():
+            self._fail("an empty folder name", "''")
+        root = _is_virtual(path)
+        if root:
+            self._fail(f"is under {root}, a virtual filesystem of the kernel, not a place for results")
+        if path.exists() or path.is_symlink():
+            if not path.is_dir():
+                self._fail("exists and is not a folder (it is a file)")
+            if not os.access(path, os.W_OK | os.X_OK):
+                self._fail("the folder is not writable")
+            holder = _lock_holder(path / LOCK)
+            if holder is not None:
+                self._fail(f"another auv-mj command (pid {holder}) is writing into this folder")
+            contents = [p.name for p in path.iterdir() if p.name != LOCK]
+            if contents and not (self.overwrite or self.resume):
+                hint = "--resume to continue it, --overwrite to replace it" if self.resumable else \
+                    "--overwrite to replace it"
+                self._fail(f"the folder exists and is not empty ({len(contents)} entries); pass {hint}, "
+                           "or choose another folder")
+            if contents and self.overwrite and not self.resume and not _is_auv_mj_folder(path):
+                self._fail(f"--overwrite refused: the folder is not an auv-mj output folder (no {MANIFEST} "
+                           f"or {INCOMPLETE}); empty it yourself or choose another folder")
+        else:
+            if self.resume:
+                self._fail("--resume: the folder does not exist (nothing to resume)")
+            self._validate_parent(path)
+
+    def _validate_parent(self, path: Path) -> None:
+        parent = path.absolute()
+        while not parent.exists():
+            if parent.is_symlink():
+                self._fail(f"lies under a dangling link ({parent})")
+            parent = parent.parent
+        if not parent.is_dir():
+            self._fail(f"lies under a file ({parent})")
+        root = _is_virtual(parent)
+        if root:
+            self._fail(f"is under {root}, a virtual filesystem of the kernel, not a place for results")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            self._fail(f"cannot be created: {parent} is not writable")
+
+    # the command's lifetime -----------------------------------------------------------------
+    @contextlib.contextmanager
+    def open(self, label: str = "out"):
+        """Create (if needed) and lock the folder, mark it incomplete, yield its path; on success
+        write the manifest last and remove the marker and the lock."""
+        path = self._create(label)
+        self.path = path
+        ok = False
+        try:
+            self._lock(path)
+            self._prepare(path)
+            yield path
+            ok = True
+        except BaseException as exc:
+            self._abandon(path, exc)
+            raise
+        finally:
+            if ok:
+                self._finish(path)
+            self._unlock(path)
+            if not ok:
+                self._remove_if_empty(path)
+
+    def _create(self, label: str) -> Path:
+        if self.given is None:
+            stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+            base = Path(RUNS_DIR) / f"{stamp}-{label}"
+            k = 1
+            while True:
+                path = base if k == 1 else base.with_name(f"{base.name}-{k}")
+                created = self._mkdirs(path, exist_ok=False)
+                if created is not False:
+                    return path
+                k += 1
+        path = Path(self.given)
+        self._mkdirs(path, exist_ok=True)
+        return path
+
+    def _mkdirs(self, path: Path, exist_ok: bool) -> bool:
+        """mkdir -p, remembering the topmost folder created; False if `path` existed (not exist_ok)."""
+        self._target = target = path.absolute()
+        missing = []
+        p = target
+        while not p.exists():
+            missing.append(p)
+            p = p.parent
+        if not missing:
+            if not target.is_dir():
+                self._fail("exists and is not a folder (it is a file)", path)
+            return exist_ok
+        for q in reversed(missing):
+            try:
+                os.mkdir(q)
+            except FileExistsError:
+                if q == target and not exist_ok:
+                    return False  # another command claimed this name first
+                if not q.is_dir():
+                    self._cleanup_created()
+                    self._fail("lies under a file" if q != target else "exists and is not a folder", path)
+                continue
+            except OSError as exc:
+                self._cleanup_created()
+                self._fail(f"cannot be created ({exc.strerror or exc})", path)
+            if self._created is None:
+                self._created = q
+        return True
+
+    def _lock(self, path: Path) -> None:
+        import fcntl
+
+        lock = path / LOCK
+        for _ in range(3):
+            try:
+                fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666 & ~_UMASK)
+            except OSError as exc:
+                self._cleanup_created()
+                self._fail(f"cannot write into the folder ({exc.strerror or exc})", path)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as exc:
+                try:
+                    holder = os.read(fd, 64).decode(errors="replace").strip() or "?"
+                finally:
+                    os.close(fd)
+                if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                    self._fail(f"another auv-mj command (pid {holder}) is writing into this folder", path)
+                self._fail(f"cannot lock the folder ({exc.strerror or exc})", path)
+            # the holder before us may have removed the file it locked: lock the file that is there
+            try:
+                same = os.fstat(fd).st_ino == os.stat(lock).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                os.ftruncate(fd, 0)
+                os.write(fd, f"{os.getpid()}\n".encode())
+                self._fd = fd
+                return
+            os.close(fd)
+        self._fail("another auv-mj command is writing into this folder", path)
+
+    def _prepare(self, path: Path) -> None:
+        contents = [p for p in path.iterdir() if p.name != LOCK]
+        if contents and not self.resume:
+            if not (self.overwrite and _is_auv_mj_folder(path)):
+                # someone wrote here between validation and locking
+                self._fail("the folder exists and is not empty; pass --overwrite to replace it", path)
+            for p in contents:
+                if p.is_dir() and not p.is_symlink():
+                    shutil.rmtree(p)
+                else:
+                    p.unlink()
+        (path / MANIFEST).unlink(missing_ok=True)  # a resumed folder is incomplete again
+        write_json(path / INCOMPLETE, {"status": "running", "command": self.command_line, "pid": os.getpid(),
+                                       "started": self._started})
+
+    @property
+    def command_line(self) -> str:
+        import shlex
+
+        args = self.command[1:] if self.command else []
+        return "auv-mj " + " ".join(shlex.quote(a) for a in args)
+
+    def _finish(self, path: Path) -> None:
+        write_manifest(path, command=self.command_line, argv=self.command, versions=versions(),
+                       started=self._started,
+                       finished=_dt.datetime.now().astimezone().isoformat(timespec="seconds"),
+                       wall_s=round(time.perf_counter() - self._t0, 3))
+        (path / INCOMPLETE).unlink(missing_ok=True)
+
+    def _abandon(self, path: Path, exc: BaseException) -> None:
+        marker = path / INCOMPLETE
+        if not marker.exists():
+            return
+        reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"failed ({type(exc).__name__})"
+        with contextlib.suppress(OSError):
+            write_json(marker, {"status": reason, "command": self.command_line, "pid": os.getpid(),
+                                "started": self._started})
+
+    def _unlock(self, path: Path) -> None:
+        if self._fd is None:
+            return
+        with contextlib.suppress(OSError):
+            (path / LOCK).unlink()  # while still holding it (see _lock)
+        os.close(self._fd)
+        self._fd = None
+
+    def _remove_if_empty(self, path: Path) -> None:
+        """After a failure: a folder holding only the marker held no results; remove what we made."""
+        try:
+            contents = [p.name for p in path.iterdir()]
+        except OSError:
+            return
+        if set(contents) <= {INCOMPLETE}:
+            (path / INCOMPLETE).unlink(missing_ok=True)
+            self._cleanup_created()
+
+    def _cleanup_created(self) -> None:
+        """Remove the folders this command created, if they are empty."""
+        if self._created is None:
+            return
+        p = self._target
+        while True:
+            with contextlib.suppress(OSError):
+                p.rmdir()
+            if p == self._created or p == p.parent:
+                break
+            p = p.parent
+        self._created = None
+
+
+def output_dir(out: str | os.PathLike | None, label: str) -> Path:
+    """Create and return a folder without validation, lock or manifest (library use; commands use
+    `OutputFolder`)."""
+    if out is None:
+        stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+        base = Path(RUNS_DIR) / f"{stamp}-{label}"
+        path, k = base, 1
+        while path.exists():
+            k += 1
+            path = base.with_name(f"{base.name}-{k}")
+    else:
+        path = Path(out)
+    path.mkdir(parents=True, exist_ok=True)
+    return path

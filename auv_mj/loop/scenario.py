@@ -105,6 +105,9 @@ class Scenario:
         if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
             raise ConfigError(f"must be a whole multiple of dt = {self.dt} (got {self.control_period})",
                               key="control_period")
+        if self.updates < 1:
+            raise ConfigError(f"must be at least one control period ({self.control_period:g} s) (got "
+                              f"{self.duration:g})", key="duration")
         if self.guidance.derivative_filter < self.control_period:
             raise ConfigError(f"must be >= control_period = {self.control_period} s for a stable filter "
                               f"(got {self.guidance.derivative_filter})", key="guidance.derivative_filter")
@@ -203,6 +206,7 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scen
     data, source, base = _read(name_or_path)
     scenario = _build(data, source, base)
     _check_path(scenario, source)
+    _check_vehicle(scenario, source)
     if not overrides:
         return scenario
     # apply the overrides one at a time, so that an error names the option that caused it
@@ -212,7 +216,25 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scen
         except ConfigError as exc:
             raise ConfigError(exc.reason, source=f"--set {option}", key=exc.key) from None
     _check_path(scenario, "--set")
+    _check_vehicle(scenario, "--set")
     return scenario
+
+
+@functools.lru_cache(maxsize=64)
+def _vehicle_checked(vehicle: str, base_dir: str) -> None:
+    Scenario(name="-", vehicle=vehicle, base_dir=base_dir).vehicle_params()
+
+
+def _check_vehicle(scenario: Scenario, source: str) -> None:
+    """Load the vehicle now, so that an unknown or missing vehicle names the scenario file."""
+    try:
+        _vehicle_checked(scenario.vehicle, scenario.base_dir)
+    except ConfigError as exc:
+        if exc.source is None:  # an unknown built-in name
+            raise ConfigError(exc.reason, source=source, key="vehicle") from None
+        if exc.reason == "file not found":
+            raise ConfigError(f"vehicle file not found ({exc.source})", source=source, key="vehicle") from None
+        raise
 
 
 def _check_path(scenario: Scenario, source: str) -> None:

@@ -439,7 +439,7 @@ def _is_transient(exc: BaseException) -> bool:
 
 def map_ordered(fn: Callable[[Any], Any], items: Iterable, executor: Executor | None = None,
                 retries: int = DEFAULT_RETRIES, desc: str | None = None,
-                progress: bool | None = None) -> list:
+                progress: bool | None = None, on_result: Callable[[int, Any], None] | None = None) -> list:
     """Evaluate ``fn(item)`` for every item and return the results in input order.
 
     Parameters
@@ -468,6 +468,9 @@ def map_ordered(fn: Callable[[Any], Any], items: Iterable, executor: Executor | 
     progress : bool, optional
         Show the bar (default: when `desc` is given). The bar uses
         ``disable=None``: it stays off when stderr is not a TTY.
+    on_result : callable, optional
+        Called as ``on_result(i, result)`` in the calling thread as each item finishes (in
+        completion order), e.g. to write results while the rest are still running.
 
     Returns
     -------
@@ -539,6 +542,8 @@ def map_ordered(fn: Callable[[Any], Any], items: Iterable, executor: Executor | 
                 orig.__cause__ = RemoteTraceback(r.tb)  # came from another process
             abort(EvaluationError(i, orig, r.tb), orig)
         results[i] = r
+        if on_result is not None:
+            on_result(i, r)
         if bar is not None:
             bar.update(1)
 

@@ -2,7 +2,9 @@
 
 Every iteration evaluates the whole population in one batched call (`TuningProblem.evaluate`),
 tells the optimiser, and writes ``checkpoint.json`` atomically: the optimiser's full state (its
-random generator included), the problem's identity and the iteration history. ``--resume`` reloads
+random generator included), the problem's identity and hash (`problem_hash`: description, optimiser settings, resolved scenarios),
+the iteration history and a SHA-256 of the whole. ``--resume`` validates it against `SCHEMA`, the
+version, the digest and the problem, and exits 2 naming ``checkpoint.json`` and what differs. ``--resume`` reloads
 it and continues; because the optimiser's state is exact and the cost is deterministic, the
 resumed session ends with exactly the result of an uninterrupted one, whether it was stopped by
 Ctrl-C or killed with SIGKILL (a checkpoint is either the previous one or the new one, never half).
@@ -27,29 +29,102 @@ from auv_mj.tuning.problem import TuningProblem
 __all__ = ["tune", "CHECKPOINT"]
 
 CHECKPOINT = "checkpoint.json"
-VERSION = 1
+FORMAT = "auv-mj tune checkpoint"
+VERSION = 2
+#: the checkpoint's schema: top-level key -> JSON type(s)
+SCHEMA = {"format": str, "version": int, "problem": dict, "problem_sha256": str, "meta": dict, "optimizer": dict,
+          "wall_s": list, "sha256": str}
 
 
-def _write_checkpoint(out: Path, problem: TuningProblem, opt, meta: dict, walls: list[float]) -> None:
-    doc = {"version": VERSION, "problem": problem.describe(), "meta": meta, "optimizer": opt.state_dict(),
-           "wall_s": walls}
+def _digest(doc: dict) -> str:
+    """SHA-256 over everything in the checkpoint but the digest itself (detects damage and edits)."""
+    return outputs.content_key({k: v for k, v in doc.items() if k != "sha256"})
+
+
+def problem_hash(problem: TuningProblem, meta: dict) -> str:
+    """The identity of a tuning: its description, the optimiser settings and the resolved scenarios
+    (so an edited scenario file is a different problem even under the same name)."""
+    return outputs.content_key({"problem": problem.describe(), "meta": meta,
+                                "scenarios": [s.to_dict() for s in problem.base_scenarios()]})
+
+
+def _write_checkpoint(out: Path, problem: TuningProblem, opt, meta: dict, walls: list[float],
+                      phash: str) -> None:
+    doc = {"format": FORMAT, "version": VERSION, "problem": problem.describe(), "problem_sha256": phash,
+           "meta": meta, "optimizer": opt.state_dict(), "wall_s": walls}
+    doc["sha256"] = _digest(doc)
     outputs.atomic_write_bytes(out / CHECKPOINT, json.dumps(doc, allow_nan=False).encode())
 
 
+def _differences(theirs: dict, ours: dict) -> list[str]:
+    out = []
+    for k in sorted(set(theirs) | set(ours)):
+        if theirs.get(k) != ours.get(k):
+            out.append(f"{k} {json.dumps(theirs.get(k))} in the checkpoint, {json.dumps(ours.get(k))} here")
+    return out
+
+
 def _load_checkpoint(out: Path, problem: TuningProblem, meta: dict):
+    """The optimiser and wall times of a valid checkpoint for this problem; else a ConfigError that
+    names ``checkpoint.json`` and what is wrong or differs."""
     path = out / CHECKPOINT
+
+    def bad(message: str):
+        return ConfigError(f"--resume: {message}", source=str(path))
+
     try:
-        doc = json.loads(path.read_text())
+        doc = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise ConfigError("--resume: no checkpoint to resume from", source=str(path)) from None
-    except (OSError, json.JSONDecodeError) as exc:
-        raise ConfigError(f"--resume: unreadable checkpoint ({exc})", source=str(path)) from None
+        raise bad("no checkpoint to resume from") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise bad(f"unreadable ({exc})") from None
+    except json.JSONDecodeError as exc:
+        raise bad(f"damaged: not valid JSON ({exc})") from None
+    if not isinstance(doc, dict):
+        raise bad(f"damaged: expected a JSON object (got {type(doc).__name__})")
     if doc.get("version") != VERSION:
-        raise ConfigError(f"--resume: checkpoint version {doc.get('version')} (expected {VERSION})", source=str(path))
-    if doc["problem"] != problem.describe() or doc["meta"] != meta:
-        raise ConfigError("--resume: the checkpoint was written by a different tuning (scenarios, controller, "
-                          "params, weights, optimizer, population, iterations or seed differ)", source=str(path))
-    return load_optimizer(doc["optimizer"]), list(doc.get("wall_s", []))
+        raise bad(f"checkpoint version {doc.get('version')!r} (this auv-mj reads version {VERSION})")
+    missing = [k for k in SCHEMA if k not in doc]
+    unknown = [k for k in doc if k not in SCHEMA]
+    if missing or unknown:
+        raise bad(f"damaged: {'missing key(s) ' + ', '.join(missing) if missing else ''}"
+                  f"{'; ' if missing and unknown else ''}{'unknown key(s) ' + ', '.join(unknown) if unknown else ''}")
+    for k, tp in SCHEMA.items():
+        if not isinstance(doc[k], tp) or isinstance(doc[k], bool):
+            raise bad(f"damaged: '{k}' must be a JSON {tp.__name__.replace('dict', 'object').replace('list', 'array')}"
+                      f" (got {type(doc[k]).__name__})")
+    if doc["format"] != FORMAT:
+        raise bad(f"not a tune checkpoint (format {doc['format']!r})")
+    if doc["sha256"] != _digest(doc):
+        raise bad("damaged: its content does not match its SHA-256 (edited or corrupted)")
+    diff = _differences(doc["problem"], problem.describe()) + _differences(doc["meta"], meta)
+    if diff:
+        raise bad("written by a different tuning: " + "; ".join(diff))
+    if doc["problem_sha256"] != problem_hash(problem, meta):
+        raise bad("the scenarios changed since the checkpoint was written (problem hash differs)")
+    try:
+        opt = load_optimizer(doc["optimizer"])
+    except ConfigError as exc:
+        raise bad(f"damaged optimizer state ({exc})") from None
+    except Exception as exc:  # noqa: BLE001 - any malformed state is damage, not a crash
+        raise bad(f"damaged optimizer state ({type(exc).__name__}: {exc})") from None
+    if (opt.METHOD, opt.population, opt.iterations) != (meta["method"], meta["population"], meta["iterations"]):
+        raise bad(f"damaged: optimizer state is {opt.METHOD}, population {opt.population}, iterations "
+                  f"{opt.iterations}; the checkpoint says {meta['method']}, {meta['population']}, {meta['iterations']}")
+    if np.asarray(opt.bounds, dtype=float).tolist() != np.asarray(problem.bounds, dtype=float).tolist():
+        raise bad("damaged: the optimizer's bounds are not the problem's")
+    walls = doc["wall_s"]
+    if len(walls) != opt.iteration or not all(isinstance(w, (int, float)) and not isinstance(w, bool) and w >= 0
+                                             for w in walls):
+        raise bad(f"damaged: wall_s must hold {opt.iteration} non-negative numbers (one per iteration done)")
+    return opt, list(walls)
+
+
+def check_resumable(out: Path, problem: TuningProblem, method: str, population: int, iterations: int,
+                    seed: int) -> None:
+    """Raise the ConfigError of `tune(..., resume=True)` now, before any folder is touched."""
+    _load_checkpoint(Path(out), problem, {"method": method, "population": population, "iterations": iterations,
+                                          "seed": seed})
 
 
 def tune(problem: TuningProblem, out: Path, method: str = "ssa", population: int = 30, iterations: int = 50,
@@ -58,6 +133,7 @@ def tune(problem: TuningProblem, out: Path, method: str = "ssa", population: int
     """Run (or resume) a tuning session in `out`; returns the summary (best gains, cost, nfev)."""
     out = Path(out)
     meta = {"method": method, "population": population, "iterations": iterations, "seed": seed}
+    phash = problem_hash(problem, meta)
     if resume:
         opt, walls = _load_checkpoint(out, problem, meta)
     else:
@@ -73,7 +149,7 @@ def tune(problem: TuningProblem, out: Path, method: str = "ssa", population: int
         costs = problem.evaluate(X, executor)
         opt.tell(costs)
         walls.append(time.perf_counter() - t0)
-        _write_checkpoint(out, problem, opt, meta, walls)
+        _write_checkpoint(out, problem, opt, meta, walls, phash)
         if progress is not None:
             progress(opt)
     return _finish(out, problem, opt, meta, walls, command)
