@@ -154,7 +154,7 @@ def _gains_table(gains: str | None) -> dict:
     try:
         return tuned.load_gains(None if gains == "tuned" else gains)
     except ConfigError as exc:
-        if exc.source is None or (exc.source == gains and exc.reason == "file not found"):
+        if exc.source is None or (Path(exc.source) == Path(gains) and exc.reason == "file not found"):
             raise ConfigError(exc.reason, source=f"--gains {gains}", key=exc.key) from None
         raise
 
@@ -337,8 +337,12 @@ def cmd_tune(args) -> int:
     else:
         from auv_mj.tuning.baselines import make_optimizer
 
-        make_optimizer(args.optimizer, problem.bounds, population=args.population, iterations=args.iterations,
-                       seed=args.seed)  # validates population, iterations and seed now
+        try:  # validates population, iterations and seed now
+            make_optimizer(args.optimizer, problem.bounds, population=args.population, iterations=args.iterations,
+                           seed=args.seed)
+        except ConfigError as exc:
+            option = next((o for o in ("population", "iterations", "seed") if exc.reason.startswith(o)), None)
+            raise (ConfigError(f"--{exc.reason}") if option else exc) from None
 
     def progress(opt):
         if sys.stderr.isatty():
@@ -729,7 +733,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     raw = list(sys.argv[1:] if argv is None else argv)
     try:
-        args = parser.parse_args(_join_option_values(parser, raw))
+        args, unknown = parser.parse_known_args(_join_option_values(parser, raw))
+        if unknown:  # reported by the subcommand, as argparse would for its own options
+            raise UsageError(f"auv-mj {args.command}", f"unrecognized arguments: {' '.join(unknown)}")
         args.argv_list = ["auv-mj", *raw]
         return int(args.func(args) or 0)
     except UsageError as exc:

@@ -163,11 +163,11 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     """``"a.b.c=VALUE"`` -> (["a", "b", "c"], value), VALUE parsed as a TOML value (bare words are
     strings, so ``--set controller.name=smc`` works without quotes)."""
     if "=" not in text:
-        raise ConfigError(f"--set expects KEY=VALUE (got {text!r})")
+        raise ConfigError(f"expects KEY=VALUE (got {text!r})")
     key, raw = text.split("=", 1)
     key = key.strip()
     if not key or any(not part for part in key.split(".")):
-        raise ConfigError(f"--set: bad key {key!r}")
+        raise ConfigError(f"bad key {key!r} (expected dotted names, e.g. controller.gains.k_p)")
     raw = raw.strip()
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
@@ -175,7 +175,7 @@ def parse_override(text: str) -> tuple[list[str], Any]:
         if raw and all(ch.isalnum() or ch in "-_./" for ch in raw):
             value = raw  # a bare word
         else:
-            raise ConfigError(f"--set {key}: cannot parse value {raw!r} (use TOML syntax, e.g. 1.5, true, "
+            raise ConfigError(f"{key}: cannot parse value {raw!r} (use TOML syntax, e.g. 1.5, true, "
                               f"\"text\", [1, 2])") from None
     return key.split("."), value
 
@@ -193,7 +193,7 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
             if nxt is None:
                 nxt = node[part] = {}
             elif not isinstance(nxt, dict):
-                raise ConfigError(f"--set {'.'.join(parts)}: '{part}' is not a table")
+                raise ConfigError(f"{'.'.join(parts)}: '{part}' is not a table")
             node = nxt
         node[parts[-1]] = value
     return out

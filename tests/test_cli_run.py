@@ -97,7 +97,7 @@ def test_bad_scenario_files_exit_2_with_one_line(tmp_path, content, fragment):
 @pytest.mark.parametrize("option, fragment", [
     ("controller.gains.k_p=-3", "--set controller.gains.k_p=-3: controller.gains.k_p: must be in"),
     ("guidance.speed=fast", "guidance.speed: must be a number"),
-    ("nonsense", "--set expects KEY=VALUE"),
+    ("nonsense", "--set nonsense: expects KEY=VALUE"),
     ("controller.gainz.k_p=1", "unknown key controller.gainz"),
     ("seed=-1", "seed: must be in"),
     ("dt=[1,", "cannot parse value"),

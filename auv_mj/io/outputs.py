@@ -342,7 +342,7 @@ class OutputFolder:
         raise ConfigError(message, source=f"{self.option} {path if path is not None else self.given}")
 
     def _validate(self, path: Path) -> None:
-        if not str(path).strip():
+        if not self.given.strip():
             self._fail("an empty folder name", "''")
         root = _is_virtual(path)
         if root:
@@ -359,7 +359,8 @@ class OutputFolder:
             if contents and not (self.overwrite or self.resume):
                 hint = "--resume to continue it, --overwrite to replace it" if self.resumable else \
                     "--overwrite to replace it"
-                self._fail(f"the folder exists and is not empty ({len(contents)} entries); pass {hint}, "
+                n = len(contents)
+                self._fail(f"the folder exists and is not empty ({n} entr{'y' if n == 1 else 'ies'}); pass {hint}, "
                            "or choose another folder")
             if contents and self.overwrite and not self.resume and not _is_auv_mj_folder(path):
                 self._fail(f"--overwrite refused: the folder is not an auv-mj output folder (no {MANIFEST} "

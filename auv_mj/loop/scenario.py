@@ -211,12 +211,15 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scen
         return scenario
     # apply the overrides one at a time, so that an error names the option that caused it
     for i, option in enumerate(overrides):
+        previous = scenario
         try:
             scenario = _build(cfg.apply_overrides(data, overrides[: i + 1]), source, base)
         except ConfigError as exc:
             raise ConfigError(exc.reason, source=f"--set {option}", key=exc.key) from None
-    _check_path(scenario, "--set")
-    _check_vehicle(scenario, "--set")
+        if scenario.path != previous.path:
+            _check_path(scenario, f"--set {option}")
+        if scenario.vehicle != previous.vehicle:
+            _check_vehicle(scenario, f"--set {option}")
     return scenario
 
 

@@ -58,7 +58,7 @@ def _write_checkpoint(out: Path, problem: TuningProblem, opt, meta: dict, walls:
 
 def _differences(theirs: dict, ours: dict) -> list[str]:
     out = []
-    for k in sorted(set(theirs) | set(ours)):
+    for k in [*ours, *(k for k in theirs if k not in ours)]:
         if theirs.get(k) != ours.get(k):
             out.append(f"{k} {json.dumps(theirs.get(k))} in the checkpoint, {json.dumps(ours.get(k))} here")
     return out
