@@ -18,6 +18,7 @@ from pathlib import Path
 
 from auv_mj.io import outputs
 from auv_mj.experiments import study
+from auv_mj.io import artifacts
 from auv_mj.experiments import tuned
 from auv_mj.config import read_toml
 from auv_mj.loop.scenario import load_scenario
@@ -128,6 +129,7 @@ def run_study(out: Path, cfg: StudyConfig = FULL, plant: str = "mujoco", executo
     results, reused = study.run_into_folders(scenarios, folders, plant=plant, record=record, executor=executor,
                                              desc="reproduce", resume=resume, decimate=cfg.decimate)
     wall = time.perf_counter() - t0
+    artifacts.write_combined(results, out)   # every controller on one map and in each plot
     rows = study.summarize(results)
     paper = load_paper_tables()
     md_rank, agreement = ranking_report(rows, paper)

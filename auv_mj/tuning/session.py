@@ -2,12 +2,13 @@
 
 Every iteration evaluates the whole population in one batched call (`TuningProblem.evaluate`),
 tells the optimiser, and writes ``checkpoint.json`` atomically: the optimiser's full state (its
-random generator included), the problem's identity and hash (`problem_hash`: description, optimiser settings, resolved scenarios),
-the iteration history and a SHA-256 of the whole. ``--resume`` validates it against `SCHEMA`, the
-version, the digest and the problem, and exits 2 naming ``checkpoint.json`` and what differs. ``--resume`` reloads
-it and continues; because the optimiser's state is exact and the cost is deterministic, the
-resumed session ends with exactly the result of an uninterrupted one, whether it was stopped by
-Ctrl-C or killed with SIGKILL (a checkpoint is either the previous one or the new one, never half).
+random generator included), the problem's identity and hash (`problem_hash`: description, optimiser
+settings, resolved scenarios), the iteration history and a SHA-256 of the whole. ``--resume``
+validates it against `SCHEMA`, the version, the digest and the problem (exit 2 naming
+``checkpoint.json`` and what differs), reloads it and continues; because the optimiser's state is
+exact and the cost is deterministic, the resumed session ends with exactly the result of an
+uninterrupted one, whether it was stopped by Ctrl-C or killed with SIGKILL (a checkpoint is either
+the previous one or the new one, never half).
 
 Outputs: ``best.toml`` (the tuned gains in scenario-file form, plus the command), ``history.csv``
 (per iteration: best cost, population statistics, evaluations, wall time) and ``convergence.png``.
