@@ -1,14 +1,14 @@
 """A tuning session: optimiser + problem + checkpoint, as run by ``auv-mj tune``.
 
-Every iteration evaluates the whole population in one batched call (`TuningProblem.evaluate`),
-tells the optimiser, and writes ``checkpoint.json`` atomically: the optimiser's full state (its
-random generator included), the problem's identity and hash (`problem_hash`: description, optimiser
-settings, resolved scenarios), the iteration history and a SHA-256 of the whole. ``--resume``
-validates it against `SCHEMA`, the version, the digest and the problem (exit 2 naming
-``checkpoint.json`` and what differs), reloads it and continues; because the optimiser's state is
-exact and the cost is deterministic, the resumed session ends with exactly the result of an
-uninterrupted one, whether it was stopped by Ctrl-C or killed with SIGKILL (a checkpoint is either
-the previous one or the new one, never half).
+Every iteration evaluates the whole population in one batched call (`TuningProblem.evaluate`)
+through one worker pool started once for the session, tells the optimiser, and writes
+``checkpoint.json`` atomically: the optimiser's full state (its random generator included), the
+problem's identity and hash (`problem_hash`: description, optimiser settings, resolved scenarios),
+the iteration history and a SHA-256 of the whole. ``--resume`` validates it against `SCHEMA`, the
+version, the digest and the problem (exit 2 naming ``checkpoint.json`` and what differs), reloads it
+and continues; because the optimiser's state is exact and the cost is deterministic, the resumed
+session ends with exactly the result of an uninterrupted one, whether it was stopped by Ctrl-C or
+killed with SIGKILL (a checkpoint is either the previous one or the new one, never half).
 
 Outputs: ``best.toml`` (the tuned gains in scenario-file form, plus the command), ``history.csv``
 (per iteration: best cost, population statistics, evaluations, wall time) and ``convergence.png``.
@@ -25,6 +25,7 @@ import numpy as np
 from auv_mj.io import outputs
 from auv_mj.errors import ConfigError
 from auv_mj.tuning.baselines import load_optimizer, make_optimizer
+from auv_mj.tuning.executors import running
 from auv_mj.tuning.problem import TuningProblem
 
 __all__ = ["tune", "CHECKPOINT"]
@@ -129,7 +130,7 @@ def check_resumable(out: Path, problem: TuningProblem, method: str, population: 
 
 
 def tune(problem: TuningProblem, out: Path, method: str = "ssa", population: int = 30, iterations: int = 50,
-         seed: int = 0, executor: str = "local", resume: bool = False, command: str = "",
+         seed: int = 0, executor="local", resume: bool = False, command: str = "",
          progress=None) -> dict:
     """Run (or resume) a tuning session in `out`; returns the summary (best gains, cost, nfev)."""
     out = Path(out)
@@ -144,15 +145,16 @@ def tune(problem: TuningProblem, out: Path, method: str = "ssa", population: int
         opt = make_optimizer(method, problem.bounds, population=population, iterations=iterations, seed=seed)
         walls = []
     out.mkdir(parents=True, exist_ok=True)
-    while not opt.done:
-        t0 = time.perf_counter()
-        X = opt.ask()
-        costs = problem.evaluate(X, executor)
-        opt.tell(costs)
-        walls.append(time.perf_counter() - t0)
-        _write_checkpoint(out, problem, opt, meta, walls, phash)
-        if progress is not None:
-            progress(opt)
+    with running(executor) as pool:  # one pool for every iteration
+        while not opt.done:
+            t0 = time.perf_counter()
+            X = opt.ask()
+            costs = problem.evaluate(X, pool)
+            opt.tell(costs)
+            walls.append(time.perf_counter() - t0)
+            _write_checkpoint(out, problem, opt, meta, walls, phash)
+            if progress is not None:
+                progress(opt)
     return _finish(out, problem, opt, meta, walls, command)
 
 
