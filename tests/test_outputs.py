@@ -1,0 +1,174 @@
+"""Output folders: manifest, verify, --overwrite, the writer's lock, kill and resume."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from auv_mj import cli
+from auv_mj.io import outputs
+from auv_mj.io.outputs import INCOMPLETE, LOCK, MANIFEST, OutputFolder
+
+FAST = ["--duration", "5", "--plant", "analytic"]
+
+
+def _spawn(*args):
+    return subprocess.Popen([sys.executable, "-m", "auv_mj.cli", *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for(pred, timeout=120.0):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        if pred():
+            return True
+        time.sleep(0.02)
+    return False
+
+
+def test_manifest_lists_every_file_and_verify_detects_changes(tmp_path, capsys):
+    out = tmp_path / "r"
+    assert cli.main(["run", "circle", *FAST, "--out", str(out)]) == 0
+    names = sorted(p.name for p in out.iterdir())
+    assert names == sorted(["trajectory.csv", "metrics.json", "run.rrd", MANIFEST])   # no marker, no lock left
+    doc = json.loads((out / MANIFEST).read_text())
+    assert doc["status"] == "complete" and doc["argv"][1:3] == ["run", "circle"]
+    assert doc["command"].startswith("auv-mj run circle") and doc["wall_s"] > 0
+    assert set(doc["versions"]) >= {"auv-mj", "python", "mujoco", "numpy"}
+    import hashlib
+
+    for f in doc["files"]:
+        data = (out / f["path"]).read_bytes()
+        assert f["size"] == len(data) and f["sha256"] == hashlib.sha256(data).hexdigest()
+    assert {f["path"] for f in doc["files"]} == {"trajectory.csv", "metrics.json", "run.rrd"}
+    capsys.readouterr()
+    assert cli.main(["verify", str(out)]) == 0
+    assert "complete (3 files" in capsys.readouterr().out
+    # one changed byte, same size: only the hash can tell
+    raw = bytearray((out / "metrics.json").read_bytes())
+    raw[-3] = ord("7") if raw[-3] != ord("7") else ord("8")
+    (out / "metrics.json").write_bytes(bytes(raw))
+    assert cli.main(["verify", "--quick", str(out)]) == 0
+    assert cli.main(["verify", str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "metrics.json was modified" in err[0]
+    (out / "run.rrd").unlink()
+    (out / "extra.txt").write_text("x")
+    assert cli.main(["verify", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "run.rrd is missing" in err and "not in the manifest, e.g. extra.txt" in err
+
+
+def test_existing_folder_is_refused_and_overwrite_replaces_it(tmp_path, capsys):
+    out = tmp_path / "r"
+    assert cli.main(["run", "circle", *FAST, "--seed", "1", "--out", str(out)]) == 0
+    first = (out / "metrics.json").read_bytes()
+    (out / "stale.txt").write_text("from an older run")
+    assert cli.main(["run", "circle", *FAST, "--seed", "2", "--out", str(out)]) == 2
+    assert "not empty" in capsys.readouterr().err
+    assert (out / "metrics.json").read_bytes() == first          # untouched
+    assert cli.main(["run", "circle", *FAST, "--seed", "2", "--overwrite", "--out", str(out)]) == 0
+    assert not (out / "stale.txt").exists()                      # nothing of the old run is mixed in
+    assert json.loads((out / "metrics.json").read_text())["seed"] == 2
+    assert outputs.verify(out) == []
+
+
+def test_default_folders_are_unique_and_rejected_commands_create_none(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["run", "circle", *FAST]) == 0
+    assert cli.main(["run", "circle", *FAST]) == 0
+    folders = sorted((tmp_path / "runs").iterdir())
+    assert len(folders) == 2 and all(outputs.verify(f) == [] for f in folders)
+    assert cli.main(["run", "circle", *FAST, "--controller", "nope"]) == 2
+    assert cli.main(["run", "circle", "--duration", "0.01", "--out", str(tmp_path / "a" / "b")]) == 2
+    assert sorted((tmp_path / "runs").iterdir()) == folders and not (tmp_path / "a").exists()
+
+
+def test_a_failure_inside_the_folder_leaves_it_marked_incomplete(tmp_path):
+    out = tmp_path / "deep" / "r"
+    folder = OutputFolder(out, command=["auv-mj", "test"])
+    with pytest.raises(RuntimeError):
+        with folder.open() as path:
+            outputs.write_json(path / "part.json", {"a": 1})
+            raise RuntimeError("crash half-way")
+    marker = json.loads((out / INCOMPLETE).read_text())
+    assert marker["status"] == "failed (RuntimeError)" and marker["pid"] == os.getpid()
+    assert not (out / MANIFEST).exists() and not (out / LOCK).exists()
+    assert outputs.verify(out)[0].startswith("incomplete")
+    # nothing written: the folders it made are removed again
+    empty = tmp_path / "x" / "y"
+    with pytest.raises(KeyboardInterrupt):
+        with OutputFolder(empty).open():
+            raise KeyboardInterrupt
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_second_writer_is_refused_and_a_killed_writer_leaves_an_incomplete_folder(tmp_path, capsys):
+    out = tmp_path / "busy"
+    proc = _spawn("run", "paper-ellipse", "--duration", "20000", "--out", str(out))
+    try:
+        assert _wait_for(lambda: (out / INCOMPLETE).exists()), proc.stderr.read() if proc.poll() else ""
+        for argv in (["run", "circle", *FAST, "--out", str(out)],
+                     ["run", "circle", *FAST, "--overwrite", "--out", str(out)],
+                     ["tune", "circle", "--controller", "pd", "--resume", "--out", str(out)]):
+            assert cli.main(argv) == 2
+            err = capsys.readouterr().err.strip().splitlines()
+            assert len(err) == 1 and f"another auv-mj command (pid {proc.pid}) is writing" in err[0], err
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert (out / INCOMPLETE).exists() and not (out / MANIFEST).exists()
+    assert cli.main(["verify", str(out)]) == 1
+    assert f"incomplete: left unfinished by 'auv-mj run paper-ellipse" in capsys.readouterr().err
+    # the dead writer's lock is gone with it: the folder can be replaced
+    assert cli.main(["run", "circle", *FAST, "--overwrite", "--out", str(out)]) == 0
+    assert outputs.verify(out) == []
+
+
+def test_a_killed_study_resumes_skipping_complete_runs(tmp_path, capsys):
+    args = ["compare", "circle", "--controllers", "pd,smc", "--seeds", "2", "--duration", "30", "--executor", "serial"]
+    ref = tmp_path / "ref"
+    assert cli.main([*args, "--out", str(ref)]) == 0
+    out = tmp_path / "killed"
+    proc = _spawn(*args, "--out", str(out))
+    done = lambda: list((out / "runs").rglob(MANIFEST)) if (out / "runs").exists() else []  # noqa: E731
+    try:
+        assert _wait_for(lambda: len(done()) >= 1)
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+    kept = {p.parent: p.stat().st_mtime_ns for p in done()}
+    assert (out / INCOMPLETE).exists() and not (out / "table.csv").exists()
+    capsys.readouterr()
+    assert cli.main([*args, "--out", str(out)]) == 2                # not without --resume
+    assert "pass --resume" in capsys.readouterr().err
+    assert cli.main([*args, "--resume", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert f"resumed: {len(kept)} of 4 runs were complete and kept" in printed
+    for folder, mtime in kept.items():                              # read back, not rewritten
+        assert (folder / MANIFEST).stat().st_mtime_ns == mtime
+    assert (out / "table.csv").read_bytes() == (ref / "table.csv").read_bytes()
+    for f in ("metrics.json", "trajectory.csv"):
+        for run in (ref / "runs").rglob(f):
+            assert (out / run.relative_to(ref)).read_bytes() == run.read_bytes()
+    assert outputs.verify(out) == []
+    # a run whose configuration differs is not reused: another horizon reruns everything
+    assert cli.main([*args[:-4], "--duration", "20", "--executor", "serial", "--resume", "--out", str(out)]) == 0
+    assert "resumed: 0 of 4 runs" in capsys.readouterr().out
+
+
+def test_out_under_proc_and_files_are_refused_before_any_simulation(tmp_path):
+    (tmp_path / "f").write_text("x")
+    for out in ("/proc/auv-mj", str(tmp_path / "f"), str(tmp_path / "f" / "x")):
+        t0 = time.perf_counter()
+        with pytest.raises(Exception) as info:
+            OutputFolder(out)
+        assert type(info.value).__name__ == "ConfigError" and out in str(info.value)
+        assert time.perf_counter() - t0 < 1.0
