@@ -8,7 +8,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
@@ -126,7 +125,7 @@ def test_a_second_writer_is_refused_and_a_killed_writer_leaves_an_incomplete_fol
         proc.wait()
     assert (out / INCOMPLETE).exists() and not (out / MANIFEST).exists()
     assert cli.main(["verify", str(out)]) == 1
-    assert f"incomplete: left unfinished by 'auv-mj run paper-ellipse" in capsys.readouterr().err
+    assert "incomplete: left unfinished by 'auv-mj run paper-ellipse" in capsys.readouterr().err
     # the dead writer's lock is gone with it: the folder can be replaced
     assert cli.main(["run", "circle", *FAST, "--overwrite", "--out", str(out)]) == 0
     assert outputs.verify(out) == []
