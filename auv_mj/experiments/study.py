@@ -123,7 +123,8 @@ def run_into_folders(scenarios: Sequence[Scenario], folders: Sequence[Path], pla
         i = todo[j]
         if r.log is not None and decimate > 1:
             r.log = {k: v[::decimate] for k, v in r.log.items()}
-        artifacts.write_run(r, folders[i], key=keys[i])
+        artifacts.write_run(r, folders[i], key=keys[i],
+                            recording_id=artifacts.run_recording_id(r, decimate))
         results[i] = r
 
     if todo:
