@@ -236,7 +236,7 @@ class Pool:
                 if _is_infrastructure(exc):
                     raise WorkerError(i, retries + 1, f"item {i}: the Dask workers failed ({_one_line(exc)})") from exc
                 raise EvaluationError(i, exc, traceback.format_exc()) from exc
-            _tick(bar)
+            _tick(bar, i, results[i])
         return results
 
 
@@ -250,7 +250,7 @@ def _map_serial(fn, items, bar) -> list:
             out.append(fn(item))
         except Exception as exc:
             raise EvaluationError(i, exc, traceback.format_exc()) from exc
-        _tick(bar)
+        _tick(bar, i, out[-1])
     return out
 
 
@@ -267,7 +267,7 @@ def _collect(futures: dict, results: list, bar) -> None:
                 tb = getattr(cause, "tb", None) or "".join(traceback.format_exception(exc))
                 raise EvaluationError(futures[f], exc, tb) from exc
             results[futures[f]] = f.result()
-            _tick(bar)
+            _tick(bar, futures[f], results[futures[f]])
     finally:
         for f in futures:
             f.cancel()
@@ -282,13 +282,34 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(f"{type(exc).__name__}: {exc}".split())
 
 
-def _tick(bar) -> None:
-    if bar is not None:
+class _Progress:
+    """What happens as each item finishes: the progress bar advances and ``on_result(i, result)``
+    is called (in the calling thread, in completion order)."""
+
+    def __init__(self, bar, on_result: Callable[[int, Any], None] | None):
+        self.bar, self.on_result = bar, on_result
+
+    def done(self, i: int, result) -> None:
+        if self.on_result is not None:
+            self.on_result(i, result)
+        if self.bar is not None:
+            self.bar.update(1)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _tick(bar, i: int, result) -> None:
+    if isinstance(bar, _Progress):
+        bar.done(i, result)
+    elif bar is not None:
         bar.update(1)
 
 
 def map_ordered(fn: Callable[[Any], Any], items: Iterable, executor: Pool | Executor | None = None,
-                retries: int = DEFAULT_RETRIES, desc: str | None = None, progress: bool | None = None) -> list:
+                retries: int = DEFAULT_RETRIES, desc: str | None = None, progress: bool | None = None,
+                on_result: Callable[[int, Any], None] | None = None) -> list:
     """Evaluate ``fn(item)`` for every item; the results in input order.
 
     Parameters
@@ -303,6 +324,9 @@ def map_ordered(fn: Callable[[Any], Any], items: Iterable, executor: Pool | Exec
     desc : str, optional
         Label of a tqdm progress bar, shown when `progress` (default: when `desc` is given) and
         stderr is a terminal.
+    on_result : callable, optional
+        Called as ``on_result(i, result)`` in the calling thread as each item finishes (completion
+        order), e.g. to write results while the rest are still running.
 
     Raises
     ------
@@ -315,7 +339,7 @@ def map_ordered(fn: Callable[[Any], Any], items: Iterable, executor: Pool | Exec
     items = list(items)
     if not items:
         return []
-    bar = _progress_bar(len(items), desc, desc is not None if progress is None else progress)
+    bar = _Progress(_progress_bar(len(items), desc, desc is not None if progress is None else progress), on_result)
     try:
         if executor is None:
             return _map_serial(fn, items, bar)
@@ -329,8 +353,7 @@ def map_ordered(fn: Callable[[Any], Any], items: Iterable, executor: Pool | Exec
                               "use parse_executor('local') to retry lost work") from exc
         return results
     finally:
-        if bar is not None:
-            bar.close()
+        bar.close()
 
 
 def parse_executor(spec: str = "local", *, connect_timeout: float = DASK_CONNECT_TIMEOUT_S) -> Pool:
