@@ -39,6 +39,10 @@ def _run(*args):
     (["maneuver", "zigzag", "--dt", "5"], "--dt must be in (0, 1] s"),
     (["maneuver", "zigzag", "--plant", "gazebo"], "invalid choice: 'gazebo'"),
     (["maneuver", "zigzag", "--vehicle", "missing.toml"], "missing.toml: file not found"),
+    (["maneuver", "zigzag", "--moment", "50"], "--moment must be in [-45, 45] N m at 75 N per thruster"),
+    (["maneuver", "turning-circle", "--thrust", "200"], "--thrust must be in (0, 150] N per thruster"),
+    (["maneuver", "zigzag", "--moment-fraction", "2"], "--moment-fraction must be in [-1, 1]"),
+    (["maneuver", "zigzag", "--thrust", "80", "--thrust-fraction", "0.5"], "not both"),
     (["list", "boats"], "invalid choice: 'boats'"),
     (["bench", "--only", "gpu"], "--only: unknown section(s) gpu"),
 ])
