@@ -119,3 +119,19 @@ def test_bad_guidance_config(key, value):
 
     with pytest.raises(ConfigError, match=f"guidance.{key}"):
         GuidanceConfig(**{key: value})
+
+
+@pytest.mark.parametrize("law", ["ilos", "alos"])
+@pytest.mark.parametrize("controller", ["pd", "sta-sosmc"])
+def test_ilos_alos_defaults_converge_on_the_ellipse(law, controller):
+    """With the default lookahead and gains the integrators learn the curvature's sideslip: after
+    100 s the cross-track RMSE is below 2 cm with the paper's disturbances (0.04-0.10 m with the
+    former defaults Delta = 8 m, kappa = 0.5, gamma = 0.002)."""
+    from auv_mj.loop.scenario import load_scenario
+    from auv_mj.loop.simulation import simulate
+
+    s = load_scenario("paper-ellipse", [f"guidance.law={law}", f"controller.name={controller}", "duration=200",
+                                        "disturbance.preset=paper"])
+    (r,) = simulate([s], plant="analytic")
+    t, y = r.log["t"], r.log["y_e"]
+    assert r.status == "ok" and np.sqrt(np.mean(y[t > 100] ** 2)) < 0.02
