@@ -133,8 +133,11 @@ class GuidanceConfig:
         (Delta^2/kappa) beta_dot / U for ILOS and beta_dot / gamma for ALOS. The former defaults
         (Delta = 8 m, kappa = 0.5, gamma = 0.002) left 0.05-0.12 m RMS on the built-in paths (0.17
         and 0.32 m with the paper's disturbances); Delta = 4 m, kappa = 1, gamma = 0.05 bring every
-        built-in path and controller below ~0.015 m after the first 100 s, with a factor 2 of
-        margin: kappa = 2 or gamma = 0.1 destabilise the PD heading loop.
+        smooth built-in path (ellipse, circle, sinusoid, bulb turn, twisted) and controller below
+        0.015 m after the first 100 s, with a factor 2 of margin: kappa = 2 or gamma = 0.1
+        destabilise the PD heading loop. On the survey paths the sideslip jumps within each tight
+        turn faster than either integrator can learn it, and the error after a turn decays along
+        the leg (docs/results.md); there the virtual target's serret-frenet law is the better choice.
     sideslip : bool
         Subtract the measured sideslip beta from psi_d (serret-frenet, los).
     sideslip_rate : bool
