@@ -39,6 +39,7 @@ periods (periods whose state was not answered within the period).
 
 from __future__ import annotations
 
+import errno
 import math
 import select
 import socket
@@ -162,8 +163,9 @@ def bind(host: str, port: int) -> socket.socket:
         sock.bind((host, port))
     except OSError as exc:
         sock.close()
-        raise HILError(f"cannot listen on UDP {host}:{port} ({exc.strerror}); is another HIL session "
-                       f"using it? (--role both picks free ports itself)") from None
+        hint = ("; is another HIL session using it? (--role both picks free ports itself)"
+                if exc.errno == errno.EADDRINUSE else "")
+        raise HILError(f"cannot listen on UDP {host}:{port} ({exc.strerror}){hint}") from None
     return sock
 
 
@@ -223,6 +225,8 @@ def run_controller(scenario: Scenario, cfg: HILConfig, *, sock: socket.socket | 
                 counts[exc.reason] += 1
                 continue
             if pkt.layout is proto.STOP:
+                if session is None:
+                    continue                               # no run yet: a stop left over from another
                 stopped = True
                 break
             if pkt.layout is not proto.STATE:
@@ -347,6 +351,7 @@ def run_plant(scenario: Scenario, cfg: HILConfig, *, sock: socket.socket | None 
         time.sleep(0.01)
         link.drain(0)
         if time.perf_counter() - t_start > cfg.timeout:
+            _send(sock, proto.encode(proto.STOP, session, link.sent), peer)   # a late controller exits
             sock.close()
             raise HILError(f"no command from a controller at {cfg.host}:{cfg.controller_port} within "
                            f"{cfg.timeout:g} s (start one with: auv-mj hil SCENARIO --role controller)")
