@@ -222,6 +222,11 @@ def tuning_benchmark(population: int = 30, iterations: int = 2, duration: float 
         w, r = _tuning_iterations(problem, population, iterations)
         walls[plant] = float(np_.median(w))
         rss += r
+    # MuJoCo at the physics step of the control period (RK4, dt 0.05 s): the 630 s closed loop differs
+    # from dt 0.005 s by < 1e-7 m and its cost J by < 1e-6 relative (docs/architecture.md §4)
+    coarse = TuningProblem(("paper-ellipse",), "sta-sosmc", plant="mujoco",
+                           overrides=(f"duration={duration}", "dt=0.05"))
+    w, _ = _tuning_iterations(coarse, population, iterations)
     s = load_scenario("paper-ellipse", [f"duration={duration}", "controller.name=sta-sosmc"])
     steps_iter = population * s.updates * s.substeps
     t0 = time.perf_counter()
@@ -235,6 +240,7 @@ def tuning_benchmark(population: int = 30, iterations: int = 2, duration: float 
                     f"(dt 0.01 s, {duration:g} s missions)"),
         "wall_per_iteration_s": dict(walls),
         "projected_50_iterations_s": {plant: 50 * w for plant, w in walls.items()},
+        "projected_50_iterations_mujoco_dt_0.05_s": 50 * float(np_.median(w)),
         "closed_loop_steps_per_s": {plant: steps_iter / w for plant, w in walls.items()},
         "bare_batch_steps_per_s": bare_b,
         "ratio_to_bare_batch": steps_iter / it / bare_b,

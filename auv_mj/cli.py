@@ -248,6 +248,7 @@ def _check_executor(text: str) -> str:
 def cmd_compare(args) -> int:
     from auv_mj.experiments import study
     from auv_mj.io import artifacts
+    from auv_mj.io import outputs
     from auv_mj.experiments import tuned
 
     folder = _output_folder(args, resumable=True)
@@ -278,7 +279,17 @@ def cmd_compare(args) -> int:
         study.write_table(rows, out, title=f"auv-mj compare ({args.plant}, {args.seeds} seed(s), mean ± std)")
         study.write_figures(results, out)
         combined = artifacts.write_combined(results, out)
+        check = None
+        if args.plant == "analytic":   # the fast path: re-run a sample on MuJoCo and report the difference
+            from auv_mj.experiments.plant_check import plant_check
+
+            check = plant_check(results, args.executor)
+            outputs.write_json(out / "plant_check.json", check)
     print(study.format_markdown(rows))
+    if check is not None:
+        from auv_mj.experiments.plant_check import format_check
+
+        print(format_check(check) + f"; wrote {out}/plant_check.json")
     if args.resume:
         print(f"resumed: {reused} of {len(results)} runs were complete and kept")
     print(f"wrote {out}/table.md, table.csv, figures/, {'combined.rrd, ' if combined else ''}one folder per run, "

@@ -120,4 +120,19 @@ def test_tune_on_the_analytic_fast_path_reports_the_mujoco_cost(tmp_path):
     # the two plants integrate the same model (to ~1e-7 m with RK4 at dt 0.01 s): the costs agree closely
     assert check["relative_difference"] == pytest.approx((check["cost"] - check["cost_analytic"])
                                                          / check["cost_analytic"])
-    assert abs(check["relative_difference"]) < 0.01
+    assert abs(check["relative_difference"]) < 1e-6
+
+
+def test_compare_on_the_analytic_fast_path_checks_a_sample_on_mujoco(tmp_path):
+    import json
+
+    from auv_mj import cli
+
+    out = tmp_path / "c"
+    assert cli.main(["compare", "circle", "--controllers", "pd,sta-sosmc", "--seeds", "2", "--duration", "40",
+                     "--plant", "analytic", "--executor", "serial", "--out", str(out)]) == 0
+    check = json.loads((out / "plant_check.json").read_text())
+    assert check["runs"] == 2 and {r["controller"] for r in check["sample"]} == {"pd", "sta-sosmc"}
+    assert all(r["seed"] == 0 for r in check["sample"])
+    # the same model integrated by both plants (RK4, dt 0.01 s: ~1e-8 m): the metrics agree to < 1e-6
+    assert check["max_abs_relative_difference"] < 1e-6
