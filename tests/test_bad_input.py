@@ -168,6 +168,30 @@ CASES = [
     _c("waypoints-both", "run {d}/bad.toml", "bad.toml: path.csv: give either 'points' or 'csv'",
        {"bad.toml": 'name = "t"\nduration = 5.0\n[path]\ntype = "waypoints"\ncsv = "a.csv"\n'
                     'points = [[0, 0], [1, 1]]\n'}),
+    # -- survey paths and waypoint legs (lawnmower, racetrack, legs/spline, switching) -------------
+    _c("lawnmower-spacing", "run lawnmower --set path.spacing=-5", "--set path.spacing=-5: path.spacing: must be"),
+    _c("lawnmower-width", "run lawnmower --set path.width=0", "--set path.width=0: path.width: width 0 m holds one"),
+    _c("lawnmower-radius-fit", "run lawnmower --set path.turn_radius=15",
+       "--set path.turn_radius=15: path.turn_radius: 15 m does not fit between waypoints"),
+    _c("lawnmower-radius-negative", "run lawnmower --set path.turn_radius=-1", "path.turn_radius: must be a finite"),
+    _c("lawnmower-first-turn", "run lawnmower --set path.first_turn=up", "path.first_turn: must be 'left' or"),
+    _c("lawnmower-unknown", "run lawnmower --set path.colour=1", "unknown parameter 'colour' for path 'lawnmower'"),
+    _c("lawnmower-clothoid", "run lawnmower --set path.clothoid_length=-2", "path.clothoid_length: must be"),
+    _c("racetrack-direction", "run racetrack --set path.direction=up", "path.direction: must be 'left' or 'right'"),
+    _c("waypoints-shape", "run {d}/bad.toml", "bad.toml: path.shape: must be one of legs, spline (got 'zigzag')",
+       {"bad.toml": 'name = "w"\nduration = 5.0\n[path]\ntype = "waypoints"\npoints = [[0, 0], [50, 0], [50, 50]]\n'
+                    'shape = "zigzag"\n'}),
+    _c("waypoints-turn-radius", "run {d}/bad.toml", "bad.toml: path.turn_radius: 40 m does not fit",
+       {"bad.toml": 'name = "w"\nduration = 5.0\n[path]\ntype = "waypoints"\npoints = [[0, 0], [50, 0], [50, 50]]\n'
+                    'turn_radius = 40.0\n'}),
+    _c("switching-mode", "run lawnmower --set guidance.switching=sometimes", "guidance.switching: must be one of"),
+    _c("switching-radius", "run lawnmower --set guidance.switch_radius=-1", "guidance.switch_radius: must be in"),
+    _c("switching-law", "run circle --set guidance.switching=circle", "guidance.switching: must be 'off' with law"),
+    # -- view (a file that exists; no display in the test environment) ---------------------------
+    _c("view-no-display", "view {d}/r.rrd", "no display (DISPLAY and WAYLAND_DISPLAY are unset); use `auv-mj "
+       "view --web", {"r.rrd": "x"}),
+    _c("view-web-port", "view {d}/r.rrd --web --web-port 70000", "--web-port must be in [1, 65535]", {"r.rrd": "x"}),
+    _c("view-grpc-port", "view {d}/r.rrd --web --grpc-port 0", "--grpc-port must be in [1, 65535]", {"r.rrd": "x"}),
     # -- vehicle files (maneuver --vehicle and a scenario's vehicle) -----------------------------
     _c("vehicle-unknown-name", "maneuver zigzag --vehicle submarine", "--vehicle: unknown vehicle 'submarine'"),
     _c("vehicle-missing-file", "maneuver zigzag --vehicle {d}/v.toml", "v.toml: file not found"),
@@ -379,6 +403,8 @@ def test_bad_input_exits_2_with_one_line_and_leaves_nothing(case, tmp_path, monk
 
     d = tmp_path
     monkeypatch.chdir(d)   # relative files, and where a default runs/ folder would appear
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     argv = [a.replace("{d}", str(d)) for a in case.argv]
     fragment = case.fragment.replace("{d}", str(d))
     with contextlib.ExitStack() as stack:
