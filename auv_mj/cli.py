@@ -371,6 +371,10 @@ def cmd_tune(args) -> int:
           f"({summary['wall_s']:.1f} s of evaluation)")
     for k, v in zip(problem.params, summary["best_x"]):
         print(f"  {k} = {v:.6g}")
+    check = summary.get("plant_check")
+    if check is not None:
+        print(f"on MuJoCo the same gains: J = {check['cost']:.6g} ({100 * check['relative_difference']:+.3g} % "
+              f"vs the analytic plant)")
     print(f"wrote {out}/best.toml, history.csv, convergence.png, checkpoint.json, manifest.json")
     return 0
 
