@@ -547,6 +547,7 @@ def cmd_view(args) -> int:
                                                                    or os.environ.get("WAYLAND_DISPLAY")):
         raise ConfigError("no display (DISPLAY and WAYLAND_DISPLAY are unset); use `auv-mj view --web FILE.rrd` "
                           "and open the address it prints in a browser")
+    _warn_incomplete(args.files)
     exe = Path(sys.executable).with_name("rerun")
     cmd = [str(exe) if exe.exists() else "rerun"]
     if args.web:
@@ -570,6 +571,18 @@ def cmd_view(args) -> int:
         return subprocess.call(cmd)
     except FileNotFoundError:
         raise ConfigError("the Rerun viewer ('rerun') is not on PATH; install rerun-sdk==0.41.*") from None
+
+
+def _warn_incomplete(files) -> None:
+    """One warning line per file that lies in an output folder still marked INCOMPLETE."""
+    from auv_mj.io.outputs import INCOMPLETE
+
+    for f in files:
+        for folder in list(Path(f).resolve().parents)[:4]:
+            if (folder / INCOMPLETE).is_file():
+                print(f"auv-mj: warning: {f}: its folder {folder} is incomplete (the command that wrote it did "
+                      f"not finish; see auv-mj verify)", file=sys.stderr)
+                break
 
 
 def cmd_verify(args) -> int:

@@ -171,3 +171,16 @@ def test_out_under_proc_and_files_are_refused_before_any_simulation(tmp_path):
             OutputFolder(out)
         assert type(info.value).__name__ == "ConfigError" and out in str(info.value)
         assert time.perf_counter() - t0 < 1.0
+
+
+def test_view_warns_about_a_recording_in_an_incomplete_folder(tmp_path, monkeypatch, capsys):
+    rrd = tmp_path / "study" / "runs" / "a" / "run.rrd"
+    rrd.parent.mkdir(parents=True)
+    rrd.write_bytes(b"")
+    (tmp_path / "study" / INCOMPLETE).write_text("{}")
+    calls = []
+    monkeypatch.setattr(subprocess, "call", lambda cmd: calls.append(cmd) or 0)
+    monkeypatch.setenv("DISPLAY", ":0")
+    assert cli.main(["view", str(rrd)]) == 0 and calls and calls[0][-1] == str(rrd)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("auv-mj: warning:") and "is incomplete" in err[0]
