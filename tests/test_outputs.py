@@ -184,3 +184,24 @@ def test_view_warns_about_a_recording_in_an_incomplete_folder(tmp_path, monkeypa
     assert cli.main(["view", str(rrd)]) == 0 and calls and calls[0][-1] == str(rrd)
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("auv-mj: warning:") and "is incomplete" in err[0]
+
+
+@pytest.mark.slow
+def test_a_killed_reproduce_quick_resumes_to_the_uninterrupted_tables(tmp_path, capsys):
+    ref = tmp_path / "ref"
+    assert cli.main(["reproduce", "--quick", "--out", str(ref)]) == 0
+    out = tmp_path / "killed"
+    proc = _spawn("reproduce", "--quick", "--out", str(out))
+    try:
+        assert _wait_for(lambda: (out / "runs").exists() and len(list((out / "runs").rglob(MANIFEST))) >= 4, 300)
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+    kept = len(list((out / "runs").rglob(MANIFEST)))
+    assert (out / INCOMPLETE).exists() and cli.main(["verify", str(out)]) == 1
+    capsys.readouterr()
+    assert cli.main(["reproduce", "--quick", "--resume", "--out", str(out)]) == 0
+    assert f"resumed: {kept} of 24 runs" in capsys.readouterr().out
+    for f in ("table.csv", "ranking.json"):
+        assert (out / f).read_bytes() == (ref / f).read_bytes(), f
+    assert outputs.verify(out) == []
