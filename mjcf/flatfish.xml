@@ -63,6 +63,9 @@
             contype="0" conaffinity="0" fluidshape="ellipsoid" fluidcoef="0 0 0 0 0"/>
       <geom name="nose_stripe" type="box" size="0.05 0.3 0.151" pos="0.6 0 0" rgba="0.1 0.1 0.1 1"
             mass="0" contype="0" conaffinity="0"/>
+      <!-- chase view for RL and videos (physics.render(camera_id="tracking")): follows the hull's
+           position with a fixed world orientation, from 4 m towards world -y and 5 m above, aimed at the hull -->
+      <camera name="tracking" mode="trackcom" pos="0 -4 5" xyaxes="1 0 0 0 0.781 0.625" fovy="45"/>
       <site name="imu" pos="0 0 0" size="0.05"/>
       <site name="thruster_port" pos="-0.9 0.3 0" size="0.04"/>
       <site name="thruster_stbd" pos="-0.9 -0.3 0" size="0.04"/>

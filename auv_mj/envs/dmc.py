@@ -1,56 +1,49 @@
 """A dm_control environment: path following with the flat-fish AUV (suite-style Physics + Task).
 
 ``load(path="paper-ellipse")`` returns a ``dm_control.rl.control.Environment`` on the same MuJoCo
-model and native hydrodynamics as the rest of auv-mj, for RL agents and for interactive use.
+model and native hydrodynamics as the rest of auv-mj. Action, observation, reward and episode end
+are those of `auv_mj.envs.task` (shared with the Gymnasium and vector environments):
 
-Action (``action_spec`` comes from the actuators' ``ctrlrange``)
-    ``[T_port, T_stbd]`` [N], each in [thrust_min, thrust_max] (±150 N for the default vehicle).
-Observation (``OrderedDict``)
-    ============== ===== ==================================================================
-    path_errors    (2,)  along-track s1 and cross-track y1 [m] at the virtual target (path frame)
-    heading_error  (2,)  sin and cos of psi - psi_F [-] (smooth in the angle)
-    velocity       (3,)  body velocities u, v [m/s], r [rad/s]
-    curvature      (1,)  path curvature at the target [1/m]
-    speed_error    (1,)  u - U_d [m/s]
-    ============== ===== ==================================================================
-Reward
-    ``tolerance(|y1|, bounds=(0, 0.25 m), margin=5 m) * tolerance(u - U_d, (-0.1, 0.1), margin=0.5)``,
-    in [0, 1] (dm_control.utils.rewards).
-Episode
-    Starts on the path at the origin with a random lateral offset (±`INIT_OFFSET` m), heading error
-    (±`INIT_HEADING` rad) and the design speed, drawn from the task's seeded ``random``; ends at
-    `time_limit`. The virtual target advances with the Lapierre-Soetanto law
-    s_dot = U cos(psi + beta - psi_F) + k_s s1 (auv_mj.guidance.laws), integrated at the control step.
+- action ``[a_port, a_stbd]`` in [-1, 1] (BoundedArray), mapped to the thrust limits;
+- observation an ``OrderedDict`` of BoundedArrays: path_errors (2,), heading_error (2,),
+  velocity (3,), curvature (1,), speed_error (1,);
+- reward in [0, 1] for new progress along the path, scaled down by cross-track and heading error;
+- the episode ends with discount 0 when the vehicle leaves the corridor, with discount 1 at the end of
+  the path (or after `laps` laps of a closed one) or at `time_limit`.
+
+Each episode draws its start and, with `randomization`, its true vehicle and current
+(`auv_mj.envs.randomization`) from the task's seeded ``random``; the drawn vehicle is written into the
+MuJoCo model with the same fields the batch plant uses (`auv_mj.physics.model.plant_fields`).
+
+Rendering: ``env.physics.render(240, 320, camera_id="tracking")`` shows the hull from a camera that
+follows it. The OpenGL backend is the user's ``MUJOCO_GL`` (e.g. ``egl`` on a headless machine,
+``osmesa`` with libosmesa6, ``glfw`` with a display); this module does not set it.
 """
 
 from __future__ import annotations
 
 import collections
 import math
-import os
 
-os.environ.setdefault("MUJOCO_GL", "disable")
+import numpy as np
+from dm_control import mujoco as dm_mujoco
+from dm_control.mujoco import wrapper as dm_wrapper
+from dm_control.rl import control
+from dm_control.suite import base
+from dm_env import specs
 
-import numpy as np  # noqa: E402
-from dm_control import mujoco as dm_mujoco  # noqa: E402
-from dm_control.mujoco import wrapper as dm_wrapper  # noqa: E402
-from dm_control.rl import control  # noqa: E402
-from dm_control.suite import base  # noqa: E402
-from dm_control.utils import rewards  # noqa: E402
-
-from auv_mj.physics import hydro  # noqa: E402
-from auv_mj.physics import model as mjmodel
+from auv_mj.envs.randomization import Randomization
+from auv_mj.envs.task import (FAILED, FINISHED, OBS_GROUPS, OBSERVATION, RUNNING, STATE, PathTask, TaskConfig,
+                              action_to_thrust, episode_generator, task_observe, task_step)
 from auv_mj.guidance import paths
-from auv_mj.guidance.path_table import PathTable, lookup, path_frame  # noqa: E402
-from auv_mj.physics.vehicle import load_vehicle  # noqa: E402
+from auv_mj.physics import hydro
+from auv_mj.physics import model as mjmodel
+from auv_mj.physics.vehicle import load_vehicle
 
-__all__ = ["Physics", "PathFollowing", "load"]
+__all__ = ["Physics", "PathFollowing", "load", "CAMERA"]
 
 _DEFAULT_TIME_LIMIT = 120.0   # [s]
-_CONTROL_TIMESTEP = 0.05      # [s], 5 physics steps
-INIT_OFFSET = 3.0             # [m]
-INIT_HEADING = 0.5            # [rad]
-TARGET_GAIN = 0.5             # k_s [1/s]
+CAMERA = "tracking"           # the camera that follows the hull (mjcf/flatfish.xml)
 
 
 class Physics(dm_mujoco.Physics):
@@ -68,60 +61,132 @@ class Physics(dm_mujoco.Physics):
 
 
 class PathFollowing(base.Task):
-    """Follow a path at the speed `speed` (see the module docstring for the spec)."""
+    """Follow a path (see `auv_mj.envs.task` for the definition of the task).
 
-    def __init__(self, path, speed: float = 1.0, random=None):
-        self._table = PathTable.from_path(path)
-        self._speed = float(speed)
-        self.s = 0.0
+    Parameters
+    ----------
+    task : PathTask
+    random : int, numpy.random.RandomState or None
+        Seed of the episodes (dm_control convention).
+
+    Attributes
+    ----------
+    status : {RUNNING, FAILED, FINISHED}
+        How the last step ended (auv_mj.envs.task).
+    params, current
+        The true vehicle and current of the episode.
+    """
+
+    def __init__(self, task: PathTask, random=None):
+        self.task = task
+        self._state = np.zeros((1, 6))
+        self._st = np.zeros((1, len(STATE)))
+        self._gout = task.guidance_output(1)
+        self._obs = np.zeros((1, len(OBSERVATION)))
+        self._reward = 0.0
+        self.status = RUNNING
+        self.params, self.current = task.nominal, np.zeros(2)
         super().__init__(random=random)
 
+    # -- specs ------------------------------------------------------------------------------
+    def action_spec(self, physics):
+        return specs.BoundedArray((2,), np.float64, -1.0, 1.0, name="thrust_port,thrust_stbd")
+
+    def observation_spec(self, physics):
+        out, j = collections.OrderedDict(), 0
+        for name, fields in OBS_GROUPS:
+            k = len(fields)
+            out[name] = specs.BoundedArray((k,), np.float64, self.task.low[j:j + k], self.task.high[j:j + k],
+                                           name=name)
+            j += k
+        return out
+
+    # -- episode ----------------------------------------------------------------------------
     def initialize_episode(self, physics):
-        x0, y0, psi0 = self._table.evaluate(0.0)[:3]
-        offset = self.random.uniform(-INIT_OFFSET, INIT_OFFSET)
-        heading = psi0 + self.random.uniform(-INIT_HEADING, INIT_HEADING)
-        physics.data.qpos[:] = [x0 - offset * math.sin(psi0), y0 + offset * math.cos(psi0), heading]
-        physics.data.qvel[:] = [self._speed * math.cos(heading), self._speed * math.sin(heading), 0.0]
-        self.s = 0.0
+        state, self.params, self.current = self.task.draw_episode(episode_generator(self.random))
+        model = physics.model.ptr
+        for name, (index, value) in mjmodel.plant_fields(self.params, model).items():
+            getattr(model, name)[index] = value
+        model.opt.wind[:2] = self.current
+        psi = state[2]
+        c, s = math.cos(psi), math.sin(psi)
+        physics.data.qpos[:] = state[:3]
+        physics.data.qvel[:] = [c * state[3] - s * state[4], s * state[3] + c * state[4], state[5]]
+        self._st[:] = 0.0
+        self._state[0] = state
+        self._reward, self.status = 0.0, RUNNING
+        self._run(physics, reset=True)
         super().initialize_episode(physics)
 
-    def _frame(self, physics):
-        x, y, psi, u, v, r = physics.body_state()
-        px, py, psi_f, kappa, _ = lookup(self._table.data, self._table.ds, self._table.length,
-                                        self._table.closed, self._table.turn, self.s)
-        s1, y1 = path_frame(x, y, px, py, psi_f)
-        return s1, y1, psi - psi_f, kappa, (u, v, r)
+    def before_step(self, action, physics):
+        a = np.asarray(action, dtype=float)
+        p = self.params
+        physics.set_control([action_to_thrust(a[0], p.thrust_min, p.thrust_max),
+                             action_to_thrust(a[1], p.thrust_min, p.thrust_max)])
 
     def after_step(self, physics):
-        # advance the virtual target (Lapierre-Soetanto law) over the control step just taken
-        s1, _, dpsi, _, (u, v, _) = self._frame(physics)
-        beta = math.atan2(v, u) if math.hypot(u, v) > 0.05 else 0.0
-        s_dot = math.hypot(u, v) * math.cos(dpsi + beta) + TARGET_GAIN * s1
-        self.s += _CONTROL_TIMESTEP * s_dot
+        self._reward, self.status = self._run(physics, reset=False)
 
+    def _run(self, physics, reset: bool):
+        self._state[0] = physics.body_state()
+        t = self.task
+        args = (0, self._state, self._st, *t.path_arrays, t.guidance_settings, t.guidance_nominal, t.packed)
+        if reset:
+            task_observe(*args, self._gout, self._obs)
+            return 0.0, RUNNING
+        return task_step(*args, t.config.control_period, self._gout, self._obs)
+
+    # -- what the agent gets ----------------------------------------------------------------
     def get_observation(self, physics):
-        s1, y1, dpsi, kappa, nu = self._frame(physics)
-        return collections.OrderedDict(
-            path_errors=np.array([s1, y1]),
-            heading_error=np.array([math.sin(dpsi), math.cos(dpsi)]),
-            velocity=np.array(nu),
-            curvature=np.array([kappa]),
-            speed_error=np.array([nu[0] - self._speed]),
-        )
+        out, j = collections.OrderedDict(), 0
+        for name, fields in OBS_GROUPS:
+            out[name] = self._obs[0, j:j + len(fields)].copy()
+            j += len(fields)
+        return out
 
     def get_reward(self, physics):
-        _, y1, _, _, nu = self._frame(physics)
-        on_path = rewards.tolerance(abs(y1), bounds=(0.0, 0.25), margin=5.0)
-        at_speed = rewards.tolerance(nu[0] - self._speed, bounds=(-0.1, 0.1), margin=0.5)
-        return float(on_path * at_speed)
+        return float(self._reward)
+
+    def get_termination(self, physics):
+        if self.status == FAILED:
+            return 0.0
+        if self.status == FINISHED:
+            return 1.0
+        return None
+
+    @property
+    def progress(self) -> float:
+        """Furthest arc length reached by the target in this episode [m]."""
+        return float(self._st[0, 3])
 
 
-def load(path: str = "paper-ellipse", vehicle: str = "flatfish-185", speed: float = 1.0,
-         time_limit: float = _DEFAULT_TIME_LIMIT, random=None) -> control.Environment:
-    """The path-following environment on a built-in path (or a `auv_mj.guidance.paths.Path`)."""
+def load(path="paper-ellipse", vehicle: str = "flatfish-185", speed: float = 1.0,
+         time_limit: float = _DEFAULT_TIME_LIMIT, random=None, randomization: Randomization | None = None,
+         config: TaskConfig | None = None) -> control.Environment:
+    """The path-following environment.
+
+    Parameters
+    ----------
+    path : str or auv_mj.guidance.paths.Path
+        A built-in path name (``auv-mj list``) or a path object.
+    vehicle : str
+        Vehicle name or file (nominal model).
+    speed : float
+        Design speed U_d [m/s] (ignored when `config` is given).
+    time_limit : float
+        Episode truncation [s].
+    random : int, RandomState or None
+        Seed of the episodes.
+    randomization : Randomization, optional
+        Per-episode vehicle and current; default `Randomization()` (+-20 % coefficients, no current).
+        `auv_mj.envs.randomization.NOMINAL` switches it off.
+    config : TaskConfig, optional
+    """
     hydro.install()
-    model = mjmodel.build_model(load_vehicle(vehicle))
+    cfg = config if config is not None else TaskConfig(speed=speed)
+    nominal = load_vehicle(vehicle)
+    model = mjmodel.build_model(nominal, dt=cfg.dt)
     physics = Physics.from_model(dm_wrapper.MjModel(model))
     path_obj = paths.make_path(path) if isinstance(path, str) else path
-    task = PathFollowing(path_obj, speed=speed, random=random)
-    return control.Environment(physics, task, time_limit=time_limit, control_timestep=_CONTROL_TIMESTEP)
+    task = PathFollowing(PathTask(path_obj, cfg, nominal, randomization or Randomization()), random=random)
+    return control.Environment(physics, task, time_limit=time_limit, control_timestep=cfg.control_period)

@@ -39,7 +39,8 @@ from auv_mj.physics.vehicle import VehicleParams
 
 __all__ = [
     "NPARAM", "param_vector", "mass_matrix", "coriolis_matrix", "damping_matrix", "rotation",
-    "thrust_to_tau", "saturate", "state_derivative", "batch_state_derivative", "batch_rk4",
+    "thrust_to_tau", "saturate", "derivative_into", "state_derivative", "batch_state_derivative", "rk4",
+    "batch_rk4",
 ]
 
 NPARAM = 13
@@ -113,8 +114,47 @@ def thrust_to_tau(prm, thrust):
 
 
 @njit(cache=True)
+def derivative_into(x, thrust_cmd, prm, current, tau_e, out):
+    """`state_derivative` written into `out` (no allocation): the one implementation of the model.
+
+    Component form of the module docstring's equations (M diagonal, so nu_r_dot needs no solve):
+
+        u_r_dot = (F_u + X_E + m22 v_r r - (X_u + X_uu |u_r|) u_r) / m11
+        v_r_dot = (Y_E - m11 u_r r - (Y_v + Y_vv |v_r|) v_r) / m22
+        r_dot   = (N + N_E - (m22 - m11) u_r v_r - (N_r + N_rr |r|) r) / m33
+        u_dot = u_r_dot + r v_c,  v_dot = v_r_dot - r u_c,  (x, y)_dot = R(psi) (u, v),  psi_dot = r
+
+    where -C(nu_r) nu_r = (m22 v_r r, -m11 u_r r, -(m22 - m11) u_r v_r) (paper eq. 7).
+    """
+    cmd0 = min(max(thrust_cmd[0], prm[TMIN]), prm[TMAX])
+    cmd1 = min(max(thrust_cmd[1], prm[TMIN]), prm[TMAX])
+    lag = x.shape[0] == 8
+    t_port, t_stbd = (x[6], x[7]) if lag else (cmd0, cmd1)
+    psi, u, v, r = x[2], x[3], x[4], x[5]
+    c, s = np.cos(psi), np.sin(psi)
+    u_c = c * current[0] + s * current[1]       # nu_c = R(psi)^T V_c
+    v_c = -s * current[0] + c * current[1]
+    u_r, v_r = u - u_c, v - v_c
+    m11, m22, m33 = prm[M11], prm[M22], prm[M33]
+    F_u = t_port + t_stbd + tau_e[0]
+    N = prm[LEVER] * (t_stbd - t_port) + tau_e[2]
+    u_r_dot = (F_u + m22 * v_r * r - (prm[XU] + prm[XUU] * abs(u_r)) * u_r) / m11
+    v_r_dot = (tau_e[1] - m11 * u_r * r - (prm[YV] + prm[YVV] * abs(v_r)) * v_r) / m22
+    r_dot = (N - (m22 - m11) * u_r * v_r - (prm[NR] + prm[NRR] * abs(r)) * r) / m33
+    out[0] = c * u - s * v
+    out[1] = s * u + c * v
+    out[2] = r
+    out[3] = u_r_dot + r * v_c
+    out[4] = v_r_dot - r * u_c
+    out[5] = r_dot
+    if lag:
+        out[6] = (cmd0 - t_port) / prm[TAU]
+        out[7] = (cmd1 - t_stbd) / prm[TAU]
+
+
+@njit(cache=True)
 def state_derivative(t, x, thrust_cmd, prm, current, tau_e):
-    """Right-hand side ``f(t, x, u, params)`` of one vehicle's ODE.
+    """Right-hand side ``f(t, x, u, params)`` of one vehicle's ODE (`derivative_into`).
 
     Parameters
     ----------
@@ -127,24 +167,8 @@ def state_derivative(t, x, thrust_cmd, prm, current, tau_e):
     current : (2,) inertial-frame current [m/s]
     tau_e : (3,) body-frame disturbance (X, Y, N) [N, N, N m]
     """
-    cmd = saturate(prm, thrust_cmd)
-    lag = x.shape[0] == 8
-    applied = x[6:8] if lag else cmd
-    tau = thrust_to_tau(prm, applied) + tau_e
-    psi, nu = x[2], x[3:6]
-    R = rotation(psi)
-    nu_c = R.T @ np.array([current[0], current[1], 0.0])
-    nu_r = nu - nu_c
-    M = mass_matrix(prm)
-    rhs = tau - (coriolis_matrix(prm, nu_r) + damping_matrix(prm, nu_r)) @ nu_r
-    nu_r_dot = np.linalg.solve(M, rhs)
-    r = nu[2]
-    nu_dot = nu_r_dot + np.array([r * nu_c[1], -r * nu_c[0], 0.0])
     out = np.empty(x.shape[0])
-    out[0:3] = R @ nu
-    out[3:6] = nu_dot
-    if lag:
-        out[6:8] = (cmd - applied) / prm[TAU]
+    derivative_into(x, thrust_cmd, prm, current, tau_e, out)
     return out
 
 
@@ -154,22 +178,36 @@ def batch_state_derivative(x, cmd, prm, current, tau_e):
     tau_e (n, 3)."""
     out = np.empty_like(x)
     for i in range(x.shape[0]):
-        out[i] = state_derivative(0.0, x[i], cmd[i], prm[i], current[i], tau_e[i])
+        derivative_into(x[i], cmd[i], prm[i], current[i], tau_e[i], out[i])
     return out
+
+
+@njit(cache=True)
+def rk4(x, cmd, prm, current, tau_e, h, nstep, work):
+    """Advance one vehicle's state x (6|8,) in place by `nstep` classical RK4 steps of h [s], inputs
+    held (zero-order hold). `work` is a (5, len(x)) scratch array."""
+    k1, k2, k3, k4, xs = work[0], work[1], work[2], work[3], work[4]
+    m = x.shape[0]
+    for _ in range(nstep):
+        derivative_into(x, cmd, prm, current, tau_e, k1)
+        for j in range(m):
+            xs[j] = x[j] + 0.5 * h * k1[j]
+        derivative_into(xs, cmd, prm, current, tau_e, k2)
+        for j in range(m):
+            xs[j] = x[j] + 0.5 * h * k2[j]
+        derivative_into(xs, cmd, prm, current, tau_e, k3)
+        for j in range(m):
+            xs[j] = x[j] + h * k3[j]
+        derivative_into(xs, cmd, prm, current, tau_e, k4)
+        for j in range(m):
+            x[j] += (h / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
 
 
 @njit(cache=True)
 def batch_rk4(x, cmd, prm, current, tau_e, h, nstep, active):
     """Advance the `active` vehicles of x (n, 6|8) in place by `nstep` classical RK4 steps of h [s],
     with the commands, current and disturbance held (zero-order hold)."""
+    work = np.empty((5, x.shape[1]))
     for i in range(x.shape[0]):
-        if not active[i]:
-            continue
-        xi = x[i].copy()
-        for _ in range(nstep):
-            k1 = state_derivative(0.0, xi, cmd[i], prm[i], current[i], tau_e[i])
-            k2 = state_derivative(0.0, xi + 0.5 * h * k1, cmd[i], prm[i], current[i], tau_e[i])
-            k3 = state_derivative(0.0, xi + 0.5 * h * k2, cmd[i], prm[i], current[i], tau_e[i])
-            k4 = state_derivative(0.0, xi + h * k3, cmd[i], prm[i], current[i], tau_e[i])
-            xi = xi + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        x[i] = xi
+        if active[i]:
+            rk4(x[i], cmd[i], prm[i], current[i], tau_e[i], h, nstep, work)

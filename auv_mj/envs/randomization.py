@@ -1,0 +1,70 @@
+"""Per-episode domain randomisation for the RL environments: a true plant and a current per episode.
+
+An RL policy trained on the nominal model only is brittle; the environments therefore draw, at
+every reset, the vehicle the episode simulates from the same kind of uncertainty as the robustness
+study (auv_mj.loop.disturbances):
+
+uncertainty ``w``
+    every inertia, added-mass and damping coefficient (m, I_z, X_udot, Y_vdot, N_rdot, X_u, X_uu,
+    Y_v, Y_vv, N_r, N_rr) multiplied by an independent factor ``U(1 - w, 1 + w)``; thruster data
+    unchanged. ``w = 0`` is the nominal vehicle.
+current ``c``
+    an inertial-frame current of uniformly random direction and magnitude ``U(0, c)`` [m/s],
+    constant over the episode.
+
+The draws come from the episode's seeded `numpy.random.Generator` in a fixed order (the
+coefficients in `UNCERTAIN` order, then magnitude and direction of the current), so the same seed
+gives the same vehicles in the dm_control task, the Gymnasium environment and the vector
+environment.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from auv_mj.config import check_range
+from auv_mj.physics.vehicle import VehicleParams
+
+__all__ = ["Randomization", "NOMINAL", "UNCERTAIN"]
+
+#: the coefficients drawn per episode (VehicleParams field names)
+UNCERTAIN = ("mass", "inertia_z", "X_udot", "Y_vdot", "N_rdot", "X_u", "X_uu", "Y_v", "Y_vv", "N_r", "N_rr")
+
+
+@dataclass(frozen=True)
+class Randomization:
+    """What varies from one episode to the next (see the module docstring).
+
+    Attributes
+    ----------
+    uncertainty : float
+        Half-width w of the uniform factor on each coefficient [-], in [0, 0.9].
+    current : float
+        Largest current speed [m/s], in [0, 2].
+    """
+
+    uncertainty: float = 0.2
+    current: float = 0.0
+
+    def __post_init__(self):
+        check_range("randomization.uncertainty", self.uncertainty, 0.0, 0.9)
+        check_range("randomization.current", self.current, 0.0, 2.0, unit="m/s")
+
+    def sample(self, nominal: VehicleParams, rng: np.random.Generator) -> tuple[VehicleParams, np.ndarray]:
+        """(true vehicle, inertial current (2,) [m/s]) of one episode."""
+        w = self.uncertainty
+        factors = rng.uniform(1.0 - w, 1.0 + w, size=len(UNCERTAIN))
+        params = nominal
+        if w > 0:
+            params = dataclasses.replace(nominal, name=f"{nominal.name}~",
+                                         **{k: getattr(nominal, k) * f for k, f in zip(UNCERTAIN, factors)})
+        speed, direction = rng.uniform(0.0, self.current), rng.uniform(-math.pi, math.pi)
+        return params, np.array([speed * math.cos(direction), speed * math.sin(direction)])
+
+
+#: no randomisation: every episode on the nominal vehicle in still water
+NOMINAL = Randomization(uncertainty=0.0, current=0.0)
