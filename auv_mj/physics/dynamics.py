@@ -39,7 +39,7 @@ from auv_mj.physics.vehicle import VehicleParams
 
 __all__ = [
     "NPARAM", "param_vector", "mass_matrix", "coriolis_matrix", "damping_matrix", "rotation",
-    "thrust_to_tau", "saturate", "derivative_into", "state_derivative", "batch_state_derivative", "rk4",
+    "thrust_to_tau", "saturate", "rhs", "derivative_into", "state_derivative", "batch_state_derivative", "rk4",
     "batch_rk4",
 ]
 
@@ -114,25 +114,22 @@ def thrust_to_tau(prm, thrust):
 
 
 @njit(cache=True)
-def derivative_into(x, thrust_cmd, prm, current, tau_e, out):
-    """`state_derivative` written into `out` (no allocation): the one implementation of the model.
+def rhs(psi, u, v, r, t_port, t_stbd, prm, current, tau_e):
+    """The model's right-hand side in components (the one implementation of the equations):
+    (x_dot, y_dot, psi_dot, u_dot, v_dot, r_dot) for applied thrusts (t_port, t_stbd) [N].
 
-    Component form of the module docstring's equations (M diagonal, so nu_r_dot needs no solve):
+    M is diagonal, so nu_r_dot needs no solve:
 
         u_r_dot = (F_u + X_E + m22 v_r r - (X_u + X_uu |u_r|) u_r) / m11
         v_r_dot = (Y_E - m11 u_r r - (Y_v + Y_vv |v_r|) v_r) / m22
         r_dot   = (N + N_E - (m22 - m11) u_r v_r - (N_r + N_rr |r|) r) / m33
         u_dot = u_r_dot + r v_c,  v_dot = v_r_dot - r u_c,  (x, y)_dot = R(psi) (u, v),  psi_dot = r
 
-    where -C(nu_r) nu_r = (m22 v_r r, -m11 u_r r, -(m22 - m11) u_r v_r) (paper eq. 7).
+    with -C(nu_r) nu_r = (m22 v_r r, -m11 u_r r, -(m22 - m11) u_r v_r) (paper eq. 7) and
+    nu_c = R(psi)^T V_c.
     """
-    cmd0 = min(max(thrust_cmd[0], prm[TMIN]), prm[TMAX])
-    cmd1 = min(max(thrust_cmd[1], prm[TMIN]), prm[TMAX])
-    lag = x.shape[0] == 8
-    t_port, t_stbd = (x[6], x[7]) if lag else (cmd0, cmd1)
-    psi, u, v, r = x[2], x[3], x[4], x[5]
     c, s = np.cos(psi), np.sin(psi)
-    u_c = c * current[0] + s * current[1]       # nu_c = R(psi)^T V_c
+    u_c = c * current[0] + s * current[1]
     v_c = -s * current[0] + c * current[1]
     u_r, v_r = u - u_c, v - v_c
     m11, m22, m33 = prm[M11], prm[M22], prm[M33]
@@ -141,12 +138,18 @@ def derivative_into(x, thrust_cmd, prm, current, tau_e, out):
     u_r_dot = (F_u + m22 * v_r * r - (prm[XU] + prm[XUU] * abs(u_r)) * u_r) / m11
     v_r_dot = (tau_e[1] - m11 * u_r * r - (prm[YV] + prm[YVV] * abs(v_r)) * v_r) / m22
     r_dot = (N - (m22 - m11) * u_r * v_r - (prm[NR] + prm[NRR] * abs(r)) * r) / m33
-    out[0] = c * u - s * v
-    out[1] = s * u + c * v
-    out[2] = r
-    out[3] = u_r_dot + r * v_c
-    out[4] = v_r_dot - r * u_c
-    out[5] = r_dot
+    return c * u - s * v, s * u + c * v, r, u_r_dot + r * v_c, v_r_dot - r * u_c, r_dot
+
+
+@njit(cache=True)
+def derivative_into(x, thrust_cmd, prm, current, tau_e, out):
+    """`state_derivative` written into `out` (no allocation)."""
+    cmd0 = min(max(thrust_cmd[0], prm[TMIN]), prm[TMAX])
+    cmd1 = min(max(thrust_cmd[1], prm[TMIN]), prm[TMAX])
+    lag = x.shape[0] == 8
+    t_port, t_stbd = (x[6], x[7]) if lag else (cmd0, cmd1)
+    out[0], out[1], out[2], out[3], out[4], out[5] = rhs(x[2], x[3], x[4], x[5], t_port, t_stbd, prm, current,
+                                                         tau_e)
     if lag:
         out[6] = (cmd0 - t_port) / prm[TAU]
         out[7] = (cmd1 - t_stbd) / prm[TAU]
@@ -183,31 +186,46 @@ def batch_state_derivative(x, cmd, prm, current, tau_e):
 
 
 @njit(cache=True)
-def rk4(x, cmd, prm, current, tau_e, h, nstep, work):
+def rk4(x, cmd, prm, current, tau_e, h, nstep):
     """Advance one vehicle's state x (6|8,) in place by `nstep` classical RK4 steps of h [s], inputs
-    held (zero-order hold). `work` is a (5, len(x)) scratch array."""
-    k1, k2, k3, k4, xs = work[0], work[1], work[2], work[3], work[4]
-    m = x.shape[0]
+    held (zero-order hold). Scalar code on `rhs` (no allocation); the thruster lag, if any, is
+    integrated with the state."""
+    c0 = min(max(cmd[0], prm[TMIN]), prm[TMAX])
+    c1 = min(max(cmd[1], prm[TMIN]), prm[TMAX])
+    lag = x.shape[0] == 8
+    px, py, psi, u, v, r = x[0], x[1], x[2], x[3], x[4], x[5]
+    tp, ts = (x[6], x[7]) if lag else (c0, c1)
+    k_lag = 1.0 / prm[TAU] if lag else 0.0      # T_dot = (T_cmd - T) / tau_T
+    h2, h6 = 0.5 * h, h / 6.0
     for _ in range(nstep):
-        derivative_into(x, cmd, prm, current, tau_e, k1)
-        for j in range(m):
-            xs[j] = x[j] + 0.5 * h * k1[j]
-        derivative_into(xs, cmd, prm, current, tau_e, k2)
-        for j in range(m):
-            xs[j] = x[j] + 0.5 * h * k2[j]
-        derivative_into(xs, cmd, prm, current, tau_e, k3)
-        for j in range(m):
-            xs[j] = x[j] + h * k3[j]
-        derivative_into(xs, cmd, prm, current, tau_e, k4)
-        for j in range(m):
-            x[j] += (h / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        a0, a1, a2, a3, a4, a5 = rhs(psi, u, v, r, tp, ts, prm, current, tau_e)
+        ap, as_ = k_lag * (c0 - tp), k_lag * (c1 - ts)
+        b0, b1, b2, b3, b4, b5 = rhs(psi + h2 * a2, u + h2 * a3, v + h2 * a4, r + h2 * a5,
+                                     tp + h2 * ap, ts + h2 * as_, prm, current, tau_e)
+        bp, bs = k_lag * (c0 - tp - h2 * ap), k_lag * (c1 - ts - h2 * as_)
+        d0, d1, d2, d3, d4, d5 = rhs(psi + h2 * b2, u + h2 * b3, v + h2 * b4, r + h2 * b5,
+                                     tp + h2 * bp, ts + h2 * bs, prm, current, tau_e)
+        dp, ds = k_lag * (c0 - tp - h2 * bp), k_lag * (c1 - ts - h2 * bs)
+        e0, e1, e2, e3, e4, e5 = rhs(psi + h * d2, u + h * d3, v + h * d4, r + h * d5,
+                                     tp + h * dp, ts + h * ds, prm, current, tau_e)
+        ep, es = k_lag * (c0 - tp - h * dp), k_lag * (c1 - ts - h * ds)
+        px += h6 * (a0 + 2.0 * b0 + 2.0 * d0 + e0)
+        py += h6 * (a1 + 2.0 * b1 + 2.0 * d1 + e1)
+        psi += h6 * (a2 + 2.0 * b2 + 2.0 * d2 + e2)
+        u += h6 * (a3 + 2.0 * b3 + 2.0 * d3 + e3)
+        v += h6 * (a4 + 2.0 * b4 + 2.0 * d4 + e4)
+        r += h6 * (a5 + 2.0 * b5 + 2.0 * d5 + e5)
+        tp += h6 * (ap + 2.0 * bp + 2.0 * dp + ep)
+        ts += h6 * (as_ + 2.0 * bs + 2.0 * ds + es)
+    x[0], x[1], x[2], x[3], x[4], x[5] = px, py, psi, u, v, r
+    if lag:
+        x[6], x[7] = tp, ts
 
 
 @njit(cache=True)
 def batch_rk4(x, cmd, prm, current, tau_e, h, nstep, active):
     """Advance the `active` vehicles of x (n, 6|8) in place by `nstep` classical RK4 steps of h [s],
     with the commands, current and disturbance held (zero-order hold)."""
-    work = np.empty((5, x.shape[1]))
     for i in range(x.shape[0]):
         if active[i]:
-            rk4(x[i], cmd[i], prm[i], current[i], tau_e[i], h, nstep, work)
+            rk4(x[i], cmd[i], prm[i], current[i], tau_e[i], h, nstep)

@@ -1,0 +1,158 @@
+"""A Gymnasium ``VectorEnv`` of N vehicles stepped together in compiled code.
+
+``gymnasium.make_vec("auv_mj/PathFollowing-v0", num_envs=1000)`` (or `PathFollowingVectorEnv`
+directly) steps N copies of the path-following task of `auv_mj.envs.task` on the **analytic plant**
+(auv_mj.physics.dynamics): one call of the compiled `_vector_step` per ``step`` maps the N actions to
+thrusts, integrates every vehicle over the control period with the plant's RK4 (`dynamics.rk4`, the
+same integrator as `AnalyticPlant`), advances the guidance's virtual targets and computes
+observations, rewards and episode ends with the task's kernels (`task_step`, shared with the dm_control
+and Gymnasium environments). The vehicles are split over the CPU cores (``numba.prange``); Python
+touches only the sub-environments that start a new episode.
+
+Spaces are the single environment's, batched: observations ``(N, 9)`` float64, actions ``(N, 2)``
+in [-1, 1]. Autoreset is Gymnasium's default ``NEXT_STEP`` mode: the step after an episode ended
+resets that sub-environment (its action is ignored, reward 0, neither terminated nor truncated).
+``reset(seed=s)`` seeds sub-environment ``i`` with ``s + i``; its episodes are then those of the
+single environment reset with seed ``s + i`` (same starts, vehicles and currents), on the analytic
+instead of the MuJoCo plant.
+
+``info`` is empty on steps (for speed); `status` and `progress` hold each sub-environment's last
+status (`auv_mj.envs.task` RUNNING / FAILED / FINISHED) and furthest arc length [m].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numba import njit, prange
+
+from auv_mj.envs.randomization import Randomization
+from auv_mj.envs.task import (OBSERVATION, RUNNING, STATE, ST_SMAX, PathTask, TaskConfig, action_to_thrust,
+                              episode_generator, task_observe, task_step)
+from auv_mj.guidance import paths
+from auv_mj.physics import dynamics
+from auv_mj.physics.vehicle import load_vehicle
+
+__all__ = ["PathFollowingVectorEnv"]
+
+
+class PathFollowingVectorEnv(VectorEnv):
+    """N path-following vehicles on the analytic plant, stepped in compiled code (module docstring).
+
+    Parameters
+    ----------
+    num_envs : int
+    path, vehicle, time_limit, randomization, config
+        As for `auv_mj.envs.gymnasium_env.PathFollowingEnv`.
+    render_mode : None
+        Rendering is the single (MuJoCo) environment's.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(self, num_envs: int = 16, path="paper-ellipse", vehicle: str = "flatfish-185",
+                 time_limit: float = 120.0, randomization: Randomization | None = None,
+                 config: TaskConfig | None = None, render_mode: str | None = None):
+        if render_mode is not None:
+            raise ValueError("the vector environment does not render (use the single environment)")
+        if num_envs < 1:
+            raise ValueError(f"num_envs must be >= 1 (got {num_envs})")
+        self.num_envs = n = int(num_envs)
+        self.render_mode = None
+        cfg = config if config is not None else TaskConfig()
+        nominal = load_vehicle(vehicle)
+        path_obj = paths.make_path(path) if isinstance(path, str) else path
+        self.task = PathTask(path_obj, cfg, nominal, randomization or Randomization())
+        self.max_steps = int(round(time_limit / cfg.control_period))
+        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        self.single_observation_space = spaces.Box(self.task.low, self.task.high, dtype=np.float64)
+        self.action_space = batch_space(self.single_action_space, n)
+        self.observation_space = batch_space(self.single_observation_space, n)
+        lag = nominal.thruster_tau > 0
+        self._x = np.zeros((n, 8 if lag else 6))
+        self._prm = np.tile(dynamics.param_vector(nominal), (n, 1))
+        self._current = np.zeros((n, 2))
+        self._st = np.zeros((n, len(STATE)))
+        self._gout = self.task.guidance_output(n)
+        self._obs = np.zeros((n, len(OBSERVATION)))
+        self._reward = np.zeros(n)
+        self.status = np.zeros(n, dtype=np.int64)
+        self._steps = np.zeros(n, dtype=np.int64)
+        self._needs_reset = np.zeros(n, dtype=np.bool_)
+        self._random = [np.random.RandomState() for _ in range(n)]
+
+    # -- episodes ---------------------------------------------------------------------------
+    def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        if seed is not None:
+            seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"need {self.num_envs} seeds (got {len(seeds)})")
+            self._random = [np.random.RandomState(s) for s in seeds]
+            self._np_random, self._np_random_seed = np.random.default_rng(seeds[0]), seeds[0]
+        self._start(np.arange(self.num_envs))
+        return self._obs.copy(), {}
+
+    def _start(self, ids: np.ndarray) -> None:
+        """New episodes for sub-environments `ids` (draws in Python, observation compiled)."""
+        t = self.task
+        for i in ids:
+            state, params, current = t.draw_episode(episode_generator(self._random[i]))
+            self._x[i] = 0.0
+            self._x[i, :6] = state
+            self._prm[i] = dynamics.param_vector(params)
+            self._current[i] = current
+        self._st[ids] = 0.0
+        self._steps[ids] = 0
+        self.status[ids] = RUNNING
+        self._needs_reset[ids] = False
+        _observe_many(np.asarray(ids, dtype=np.int64), self._x, self._st, *t.path_arrays, t.guidance_settings,
+                      t.guidance_nominal, t.packed, self._gout, self._obs)
+
+    def step(self, actions):
+        a = np.ascontiguousarray(actions, dtype=np.float64).reshape(self.num_envs, 2)
+        t, cfg = self.task, self.task.config
+        restart = self._needs_reset.copy()
+        _vector_step(~restart, self._x, a, self._prm, self._current, self._st, *t.path_arrays,
+                     t.guidance_settings, t.guidance_nominal, t.packed, cfg.dt, cfg.substeps, cfg.control_period,
+                     self._gout, self._obs, self._reward, self.status)
+        self._steps += 1
+        terminated = self.status != RUNNING
+        truncated = (self._steps >= self.max_steps) & ~terminated
+        if restart.any():
+            ids = np.flatnonzero(restart)
+            self._start(ids)
+            self._reward[ids] = 0.0
+            terminated[ids] = False
+            truncated[ids] = False
+        self._needs_reset = terminated | truncated
+        return self._obs.copy(), self._reward.copy(), terminated, truncated, {}
+
+    @property
+    def progress(self) -> np.ndarray:
+        """Furthest arc length reached in each sub-environment's episode [m]."""
+        return self._st[:, ST_SMAX].copy()
+
+
+@njit(cache=True)
+def _observe_many(ids, x, st, data, ds, length, closed, turn, gprm, gnom, cfg, gout, obs):
+    for i in ids:
+        task_observe(i, x, st, data, ds, length, closed, turn, gprm, gnom, cfg, gout, obs)
+
+
+@njit(cache=True, parallel=True)
+def _vector_step(active, x, actions, prm, current, st, data, ds, length, closed, turn, gprm, gnom, cfg, dt,
+                 substeps, period, gout, obs, reward, status):
+    """One control step of the `active` vehicles: thrusts from the actions, `substeps` RK4 steps of dt
+    (auv_mj.physics.dynamics.rk4), then the task's target, observation, reward and status."""
+    for i in prange(x.shape[0]):
+        if not active[i]:
+            continue
+        p = prm[i]
+        cmd = np.empty(2)
+        cmd[0] = action_to_thrust(actions[i, 0], p[dynamics.TMIN], p[dynamics.TMAX])
+        cmd[1] = action_to_thrust(actions[i, 1], p[dynamics.TMIN], p[dynamics.TMAX])
+        dynamics.rk4(x[i], cmd, p, current[i], np.zeros(3), dt, substeps)
+        reward[i], status[i] = task_step(i, x, st, data, ds, length, closed, turn, gprm, gnom, cfg, period,
+                                         gout, obs)
