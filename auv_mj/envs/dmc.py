@@ -116,7 +116,8 @@ class PathFollowing(base.Task):
         self._state[0] = state
         self._reward, self.status = 0.0, RUNNING
         self._run(physics, reset=True)
-        super().initialize_episode(physics)
+        # base.Task.initialize_episode would call after_step (to colour geoms by reward), which here
+        # would advance the virtual target before the first action: not delegated
 
     def before_step(self, action, physics):
         a = np.asarray(action, dtype=float)

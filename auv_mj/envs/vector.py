@@ -11,7 +11,10 @@ touches only the sub-environments that start a new episode.
 
 Spaces are the single environment's, batched: observations ``(N, 9)`` float64, actions ``(N, 2)``
 in [-1, 1]. Autoreset is Gymnasium's default ``NEXT_STEP`` mode: the step after an episode ended
-resets that sub-environment (its action is ignored, reward 0, neither terminated nor truncated).
+resets that sub-environment (its action is ignored, reward 0, neither terminated nor truncated);
+``autoreset_mode=AutoresetMode.SAME_STEP`` resets it in the step that ended the episode and returns
+the last observation in ``info["final_obs"]`` (mask ``info["_final_obs"]``), as RL libraries such
+as Stable-Baselines3 expect (`auv_mj.envs.sb3.VecEnvAdapter`).
 ``reset(seed=s)`` seeds sub-environment ``i`` with ``s + i``; its episodes are then those of the
 single environment reset with seed ``s + i`` (same starts, vehicles and currents), on the analytic
 instead of the MuJoCo plant.
@@ -54,7 +57,12 @@ class PathFollowingVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 16, path="paper-ellipse", vehicle: str = "flatfish-185",
                  time_limit: float = 120.0, randomization: Randomization | None = None,
-                 config: TaskConfig | None = None, render_mode: str | None = None):
+                 config: TaskConfig | None = None, render_mode: str | None = None,
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP):
+        mode = AutoresetMode(autoreset_mode)
+        if mode == AutoresetMode.DISABLED:
+            raise ValueError("autoreset_mode must be NEXT_STEP or SAME_STEP")
+        self.metadata = {**self.metadata, "autoreset_mode": mode}
         if render_mode is not None:
             raise ValueError("the vector environment does not render (use the single environment)")
         if num_envs < 1:
@@ -120,14 +128,25 @@ class PathFollowingVectorEnv(VectorEnv):
         self._steps += 1
         terminated = self.status != RUNNING
         truncated = (self._steps >= self.max_steps) & ~terminated
+        info = {}
         if restart.any():
             ids = np.flatnonzero(restart)
             self._start(ids)
             self._reward[ids] = 0.0
             terminated[ids] = False
             truncated[ids] = False
-        self._needs_reset = terminated | truncated
-        return self._obs.copy(), self._reward.copy(), terminated, truncated, {}
+        ended = terminated | truncated
+        if self.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP:
+            if ended.any():
+                final = np.empty(self.num_envs, dtype=object)
+                ids = np.flatnonzero(ended)
+                for i in ids:
+                    final[i] = self._obs[i].copy()
+                info = {"final_obs": final, "_final_obs": ended.copy()}
+                self._start(ids)
+        else:
+            self._needs_reset = ended
+        return self._obs.copy(), self._reward.copy(), terminated, truncated, info
 
     @property
     def progress(self) -> np.ndarray:
