@@ -18,6 +18,12 @@ memory
 tuning
     two iterations of the salp-swarm tuning of STA-SOSMC at population 30, projected to 50, as a
     ratio to bare batched stepping and as a speed-up over one run at a time.
+rl
+    ``vector_env_steps_per_s``: environment steps per second of the compiled Gymnasium vector
+    environment (auv_mj.envs.vector) with N = 1000 vehicles on the paper ellipse, one step = one
+    control period of 0.05 s = 5 RK4 physics steps of 0.01 s on the analytic plant, random actions,
+    per-episode randomisation and autoresets included; beside it the MuJoCo single environment
+    (``auv_mj/PathFollowing-v0``) and the speed-up of the vector environment over it.
 """
 
 from __future__ import annotations
@@ -229,7 +235,49 @@ def tuning_benchmark(population: int = 30, iterations: int = 2, duration: float 
     }
 
 
-SECTIONS = ("plant", "closed_loop", "memory", "tuning")
+def rl_benchmark(num_envs: int = 1000, steps: int = 200, single_steps: int = 1000) -> dict:
+    """Steps per second of the compiled vector environment (N = `num_envs`) and of the single
+    MuJoCo Gymnasium environment, random actions in [-1, 1]."""
+    import numba
+
+    from auv_mj.envs.gymnasium_env import PathFollowingEnv
+    from auv_mj.envs.vector import PathFollowingVectorEnv
+
+    rng = np.random.default_rng(0)
+    venv = PathFollowingVectorEnv(num_envs, path="paper-ellipse")
+    venv.reset(seed=0)
+    actions = rng.uniform(-1.0, 1.0, size=(16, num_envs, 2))
+    venv.step(actions[0])          # compiled kernels loaded
+
+    def vector_run():
+        for k in range(steps):
+            venv.step(actions[k % 16])
+    t_vec = _timed(vector_run)
+    env = PathFollowingEnv(path="paper-ellipse")
+    env.reset(seed=0)
+    single_actions = rng.uniform(-1.0, 1.0, size=(single_steps, 2))
+
+    def single_run():
+        env.reset(seed=0)
+        for a in single_actions:
+            env.step(a)
+    t_single = _timed(single_run)
+    cfg = venv.task.config
+    vec = num_envs * steps / t_vec
+    single = single_steps / t_single
+    return {
+        "num_envs": num_envs,
+        "control_period_s": cfg.control_period,
+        "physics_substeps": cfg.substeps,
+        "threads": numba.get_num_threads(),
+        "vector_env_steps_per_s": vec,
+        "vector_env_physics_steps_per_s": vec * cfg.substeps,
+        "single_mujoco_env_steps_per_s": single,
+        "speedup_vector_over_single": vec / single,
+    }
+
+
+SECTIONS = ("plant", "closed_loop", "memory", "tuning", "rl")
 
 
 def run_benchmarks(quick: bool = False, sections: tuple[str, ...] = SECTIONS) -> dict:
@@ -249,6 +297,8 @@ def run_benchmarks(quick: bool = False, sections: tuple[str, ...] = SECTIONS) ->
     if "tuning" in sections:
         report["tuning"] = tuning_benchmark(population=30 if not quick else 4, iterations=2,
                                             duration=630.0 * scale)
+    if "rl" in sections:
+        report["rl"] = rl_benchmark(steps=200 if not quick else 20, single_steps=1000 if not quick else 100)
     report["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return report
 
