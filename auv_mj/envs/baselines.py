@@ -11,56 +11,48 @@ from __future__ import annotations
 
 import numpy as np
 
-import controllers
-from auv_mj.envs.task import PathTask
+from auv_mj.envs.task import PathTask, thrust_to_action
 from auv_mj.experiments.tuned import load_gains
-from auv_mj.guidance.laws import Guidance, GuidanceConfig
-from auv_mj.loop.allocation import allocate
+from auv_mj.guidance.laws import GuidanceConfig
+from auv_mj.loop.autopilot import Autopilot
+from controllers import SurgeConfig, registry
 
 __all__ = ["AutopilotPolicy", "evaluate"]
 
 
 class AutopilotPolicy:
-    """A controller of auv-mj acting in a path-following environment.
+    """The project's autopilot (`auv_mj.loop.autopilot.Autopilot`) acting in a path-following environment.
 
     Parameters
     ----------
     task : PathTask
-        The environment's task (path, design speed, nominal vehicle, control period).
+        The environment's task (path, design speed and target gain, nominal vehicle, control period).
     controller : str
         Heading law name ("pd", "smc", "tsmc", "sta-sosmc").
     gains : dict, optional
-        Gains of the law (default: shipped tuned gains, else the law's defaults).
+        Gains of the law (default: the shipped tuned gains, completed with the law's defaults).
+    allocation : {"yaw-priority", "clip"}
     """
 
-    def __init__(self, task: PathTask, controller: str = "pd", gains: dict | None = None):
-        law = controllers.get_law(controller)
+    def __init__(self, task: PathTask, controller: str = "pd", gains: dict | None = None,
+                 allocation: str = "yaw-priority"):
+        registry.get_law(controller)          # a ConfigError naming the allowed laws if unknown
         if gains is None:
             gains = load_gains().get(controller, {})
-        self.name = controller
-        self.task = task
-        p = task.nominal
+        self.name, self.task = controller, task
         cfg = task.config
-        self._guidance = Guidance(task.table, GuidanceConfig(speed=cfg.speed, k_s=cfg.target_gain), p, 1,
-                                  cfg.control_period)
-        self._ctrl = controllers.make_controller(controller, [law.validate_gains(gains)],
-                                                 [controllers.SurgeConfig()], p, cfg.control_period)
-        self.reset()
+        self.autopilot = Autopilot(task.table, GuidanceConfig(speed=cfg.speed, k_s=cfg.target_gain), controller,
+                                   [gains], [SurgeConfig()], allocation, task.nominal, cfg.control_period)
+        self.last = None
 
     def reset(self) -> None:
-        self._guidance.reset()
-        self._ctrl.reset()
-        self._F_applied = np.zeros(1)
+        self.autopilot.reset()
 
     def __call__(self, state: np.ndarray) -> np.ndarray:
         """Action in [-1, 1]^2 for the measured state (x, y, psi, u, v, r)."""
+        self.last = self.autopilot.command(np.asarray(state, dtype=float).reshape(1, 6))
         p = self.task.nominal
-        meas = np.asarray(state, dtype=float).reshape(1, 6)
-        ref = self._guidance.update(meas, self._F_applied)
-        F_u, N, _, _ = self._ctrl.command(ref, meas)
-        thrust, self._F_applied, _, sat = allocate(F_u, N, p.lever_arm, p.thrust_min, p.thrust_max)
-        self._ctrl.commit(sat)
-        return 2.0 * (thrust[0] - p.thrust_min) / (p.thrust_max - p.thrust_min) - 1.0
+        return thrust_to_action(self.last.thrust[0], p.thrust_min, p.thrust_max)
 
 
 def evaluate(env, policy, seeds) -> np.ndarray:

@@ -34,13 +34,13 @@ from dm_env import specs
 
 from auv_mj.envs.randomization import Randomization
 from auv_mj.envs.task import (FAILED, FINISHED, OBS_GROUPS, OBSERVATION, RUNNING, STATE, PathTask, TaskConfig,
-                              action_to_thrust, episode_generator, task_observe, task_step)
+                              action_to_thrust, episode_generator, task_observe, task_step, thrust_to_action)
 from auv_mj.guidance import paths
 from auv_mj.physics import hydro
 from auv_mj.physics import model as mjmodel
 from auv_mj.physics.vehicle import load_vehicle
 
-__all__ = ["Physics", "PathFollowing", "load", "CAMERA"]
+__all__ = ["Physics", "PathFollowing", "AutopilotPolicy", "load", "CAMERA"]
 
 _DEFAULT_TIME_LIMIT = 120.0   # [s]
 CAMERA = "tracking"           # the camera that follows the hull (mjcf/flatfish.xml)
@@ -131,7 +131,7 @@ class PathFollowing(base.Task):
     def _run(self, physics, reset: bool):
         self._state[0] = physics.body_state()
         t = self.task
-        args = (0, self._state, self._st, *t.path_arrays, t.guidance_settings, t.guidance_nominal, t.packed)
+        args = (0, self._state, self._st, *t.kernel_args)
         if reset:
             task_observe(*args, self._gout, self._obs)
             return 0.0, RUNNING
@@ -156,9 +156,47 @@ class PathFollowing(base.Task):
         return None
 
     @property
+    def s(self) -> float:
+        """Arc length of the virtual target [m]."""
+        return float(self._st[0, STATE.index.s])
+
+    @property
     def progress(self) -> float:
         """Furthest arc length reached by the target in this episode [m]."""
-        return float(self._st[0, 3])
+        return float(self._st[0, STATE.index.s_max])
+
+
+class AutopilotPolicy:
+    """A dm_control policy ``action = policy(time_step)`` that flies the task with the autopilot.
+
+    Parameters
+    ----------
+    env : control.Environment from `load`
+    scenario : auv_mj.loop.scenario.Scenario
+        Guidance, controller, gains and allocation (its control period must be the task's).
+
+    The autopilot (`auv_mj.loop.autopilot`, the one of ``auv-mj run``) measures the true body state
+    from ``env.physics`` and restarts at every first time step of an episode; the thrusts it commands
+    (``last.thrust``, [N]) are returned as the action in [-1, 1]. For the Gymnasium environments see
+    `auv_mj.envs.baselines.AutopilotPolicy`.
+    """
+
+    def __init__(self, env: control.Environment, scenario):
+        from auv_mj.loop.autopilot import Autopilot
+
+        if abs(scenario.control_period - env.control_timestep()) > 1e-12:
+            raise ValueError(f"the scenario's control period {scenario.control_period} s is not the task's "
+                             f"{env.control_timestep()} s")
+        self.env = env
+        self.autopilot = Autopilot.from_scenarios([scenario])
+        self.last = None
+
+    def __call__(self, time_step) -> np.ndarray:
+        if time_step.first():
+            self.autopilot.reset()
+        self.last = self.autopilot.command(self.env.physics.body_state()[None, :])
+        p = self.autopilot.nominal
+        return thrust_to_action(self.last.thrust[0], p.thrust_min, p.thrust_max)
 
 
 def load(path="paper-ellipse", vehicle: str = "flatfish-185", speed: float = 1.0,

@@ -48,26 +48,29 @@ from numba import njit
 
 from auv_mj.config import check_range
 from auv_mj.envs.randomization import Randomization
-from auv_mj.guidance.laws import KAPPA, OUTPUTS, PSI_F, S1, Y1, GuidanceConfig, _guidance_kernel, wrap
-from auv_mj.guidance.path_table import PathTable
+from auv_mj.guidance import laws
+from auv_mj.guidance.laws import GuidanceConfig, guidance_update, wrap
+from auv_mj.guidance.path_table import COLUMNS, PathTable
+from auv_mj.layout import Layout
+from auv_mj.physics.dynamics import param_vector
 from auv_mj.physics.vehicle import VehicleParams
 
-__all__ = ["TaskConfig", "PathTask", "OBSERVATION", "OBS_GROUPS", "STATE", "RUNNING", "FAILED", "FINISHED",
-           "V_MAX", "R_MAX", "action_to_thrust", "task_observe", "task_step", "episode_generator"]
+__all__ = ["TaskConfig", "PathTask", "OBSERVATION", "OBS_GROUPS", "STATE", "SETTINGS", "RUNNING", "FAILED",
+           "FINISHED", "V_MAX", "R_MAX", "action_to_thrust", "thrust_to_action", "task_observe", "task_step", "episode_generator"]
 
 #: observation groups (dm_control's OrderedDict keys) and their fields, in the flat vector's order
 OBS_GROUPS = (("path_errors", ("s1", "y1")), ("heading_error", ("sin_heading_error", "cos_heading_error")),
               ("velocity", ("u", "v", "r")), ("curvature", ("kappa",)), ("speed_error", ("speed_error",)))
-#: the flat observation vector (Gymnasium) field by field
-OBSERVATION = tuple(f for _, fields in OBS_GROUPS for f in fields)
-_OB = {f: j for j, f in enumerate(OBSERVATION)}
-OB_S1, OB_Y1, OB_SIN, OB_COS, OB_U, OB_V, OB_R, OB_KAPPA, OB_DU = (_OB[f] for f in OBSERVATION)
-#: per-vehicle task state: the guidance's (target arc length s, law integral, derivative filter), then s_max
-STATE = ("s", "integral", "r_filt", "s_max")
-ST_S, ST_INTEGRAL, ST_RFILT, ST_SMAX = range(len(STATE))
-#: packed TaskConfig as the kernels read it
-_CFG = ("speed", "corridor", "end", "cross_track_scale", "cross_track_weight", "heading_weight", "kappa_max")
-C_SPEED, C_CORRIDOR, C_END, C_Y0, C_WY, C_WPSI, C_KMAX = range(len(_CFG))
+#: the flat observation vector (Gymnasium), field by field
+OBSERVATION = Layout("rl_observation", (f for _, fields in OBS_GROUPS for f in fields))
+#: per-vehicle task state: the guidance's STATE (target arc length s, law integral, derivative
+#: filter), then the furthest arc length s_max reached in the episode [m]
+STATE = laws.STATE + Layout("rl_progress", ("s_max",))
+#: a TaskConfig (and the path's end and largest curvature) as the kernels read it
+SETTINGS = Layout("rl_task", ("speed", "corridor", "end", "cross_track_scale", "cross_track_weight",
+                              "heading_weight", "kappa_max"))
+_OB, _ST, _C, _GO = OBSERVATION.index, STATE.index, SETTINGS.index, laws.OUTPUT.index
+_NG = laws.STATE.size
 RUNNING, FAILED, FINISHED = 0, 1, 2
 V_MAX = 3.0   # [m/s] observation bound of u, v (the hull's top speed is ~1.4 m/s)
 R_MAX = 2.0   # [rad/s] observation bound of r
@@ -148,26 +151,27 @@ class PathTask:
         self.config, self.nominal, self.randomization = config, nominal, randomization
         gcfg = GuidanceConfig(speed=config.speed, k_s=config.target_gain)
         self.guidance_settings = gcfg.vector()
-        p = nominal
-        self.guidance_nominal = np.array([p.m11, p.m22, p.X_u, p.X_uu, p.Y_v, p.Y_vv])
+        self.guidance_nominal = param_vector(nominal)
         t = self.table
         end = t.length * config.laps if t.closed else t.length
-        kmax = max(float(np.abs(t.data[:, 3]).max()) * 1.01, 1e-6)
+        kmax = max(float(np.abs(t.data[:, COLUMNS.index.kappa]).max()) * 1.01, 1e-6)
         self.end = end
-        self.packed = np.array([config.speed, config.corridor, end, config.cross_track_scale,
-                                config.cross_track_weight, config.heading_weight, kmax])
+        self.packed = SETTINGS.pack(speed=config.speed, corridor=config.corridor, end=end,
+                                    cross_track_scale=config.cross_track_scale,
+                                    cross_track_weight=config.cross_track_weight,
+                                    heading_weight=config.heading_weight, kappa_max=kmax)
         c, u_d = config.corridor, config.speed
         self.low = np.array([-c, -c, -1.0, -1.0, -V_MAX, -V_MAX, -R_MAX, -kmax, -V_MAX - u_d])
         self.high = np.array([c, c, 1.0, 1.0, V_MAX, V_MAX, R_MAX, kmax, V_MAX - u_d])
 
     def guidance_output(self, n: int) -> np.ndarray:
         """Scratch array for the guidance output of n vehicles."""
-        return np.zeros((n, len(OUTPUTS)))
+        return np.zeros((n, laws.OUTPUT.size))
 
     @property
-    def path_arrays(self):
-        t = self.table
-        return t.data, float(t.ds), float(t.length), bool(t.closed), float(t.turn)
+    def kernel_args(self) -> tuple:
+        """(path, guidance settings, guidance nominal model, task settings) for the kernels."""
+        return self.table.arrays, self.guidance_settings, self.guidance_nominal, self.packed
 
     def draw_episode(self, rng: np.random.Generator) -> tuple[np.ndarray, VehicleParams, np.ndarray]:
         """(initial state (6,), true vehicle, current (2,)) of one episode (module docstring)."""
@@ -201,18 +205,14 @@ def action_to_thrust(a, t_min, t_max):
     return t_min + 0.5 * (a + 1.0) * (t_max - t_min)
 
 
+def thrust_to_action(thrust, t_min: float, t_max: float) -> np.ndarray:
+    """Inverse of `action_to_thrust`: thrusts [N] (any shape) -> actions in [-1, 1]."""
+    return np.clip(2.0 * (np.asarray(thrust, dtype=float) - t_min) / (t_max - t_min) - 1.0, -1.0, 1.0)
+
+
 @njit(cache=True)
 def _clip(value, lo, hi):
     return min(max(value, lo), hi)
-
-
-@njit(cache=True)
-def _target(i, state, st, first, data, ds, length, closed, turn, gprm, gnom, period, gout):
-    """The guidance update of vehicle i (the virtual target and the path-frame errors), advancing its
-    target by `period`."""
-    _guidance_kernel(state[i:i + 1], np.zeros(1), st[i:i + 1, ST_S], st[i:i + 1, ST_INTEGRAL],
-                     st[i:i + 1, ST_RFILT], first, data, ds, length, closed, turn, gprm, gnom, period,
-                     gout[i:i + 1])
 
 
 @njit(cache=True)
@@ -225,50 +225,52 @@ def _observe(i, state, gout, cfg, obs):
     if not finite:
         for j in range(o.shape[0]):
             o[j] = 0.0
-        o[OB_COS] = 1.0
+        o[_OB.cos_heading_error] = 1.0
         return
-    c, kmax, u_d = cfg[C_CORRIDOR], cfg[C_KMAX], cfg[C_SPEED]
-    e = state[i, 2] - gout[i, PSI_F]
+    g = gout[i]
+    c, kmax = cfg[_C.corridor], cfg[_C.kappa_max]
+    e = state[i, 2] - g[_GO.psi_f]
     u = _clip(state[i, 3], -V_MAX, V_MAX)
-    o[OB_S1] = _clip(gout[i, S1], -c, c)
-    o[OB_Y1] = _clip(gout[i, Y1], -c, c)
-    o[OB_SIN] = math.sin(e)
-    o[OB_COS] = math.cos(e)
-    o[OB_U] = u
-    o[OB_V] = _clip(state[i, 4], -V_MAX, V_MAX)
-    o[OB_R] = _clip(state[i, 5], -R_MAX, R_MAX)
-    o[OB_KAPPA] = _clip(gout[i, KAPPA], -kmax, kmax)
-    o[OB_DU] = u - u_d
+    o[_OB.s1] = _clip(g[_GO.s1], -c, c)
+    o[_OB.y1] = _clip(g[_GO.y1], -c, c)
+    o[_OB.sin_heading_error] = math.sin(e)
+    o[_OB.cos_heading_error] = math.cos(e)
+    o[_OB.u] = u
+    o[_OB.v] = _clip(state[i, 4], -V_MAX, V_MAX)
+    o[_OB.r] = _clip(state[i, 5], -R_MAX, R_MAX)
+    o[_OB.kappa] = _clip(g[_GO.kappa], -kmax, kmax)
+    o[_OB.speed_error] = u - cfg[_C.speed]
 
 
 @njit(cache=True)
-def task_observe(i, state, st, data, ds, length, closed, turn, gprm, gnom, cfg, gout, obs):
-    """Observation of vehicle i without advancing its target (at the start of an episode)."""
-    _target(i, state, st, True, data, ds, length, closed, turn, gprm, gnom, 0.0, gout)
+def task_observe(i, state, st, path, gprm, gnom, cfg, gout, obs):
+    """Observation of vehicle i (rows of state (n, 6|8), st (n, STATE), gout, obs) without
+    advancing its target: the start of an episode."""
+    guidance_update(state[i, :6], 0.0, st[i, :_NG], True, path, gprm, gnom, 0.0, gout[i])
     _observe(i, state, gout, cfg, obs)
 
 
 @njit(cache=True)
-def task_step(i, state, st, data, ds, length, closed, turn, gprm, gnom, cfg, period, gout, obs):
-    """After vehicle i's control step: advance its target, write its observation, return
-    (reward, status) with status RUNNING, FAILED or FINISHED (module docstring)."""
-    _target(i, state, st, False, data, ds, length, closed, turn, gprm, gnom, period, gout)
+def task_step(i, state, st, path, gprm, gnom, cfg, period, gout, obs):
+    """After vehicle i's control step: the guidance update (target advanced by `period`), its
+    observation, and (reward, status) with status RUNNING, FAILED or FINISHED (module docstring)."""
+    guidance_update(state[i, :6], 0.0, st[i, :_NG], False, path, gprm, gnom, period, gout[i])
     _observe(i, state, gout, cfg, obs)
-    s1, y1 = gout[i, S1], gout[i, Y1]
-    s_new = st[i, ST_S]
-    gained = s_new - st[i, ST_SMAX]
+    g = gout[i]
+    s1, y1 = g[_GO.s1], g[_GO.y1]
+    s_new = st[i, _ST.s]
+    gained = s_new - st[i, _ST.s_max]
     if gained > 0.0:
-        st[i, ST_SMAX] = s_new
+        st[i, _ST.s_max] = s_new
     else:
         gained = 0.0
-    progress = min(gained / (cfg[C_SPEED] * period), 1.0)
-    cross = min(abs(y1) / cfg[C_Y0], 1.0)
-    heading = 0.5 * (1.0 - math.cos(wrap(state[i, 2] - gout[i, PSI_F])))
-    reward = progress * (1.0 - cfg[C_WY] * cross - cfg[C_WPSI] * heading)
-    c = cfg[C_CORRIDOR]
+    progress = min(gained / (cfg[_C.speed] * period), 1.0)
+    cross = min(abs(y1) / cfg[_C.cross_track_scale], 1.0)
+    heading = 0.5 * (1.0 - math.cos(wrap(state[i, 2] - g[_GO.psi_f])))
+    reward = progress * (1.0 - cfg[_C.cross_track_weight] * cross - cfg[_C.heading_weight] * heading)
+    c = cfg[_C.corridor]
     if not (abs(s1) <= c and abs(y1) <= c and math.isfinite(reward)):   # NaN fails here too
         return 0.0, FAILED
-    if st[i, ST_SMAX] >= cfg[C_END]:
+    if st[i, _ST.s_max] >= cfg[_C.end]:
         return reward, FINISHED
     return reward, RUNNING
-

@@ -32,7 +32,7 @@ from gymnasium.vector.utils import batch_space
 from numba import njit, prange
 
 from auv_mj.envs.randomization import Randomization
-from auv_mj.envs.task import (OBSERVATION, RUNNING, STATE, ST_SMAX, PathTask, TaskConfig, action_to_thrust,
+from auv_mj.envs.task import (OBSERVATION, RUNNING, STATE, PathTask, TaskConfig, action_to_thrust,
                               episode_generator, task_observe, task_step)
 from auv_mj.guidance import paths
 from auv_mj.physics import dynamics
@@ -115,16 +115,14 @@ class PathFollowingVectorEnv(VectorEnv):
         self._steps[ids] = 0
         self.status[ids] = RUNNING
         self._needs_reset[ids] = False
-        _observe_many(np.asarray(ids, dtype=np.int64), self._x, self._st, *t.path_arrays, t.guidance_settings,
-                      t.guidance_nominal, t.packed, self._gout, self._obs)
+        _observe_many(np.asarray(ids, dtype=np.int64), self._x, self._st, *t.kernel_args, self._gout, self._obs)
 
     def step(self, actions):
         a = np.ascontiguousarray(actions, dtype=np.float64).reshape(self.num_envs, 2)
         t, cfg = self.task, self.task.config
         restart = self._needs_reset.copy()
-        _vector_step(~restart, self._x, a, self._prm, self._current, self._st, *t.path_arrays,
-                     t.guidance_settings, t.guidance_nominal, t.packed, cfg.dt, cfg.substeps, cfg.control_period,
-                     self._gout, self._obs, self._reward, self.status)
+        _vector_step(~restart, self._x, a, self._prm, self._current, self._st, *t.kernel_args, cfg.dt,
+                     cfg.substeps, cfg.control_period, self._gout, self._obs, self._reward, self.status)
         self._steps += 1
         terminated = self.status != RUNNING
         truncated = (self._steps >= self.max_steps) & ~terminated
@@ -151,18 +149,18 @@ class PathFollowingVectorEnv(VectorEnv):
     @property
     def progress(self) -> np.ndarray:
         """Furthest arc length reached in each sub-environment's episode [m]."""
-        return self._st[:, ST_SMAX].copy()
+        return self._st[:, STATE.index.s_max].copy()
 
 
 @njit(cache=True)
-def _observe_many(ids, x, st, data, ds, length, closed, turn, gprm, gnom, cfg, gout, obs):
+def _observe_many(ids, x, st, path, gprm, gnom, cfg, gout, obs):
     for i in ids:
-        task_observe(i, x, st, data, ds, length, closed, turn, gprm, gnom, cfg, gout, obs)
+        task_observe(i, x, st, path, gprm, gnom, cfg, gout, obs)
 
 
 @njit(cache=True, parallel=True)
-def _vector_step(active, x, actions, prm, current, st, data, ds, length, closed, turn, gprm, gnom, cfg, dt,
-                 substeps, period, gout, obs, reward, status):
+def _vector_step(active, x, actions, prm, current, st, path, gprm, gnom, cfg, dt, substeps, period, gout, obs,
+                 reward, status):
     """One control step of the `active` vehicles: thrusts from the actions, `substeps` RK4 steps of dt
     (auv_mj.physics.dynamics.rk4), then the task's target, observation, reward and status."""
     for i in prange(x.shape[0]):
@@ -170,8 +168,7 @@ def _vector_step(active, x, actions, prm, current, st, data, ds, length, closed,
             continue
         p = prm[i]
         cmd = np.empty(2)
-        cmd[0] = action_to_thrust(actions[i, 0], p[dynamics.TMIN], p[dynamics.TMAX])
-        cmd[1] = action_to_thrust(actions[i, 1], p[dynamics.TMIN], p[dynamics.TMAX])
+        cmd[0] = action_to_thrust(actions[i, 0], p[dynamics.P.thrust_min], p[dynamics.P.thrust_max])
+        cmd[1] = action_to_thrust(actions[i, 1], p[dynamics.P.thrust_min], p[dynamics.P.thrust_max])
         dynamics.rk4(x[i], cmd, p, current[i], np.zeros(3), dt, substeps)
-        reward[i], status[i] = task_step(i, x, st, data, ds, length, closed, turn, gprm, gnom, cfg, period,
-                                         gout, obs)
+        reward[i], status[i] = task_step(i, x, st, path, gprm, gnom, cfg, period, gout, obs)

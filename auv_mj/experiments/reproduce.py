@@ -110,7 +110,7 @@ def ranking_report(rows: list[dict], paper: dict) -> tuple[str, list[dict]]:
     return "\n".join(lines), agreement
 
 
-def run_study(out: Path, cfg: StudyConfig = FULL, plant: str = "mujoco", executor: str = "local",
+def run_study(out: Path, cfg: StudyConfig = FULL, plant: str = "mujoco", executor="local",
               gains_file: str | None = None, extra: list[str] | None = None) -> dict:
     """Run the study and write everything into `out`; returns a summary dict."""
     import time
@@ -129,6 +129,7 @@ def run_study(out: Path, cfg: StudyConfig = FULL, plant: str = "mujoco", executo
         if r.log is not None and cfg.decimate > 1:
             r.log = {k: v[:: cfg.decimate] for k, v in r.log.items()}
         artifacts.write_run(r, folder)
+    artifacts.write_combined(results, out)   # every controller on one map and in each plot
     rows = study.summarize(results)
     paper = load_paper_tables()
     md_rank, agreement = ranking_report(rows, paper)
