@@ -22,12 +22,15 @@ rl
     ``vector_env_steps_per_s``: environment steps per second of the compiled Gymnasium vector
     environment (auv_mj.envs.vector) with N = 1000 vehicles on the paper ellipse, one step = one
     control period of 0.05 s = 5 RK4 physics steps of 0.01 s on the analytic plant, random actions,
-    per-episode randomisation and autoresets included; beside it the MuJoCo single environment
-    (``auv_mj/PathFollowing-v0``) and the speed-up of the vector environment over it.
+    per-episode randomisation and autoresets included (wall time, all threads); the same per CPU
+    second (``vector_env_steps_per_cpu_s``, process CPU time: insensitive to other load, the per-core
+    figure); beside them the MuJoCo single environment (``auv_mj/PathFollowing-v0``), the speed-up
+    of the vector environment over it, and the 1-minute load average during the run.
 """
 
 from __future__ import annotations
 
+import os
 import platform
 import resource
 import time
@@ -240,8 +243,6 @@ def tuning_benchmark(population: int = 30, iterations: int = 2, duration: float 
 def rl_benchmark(num_envs: int = 1000, steps: int = 200, single_steps: int = 1000) -> dict:
     """Steps per second of the compiled vector environment (N = `num_envs`) and of the single
     MuJoCo Gymnasium environment, random actions in [-1, 1]."""
-    import numba
-
     from auv_mj.envs.gymnasium_env import PathFollowingEnv
     from auv_mj.envs.vector import PathFollowingVectorEnv
 
@@ -251,10 +252,15 @@ def rl_benchmark(num_envs: int = 1000, steps: int = 200, single_steps: int = 100
     actions = rng.uniform(-1.0, 1.0, size=(16, num_envs, 2))
     venv.step(actions[0])          # compiled kernels loaded
 
+    cpu = []
+
     def vector_run():
+        c0 = time.process_time()
         for k in range(steps):
             venv.step(actions[k % 16])
+        cpu.append(time.process_time() - c0)
     t_vec = _timed(vector_run)
+    venv.close()
     env = PathFollowingEnv(path="paper-ellipse")
     env.reset(seed=0)
     single_actions = rng.uniform(-1.0, 1.0, size=(single_steps, 2))
@@ -271,9 +277,11 @@ def rl_benchmark(num_envs: int = 1000, steps: int = 200, single_steps: int = 100
         "num_envs": num_envs,
         "control_period_s": cfg.control_period,
         "physics_substeps": cfg.substeps,
-        "threads": numba.get_num_threads(),
+        "threads": venv.threads,
+        "load_average_1min": os.getloadavg()[0],
         "vector_env_steps_per_s": vec,
         "vector_env_physics_steps_per_s": vec * cfg.substeps,
+        "vector_env_steps_per_cpu_s": num_envs * steps / min(cpu),
         "single_mujoco_env_steps_per_s": single,
         "speedup_vector_over_single": vec / single,
     }

@@ -88,7 +88,8 @@ def test_each_episode_draws_its_vehicle_into_the_model():
         env.reset()
         p = env.task.params
         for k in UNCERTAIN:
-            assert 0.8 * abs(getattr(nominal, k)) - 1e-12 <= abs(getattr(p, k)) <= 1.2 * abs(getattr(nominal, k)) + 1e-12
+            ratio = getattr(p, k) / getattr(nominal, k)
+            assert 0.8 - 1e-12 <= ratio <= 1.2 + 1e-12
         assert np.hypot(*env.task.current) <= 0.3
         np.testing.assert_allclose(env.physics.model.body_mass[1], p.mass)
         np.testing.assert_allclose(env.physics.model.opt.wind[:2], env.task.current)

@@ -49,14 +49,15 @@ from numba import njit
 from auv_mj.config import check_range
 from auv_mj.envs.randomization import Randomization
 from auv_mj.guidance import laws
-from auv_mj.guidance.laws import GuidanceConfig, guidance_update, wrap
+from auv_mj.guidance.laws import GuidanceConfig, guidance_update
 from auv_mj.guidance.path_table import COLUMNS, PathTable
 from auv_mj.layout import Layout
 from auv_mj.physics.dynamics import param_vector
 from auv_mj.physics.vehicle import VehicleParams
 
 __all__ = ["TaskConfig", "PathTask", "OBSERVATION", "OBS_GROUPS", "STATE", "SETTINGS", "RUNNING", "FAILED",
-           "FINISHED", "V_MAX", "R_MAX", "action_to_thrust", "thrust_to_action", "task_observe", "task_step", "episode_generator"]
+           "FINISHED", "V_MAX", "R_MAX", "action_to_thrust", "thrust_to_action", "task_observe", "task_step",
+           "episode_generator"]
 
 #: observation groups (dm_control's OrderedDict keys) and their fields, in the flat vector's order
 OBS_GROUPS = (("path_errors", ("s1", "y1")), ("heading_error", ("sin_heading_error", "cos_heading_error")),
@@ -266,7 +267,7 @@ def task_step(i, state, st, path, gprm, gnom, cfg, period, gout, obs):
         gained = 0.0
     progress = min(gained / (cfg[_C.speed] * period), 1.0)
     cross = min(abs(y1) / cfg[_C.cross_track_scale], 1.0)
-    heading = 0.5 * (1.0 - math.cos(wrap(state[i, 2] - g[_GO.psi_f])))
+    heading = 0.5 * (1.0 - obs[i, _OB.cos_heading_error])          # (1 - cos(psi - psi_F)) / 2
     reward = progress * (1.0 - cfg[_C.cross_track_weight] * cross - cfg[_C.heading_weight] * heading)
     c = cfg[_C.corridor]
     if not (abs(s1) <= c and abs(y1) <= c and math.isfinite(reward)):   # NaN fails here too

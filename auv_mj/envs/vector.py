@@ -6,8 +6,10 @@ directly) steps N copies of the path-following task of `auv_mj.envs.task` on the
 thrusts, integrates every vehicle over the control period with the plant's RK4 (`dynamics.rk4`, the
 same integrator as `AnalyticPlant`), advances the guidance's virtual targets and computes
 observations, rewards and episode ends with the task's kernels (`task_step`, shared with the dm_control
-and Gymnasium environments). The vehicles are split over the CPU cores (``numba.prange``); Python
-touches only the sub-environments that start a new episode.
+and Gymnasium environments). The vehicles are split into chunks of `CHUNK` that a pool of
+threads steps in parallel (the compiled kernel releases the GIL; a chunk goes to whichever thread
+is free, so a core taken by another process delays only its chunk, and idle threads block instead
+of spinning); Python touches only the sub-environments that start a new episode.
 
 Spaces are the single environment's, batched: observations ``(N, 9)`` float64, actions ``(N, 2)``
 in [-1, 1]. Autoreset is Gymnasium's default ``NEXT_STEP`` mode: the step after an episode ended
@@ -29,7 +31,10 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
-from numba import njit, prange
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+from numba import njit
 
 from auv_mj.envs.randomization import Randomization
 from auv_mj.envs.task import (OBSERVATION, RUNNING, STATE, PathTask, TaskConfig, action_to_thrust,
@@ -38,7 +43,9 @@ from auv_mj.guidance import paths
 from auv_mj.physics import dynamics
 from auv_mj.physics.vehicle import load_vehicle
 
-__all__ = ["PathFollowingVectorEnv"]
+__all__ = ["PathFollowingVectorEnv", "CHUNK"]
+
+CHUNK = 128   # vehicles per work item of the thread pool
 
 
 class PathFollowingVectorEnv(VectorEnv):
@@ -51,6 +58,10 @@ class PathFollowingVectorEnv(VectorEnv):
         As for `auv_mj.envs.gymnasium_env.PathFollowingEnv`.
     render_mode : None
         Rendering is the single (MuJoCo) environment's.
+    autoreset_mode : AutoresetMode
+        NEXT_STEP (default) or SAME_STEP (module docstring).
+    threads : int, optional
+        Threads stepping the vehicles (default: the CPU count; 1 for fewer than 2 `CHUNK` vehicles).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -58,7 +69,7 @@ class PathFollowingVectorEnv(VectorEnv):
     def __init__(self, num_envs: int = 16, path="paper-ellipse", vehicle: str = "flatfish-185",
                  time_limit: float = 120.0, randomization: Randomization | None = None,
                  config: TaskConfig | None = None, render_mode: str | None = None,
-                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP):
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, threads: int | None = None):
         mode = AutoresetMode(autoreset_mode)
         if mode == AutoresetMode.DISABLED:
             raise ValueError("autoreset_mode must be NEXT_STEP or SAME_STEP")
@@ -90,6 +101,11 @@ class PathFollowingVectorEnv(VectorEnv):
         self._steps = np.zeros(n, dtype=np.int64)
         self._needs_reset = np.zeros(n, dtype=np.bool_)
         self._random = [np.random.RandomState() for _ in range(n)]
+        self.threads = int(threads) if threads else (os.cpu_count() or 1)
+        if n < 2 * CHUNK:
+            self.threads = 1
+        self._chunks = [(lo, min(lo + CHUNK, n)) for lo in range(0, n, CHUNK)]
+        self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="auv_mj-vector") if self.threads > 1 else None
 
     # -- episodes ---------------------------------------------------------------------------
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
@@ -121,8 +137,13 @@ class PathFollowingVectorEnv(VectorEnv):
         a = np.ascontiguousarray(actions, dtype=np.float64).reshape(self.num_envs, 2)
         t, cfg = self.task, self.task.config
         restart = self._needs_reset.copy()
-        _vector_step(~restart, self._x, a, self._prm, self._current, self._st, *t.kernel_args, cfg.dt,
-                     cfg.substeps, cfg.control_period, self._gout, self._obs, self._reward, self.status)
+        args = (~restart, self._x, a, self._prm, self._current, self._st, *t.kernel_args, cfg.dt, cfg.substeps,
+                cfg.control_period, self._gout, self._obs, self._reward, self.status)
+        if self._pool is None:
+            _vector_step(0, self.num_envs, *args)
+        else:
+            for f in [self._pool.submit(_vector_step, lo, hi, *args) for lo, hi in self._chunks]:
+                f.result()
         self._steps += 1
         terminated = self.status != RUNNING
         truncated = (self._steps >= self.max_steps) & ~terminated
@@ -146,6 +167,11 @@ class PathFollowingVectorEnv(VectorEnv):
             self._needs_reset = ended
         return self._obs.copy(), self._reward.copy(), terminated, truncated, info
 
+    def close_extras(self, **kwargs) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+
     @property
     def progress(self) -> np.ndarray:
         """Furthest arc length reached in each sub-environment's episode [m]."""
@@ -158,17 +184,19 @@ def _observe_many(ids, x, st, path, gprm, gnom, cfg, gout, obs):
         task_observe(i, x, st, path, gprm, gnom, cfg, gout, obs)
 
 
-@njit(cache=True, parallel=True)
-def _vector_step(active, x, actions, prm, current, st, path, gprm, gnom, cfg, dt, substeps, period, gout, obs,
-                 reward, status):
-    """One control step of the `active` vehicles: thrusts from the actions, `substeps` RK4 steps of dt
-    (auv_mj.physics.dynamics.rk4), then the task's target, observation, reward and status."""
-    for i in prange(x.shape[0]):
+@njit(cache=True, nogil=True)
+def _vector_step(lo, hi, active, x, actions, prm, current, st, path, gprm, gnom, cfg, dt, substeps, period, gout,
+                 obs, reward, status):
+    """One control step of the `active` vehicles among lo..hi-1: thrusts from the actions, `substeps`
+    RK4 steps of dt (auv_mj.physics.dynamics.rk4), then the task's target, observation, reward and
+    status."""
+    tau_e = np.zeros(3)
+    cmd = np.empty(2)
+    for i in range(lo, hi):
         if not active[i]:
             continue
         p = prm[i]
-        cmd = np.empty(2)
         cmd[0] = action_to_thrust(actions[i, 0], p[dynamics.P.thrust_min], p[dynamics.P.thrust_max])
         cmd[1] = action_to_thrust(actions[i, 1], p[dynamics.P.thrust_min], p[dynamics.P.thrust_max])
-        dynamics.rk4(x[i], cmd, p, current[i], np.zeros(3), dt, substeps)
+        dynamics.rk4(x[i], cmd, p, current[i], tau_e, dt, substeps)
         reward[i], status[i] = task_step(i, x, st, path, gprm, gnom, cfg, period, gout, obs)
