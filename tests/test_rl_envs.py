@@ -14,9 +14,15 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode
 
 import auv_mj  # noqa: F401  (registers the environments)
-from auv_mj.envs.gymnasium_env import ENV_ID, PathFollowingEnv
+from auv_mj._registration import ENV_ID
 from auv_mj.envs.task import FAILED, OBSERVATION
 from auv_mj.envs.vector import PathFollowingVectorEnv
+
+try:   # the single environment runs the dm_control task (not installable on Python >= 3.13)
+    from auv_mj.envs.gymnasium_env import PathFollowingEnv
+except ModuleNotFoundError:
+    PathFollowingEnv = None
+needs_dm_control = pytest.mark.skipif(PathFollowingEnv is None, reason="dm-control is not installed")
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -41,6 +47,7 @@ def test_import_registers_without_importing_gymnasium_or_dm_control():
     assert res.returncode == 0 and "auv_mj/PathFollowing-v0" in res.stdout, res.stderr
 
 
+@needs_dm_control
 def test_check_env_passes_without_warnings():
     env = gymnasium.make(ENV_ID, path="circle")
     with warnings.catch_warnings():
@@ -51,6 +58,7 @@ def test_check_env_passes_without_warnings():
     np.testing.assert_array_equal(env.action_space.low, [-1, -1])
 
 
+@needs_dm_control
 def test_terminated_on_failure_truncated_at_the_time_limit():
     env = PathFollowingEnv(path="circle", time_limit=3.0)
     env.reset(seed=0)
@@ -68,6 +76,7 @@ def test_terminated_on_failure_truncated_at_the_time_limit():
     assert terminated and not truncated and info["status"] == "failed"
 
 
+@needs_dm_control
 def test_vector_env_is_the_single_env_on_the_analytic_plant():
     """Sub-environment i (seed s + i) meets the episode of the single environment seeded s + i:
     same start, vehicle and current, same task kernels; MuJoCo and the analytic plant agree to
@@ -103,6 +112,7 @@ def _drive_until_one_fails(venv):
     raise AssertionError("env 0 never left the corridor")
 
 
+@needs_dm_control
 def test_next_step_autoreset():
     venv = PathFollowingVectorEnv(3, path="circle")
     venv.reset(seed=0)
@@ -128,6 +138,7 @@ def test_same_step_autoreset_hands_back_the_final_observation():
     assert abs(obs[0, 1]) <= venv.task.config.init_offset      # already the new episode
 
 
+@needs_dm_control
 def test_tracking_camera_shows_the_hull_in_the_centre(tmp_path):
     """Rendered in a subprocess (the OpenGL backend is fixed at import): EGL, else OSMesa, else skip."""
     code = """
@@ -162,6 +173,7 @@ def test_tracking_camera_shows_the_hull_in_the_centre(tmp_path):
     assert np.abs(centre.mean(axis=(0, 1)) - border.mean(axis=0)).max() > 60
 
 
+@needs_dm_control
 def test_rl_example_trains_and_compares_with_the_baselines(tmp_path):
     """A few seconds of training with stable-baselines3 (the ``rl`` extra), end to end."""
     pytest.importorskip("stable_baselines3")

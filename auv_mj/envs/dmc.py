@@ -26,19 +26,24 @@ import collections
 import math
 
 import numpy as np
-from dm_control import mujoco as dm_mujoco
-from dm_control.mujoco import wrapper as dm_wrapper
-from dm_control.rl import control
-from dm_control.suite import base
-from dm_env import specs
 
-from auv_mj.envs.randomization import Randomization
-from auv_mj.envs.task import (FAILED, FINISHED, OBS_GROUPS, OBSERVATION, RUNNING, STATE, PathTask, TaskConfig,
-                              action_to_thrust, episode_generator, task_observe, task_step, thrust_to_action)
-from auv_mj.guidance import paths
-from auv_mj.physics import hydro
-from auv_mj.physics import model as mjmodel
-from auv_mj.physics.vehicle import load_vehicle
+from auv_mj.envs import require_dm_control
+
+require_dm_control()   # one line saying what is missing where dm-control is not installed (Python >= 3.13)
+from dm_control import mujoco as dm_mujoco  # noqa: E402
+from dm_control.mujoco import wrapper as dm_wrapper  # noqa: E402
+from dm_control.rl import control  # noqa: E402
+from dm_control.suite import base  # noqa: E402
+from dm_env import specs  # noqa: E402
+
+from auv_mj.envs.randomization import Randomization  # noqa: E402
+from auv_mj.envs.task import (FAILED, FINISHED, OBS_GROUPS, OBSERVATION, RUNNING, STATE, PathTask,  # noqa: E402
+                              TaskConfig, action_to_thrust, episode_generator, task_observe, task_step,
+                              thrust_to_action)
+from auv_mj.guidance import paths  # noqa: E402
+from auv_mj.physics import hydro  # noqa: E402
+from auv_mj.physics import model as mjmodel  # noqa: E402
+from auv_mj.physics.vehicle import load_vehicle  # noqa: E402
 
 __all__ = ["Physics", "PathFollowing", "AutopilotPolicy", "load", "CAMERA"]
 
