@@ -3,7 +3,7 @@
 ``gymnasium.make_vec("auv_mj/PathFollowing-v0", num_envs=1000)`` (or `PathFollowingVectorEnv`
 directly) steps N copies of the path-following task of `auv_mj.envs.task` on the **analytic plant**
 (auv_mj.physics.dynamics): one call of the compiled `_vector_step` per ``step`` maps the N actions to
-thrusts, integrates every vehicle over the control period with the plant's RK4 (`dynamics.rk4`, the
+thrusts, integrates every vehicle over the control period with the plant's RK4 (`dynamics.rk4_step`, the
 same integrator as `AnalyticPlant`), advances the guidance's virtual targets and computes
 observations, rewards and episode ends with the task's kernels (`task_step`, shared with the dm_control
 and Gymnasium environments). The vehicles are split into chunks of `CHUNK` that a pool of
@@ -89,8 +89,8 @@ class PathFollowingVectorEnv(VectorEnv):
         self.single_observation_space = spaces.Box(self.task.low, self.task.high, dtype=np.float64)
         self.action_space = batch_space(self.single_action_space, n)
         self.observation_space = batch_space(self.single_observation_space, n)
-        lag = nominal.thruster_tau > 0
-        self._x = np.zeros((n, 8 if lag else 6))
+        self._lag = nominal.thruster_tau > 0
+        self._x = np.zeros((n, 8))          # (x, y, psi, u, v, r, T_port, T_stbd), dynamics.rk4_step's row
         self._prm = np.tile(dynamics.param_vector(nominal), (n, 1))
         self._current = np.zeros((n, 2))
         self._st = np.zeros((n, len(STATE)))
@@ -123,7 +123,7 @@ class PathFollowingVectorEnv(VectorEnv):
         t = self.task
         for i in ids:
             state, params, current = t.draw_episode(episode_generator(self._random[i]))
-            self._x[i] = 0.0
+            self._x[i] = 0.0                # thrusters at rest (a lag starts from zero thrust)
             self._x[i, :6] = state
             self._prm[i] = dynamics.param_vector(params)
             self._current[i] = current
@@ -137,8 +137,8 @@ class PathFollowingVectorEnv(VectorEnv):
         a = np.ascontiguousarray(actions, dtype=np.float64).reshape(self.num_envs, 2)
         t, cfg = self.task, self.task.config
         restart = self._needs_reset.copy()
-        args = (~restart, self._x, a, self._prm, self._current, self._st, *t.kernel_args, cfg.dt, cfg.substeps,
-                cfg.control_period, self._gout, self._obs, self._reward, self.status)
+        args = (~restart, self._x, a, self._prm, self._lag, self._current, self._st, *t.kernel_args, cfg.dt,
+                cfg.substeps, cfg.control_period, self._gout, self._obs, self._reward, self.status)
         if self._pool is None:
             _vector_step(0, self.num_envs, *args)
         else:
@@ -185,18 +185,17 @@ def _observe_many(ids, x, st, path, gprm, gnom, cfg, gout, obs):
 
 
 @njit(cache=True, nogil=True)
-def _vector_step(lo, hi, active, x, actions, prm, current, st, path, gprm, gnom, cfg, dt, substeps, period, gout,
-                 obs, reward, status):
+def _vector_step(lo, hi, active, x, actions, prm, lag, current, st, path, gprm, gnom, cfg, dt, substeps, period,
+                 gout, obs, reward, status):
     """One control step of the `active` vehicles among lo..hi-1: thrusts from the actions, `substeps`
-    RK4 steps of dt (auv_mj.physics.dynamics.rk4), then the task's target, observation, reward and
-    status."""
-    tau_e = np.zeros(3)
-    cmd = np.empty(2)
+    RK4 steps of dt (auv_mj.physics.dynamics.rk4_step, no disturbance force), then the task's target,
+    observation, reward and status."""
     for i in range(lo, hi):
         if not active[i]:
             continue
         p = prm[i]
-        cmd[0] = action_to_thrust(actions[i, 0], p[dynamics.P.thrust_min], p[dynamics.P.thrust_max])
-        cmd[1] = action_to_thrust(actions[i, 1], p[dynamics.P.thrust_min], p[dynamics.P.thrust_max])
-        dynamics.rk4(x[i], cmd, p, current[i], tau_e, dt, substeps)
+        t_port = action_to_thrust(actions[i, 0], p[dynamics.P.thrust_min], p[dynamics.P.thrust_max])
+        t_stbd = action_to_thrust(actions[i, 1], p[dynamics.P.thrust_min], p[dynamics.P.thrust_max])
+        for _ in range(substeps):
+            dynamics.rk4_step(x[i], p, lag, dt, t_port, t_stbd, current[i, 0], current[i, 1], 0.0, 0.0, 0.0)
         reward[i], status[i] = task_step(i, x, st, path, gprm, gnom, cfg, period, gout, obs)

@@ -33,6 +33,8 @@ named like the `VehicleParams` attributes, ``PARAMS.index.m11`` etc.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -41,7 +43,7 @@ from auv_mj.physics.vehicle import VehicleParams
 
 __all__ = [
     "PARAMS", "P", "NPARAM", "param_vector", "mass_matrix", "coriolis_matrix", "damping_matrix", "rotation",
-    "thrust_to_tau", "saturate", "rhs", "derivative_into", "state_derivative", "batch_state_derivative", "rk4",
+    "thrust_to_tau", "saturate", "derivative", "rk4_step", "state_derivative", "batch_state_derivative",
     "batch_rk4",
 ]
 
@@ -120,51 +122,66 @@ def thrust_to_tau(prm, thrust):
     return tau
 
 
-@njit(cache=True)
-def rhs(psi, u, v, r, t_port, t_stbd, prm, current, tau_e):
-    """The model's right-hand side in components (the one implementation of the equations):
-    (x_dot, y_dot, psi_dot, u_dot, v_dot, r_dot) for applied thrusts (t_port, t_stbd) [N].
+@njit(cache=True, inline="always")
+def derivative(p, lag, psi, u, v, r, a_p, a_s, cmd_p, cmd_s, cx, cy, tx, ty, tn):
+    """d/dt of (x, y, psi, u, v, r, T_port, T_stbd) of one vehicle, in scalar form (the model of the
+    module docstring written out; `state_derivative` and `rk4_step` use it).
 
-    M is diagonal, so nu_r_dot needs no solve:
-
-        u_r_dot = (F_u + X_E + m22 v_r r - (X_u + X_uu |u_r|) u_r) / m11
-        v_r_dot = (Y_E - m11 u_r r - (Y_v + Y_vv |v_r|) v_r) / m22
-        r_dot   = (N + N_E - (m22 - m11) u_r v_r - (N_r + N_rr |r|) r) / m33
-        u_dot = u_r_dot + r v_c,  v_dot = v_r_dot - r u_c,  (x, y)_dot = R(psi) (u, v),  psi_dot = r
-
-    with -C(nu_r) nu_r = (m22 v_r r, -m11 u_r r, -(m22 - m11) u_r v_r) (paper eq. 7) and
-    nu_c = R(psi)^T V_c.
-    """
-    c, s = np.cos(psi), np.sin(psi)
-    u_c = c * current[0] + s * current[1]
-    v_c = -s * current[0] + c * current[1]
-    u_r, v_r = u - u_c, v - v_c
-    m11, m22, m33 = prm[M11], prm[M22], prm[M33]
-    F_u = t_port + t_stbd + tau_e[0]
-    N = prm[LEVER] * (t_stbd - t_port) + tau_e[2]
-    u_r_dot = (F_u + m22 * v_r * r - (prm[XU] + prm[XUU] * abs(u_r)) * u_r) / m11
-    v_r_dot = (tau_e[1] - m11 * u_r * r - (prm[YV] + prm[YVV] * abs(v_r)) * v_r) / m22
-    r_dot = (N - (m22 - m11) * u_r * v_r - (prm[NR] + prm[NRR] * abs(r)) * r) / m33
-    return c * u - s * v, s * u + c * v, r, u_r_dot + r * v_c, v_r_dot - r * u_c, r_dot
-
-
-@njit(cache=True)
-def derivative_into(x, thrust_cmd, prm, current, tau_e, out):
-    """`state_derivative` written into `out` (no allocation)."""
-    cmd0 = min(max(thrust_cmd[0], prm[TMIN]), prm[TMAX])
-    cmd1 = min(max(thrust_cmd[1], prm[TMIN]), prm[TMAX])
-    lag = x.shape[0] == 8
-    t_port, t_stbd = (x[6], x[7]) if lag else (cmd0, cmd1)
-    out[0], out[1], out[2], out[3], out[4], out[5] = rhs(x[2], x[3], x[4], x[5], t_port, t_stbd, prm, current,
-                                                         tau_e)
+    Parameters: p the `PARAMS` row; lag the thruster-lag flag; psi, u, v, r the heading and body
+    velocities; a_p, a_s the applied thrusts (state, with a lag); cmd_p, cmd_s the commanded
+    thrusts (saturated here); cx, cy the inertial current [m/s]; tx, ty, tn the body disturbance."""
+    c_p = min(max(cmd_p, p[P.thrust_min]), p[P.thrust_max])
+    c_s = min(max(cmd_s, p[P.thrust_min]), p[P.thrust_max])
+    if not lag:
+        a_p, a_s = c_p, c_s
+    X = a_p + a_s + tx
+    Y = 0.0 + ty
+    Nm = p[P.lever_arm] * (a_s - a_p) + tn
+    c, s = math.cos(psi), math.sin(psi)
+    u_c = c * cx + s * cy                       # current in the body frame, R(psi)^T V_c
+    v_c = -s * cx + c * cy
+    ur, vr = u - u_c, v - v_c                   # relative velocity nu_r (r_r = r)
+    m11, m22, m33 = p[P.m11], p[P.m22], p[P.m33]
+    d11 = p[P.X_u] + p[P.X_uu] * abs(ur)
+    d22 = p[P.Y_v] + p[P.Y_vv] * abs(vr)
+    d33 = p[P.N_r] + p[P.N_rr] * abs(r)
+    ud = (X - (d11 * ur - m22 * vr * r)) / m11 + r * v_c
+    vd = (Y - (d22 * vr + m11 * ur * r)) / m22 - r * u_c
+    rd = (Nm - (m22 * vr * ur - m11 * ur * vr + d33 * r)) / m33
     if lag:
-        out[6] = (cmd0 - t_port) / prm[TAU]
-        out[7] = (cmd1 - t_stbd) / prm[TAU]
+        tau = p[P.thruster_tau]
+        return c * u - s * v, s * u + c * v, r, ud, vd, rd, (c_p - a_p) / tau, (c_s - a_s) / tau
+    return c * u - s * v, s * u + c * v, r, ud, vd, rd, 0.0, 0.0
+
+
+@njit(cache=True)
+def rk4_step(x, p, lag, h, cmd_p, cmd_s, cx, cy, tx, ty, tn):
+    """One classical RK4 step of h [s] of the state row x (8,) = (x, y, psi, u, v, r, T_port, T_stbd), in
+    place, with the commands, current and disturbance held (without a lag the last two stay put)."""
+    x0, x1, x2, x3, x4, x5, x6, x7 = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
+    k1 = derivative(p, lag, x2, x3, x4, x5, x6, x7, cmd_p, cmd_s, cx, cy, tx, ty, tn)
+    g = 0.5 * h
+    k2 = derivative(p, lag, x2 + g * k1[2], x3 + g * k1[3], x4 + g * k1[4], x5 + g * k1[5], x6 + g * k1[6],
+                x7 + g * k1[7], cmd_p, cmd_s, cx, cy, tx, ty, tn)
+    k3 = derivative(p, lag, x2 + g * k2[2], x3 + g * k2[3], x4 + g * k2[4], x5 + g * k2[5], x6 + g * k2[6],
+                x7 + g * k2[7], cmd_p, cmd_s, cx, cy, tx, ty, tn)
+    k4 = derivative(p, lag, x2 + h * k3[2], x3 + h * k3[3], x4 + h * k3[4], x5 + h * k3[5], x6 + h * k3[6],
+                x7 + h * k3[7], cmd_p, cmd_s, cx, cy, tx, ty, tn)
+    w = h / 6.0
+    x[0] = x0 + w * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+    x[1] = x1 + w * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+    x[2] = x2 + w * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+    x[3] = x3 + w * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
+    x[4] = x4 + w * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
+    x[5] = x5 + w * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5])
+    if lag:
+        x[6] = x6 + w * (k1[6] + 2.0 * k2[6] + 2.0 * k3[6] + k4[6])
+        x[7] = x7 + w * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7])
 
 
 @njit(cache=True)
 def state_derivative(t, x, thrust_cmd, prm, current, tau_e):
-    """Right-hand side ``f(t, x, u, params)`` of one vehicle's ODE (`derivative_into`).
+    """Right-hand side ``f(t, x, u, params)`` of one vehicle's ODE (`derivative` as an array).
 
     Parameters
     ----------
@@ -177,8 +194,13 @@ def state_derivative(t, x, thrust_cmd, prm, current, tau_e):
     current : (2,) inertial-frame current [m/s]
     tau_e : (3,) body-frame disturbance (X, Y, N) [N, N, N m]
     """
+    lag = x.shape[0] == 8
+    a_p, a_s = (x[6], x[7]) if lag else (0.0, 0.0)
+    d = derivative(prm, lag, x[2], x[3], x[4], x[5], a_p, a_s, thrust_cmd[0], thrust_cmd[1], current[0],
+                   current[1], tau_e[0], tau_e[1], tau_e[2])
     out = np.empty(x.shape[0])
-    derivative_into(x, thrust_cmd, prm, current, tau_e, out)
+    for j in range(x.shape[0]):
+        out[j] = d[j]
     return out
 
 
@@ -188,51 +210,21 @@ def batch_state_derivative(x, cmd, prm, current, tau_e):
     tau_e (n, 3)."""
     out = np.empty_like(x)
     for i in range(x.shape[0]):
-        derivative_into(x[i], cmd[i], prm[i], current[i], tau_e[i], out[i])
+        out[i] = state_derivative(0.0, x[i], cmd[i], prm[i], current[i], tau_e[i])
     return out
 
 
 @njit(cache=True)
-def rk4(x, cmd, prm, current, tau_e, h, nstep):
-    """Advance one vehicle's state x (6|8,) in place by `nstep` classical RK4 steps of h [s], inputs
-    held (zero-order hold). Scalar code on `rhs` (no allocation); the thruster lag, if any, is
-    integrated with the state."""
-    c0 = min(max(cmd[0], prm[TMIN]), prm[TMAX])
-    c1 = min(max(cmd[1], prm[TMIN]), prm[TMAX])
-    lag = x.shape[0] == 8
-    px, py, psi, u, v, r = x[0], x[1], x[2], x[3], x[4], x[5]
-    tp, ts = (x[6], x[7]) if lag else (c0, c1)
-    k_lag = 1.0 / prm[TAU] if lag else 0.0      # T_dot = (T_cmd - T) / tau_T
-    h2, h6 = 0.5 * h, h / 6.0
-    for _ in range(nstep):
-        a0, a1, a2, a3, a4, a5 = rhs(psi, u, v, r, tp, ts, prm, current, tau_e)
-        ap, as_ = k_lag * (c0 - tp), k_lag * (c1 - ts)
-        b0, b1, b2, b3, b4, b5 = rhs(psi + h2 * a2, u + h2 * a3, v + h2 * a4, r + h2 * a5,
-                                     tp + h2 * ap, ts + h2 * as_, prm, current, tau_e)
-        bp, bs = k_lag * (c0 - tp - h2 * ap), k_lag * (c1 - ts - h2 * as_)
-        d0, d1, d2, d3, d4, d5 = rhs(psi + h2 * b2, u + h2 * b3, v + h2 * b4, r + h2 * b5,
-                                     tp + h2 * bp, ts + h2 * bs, prm, current, tau_e)
-        dp, ds = k_lag * (c0 - tp - h2 * bp), k_lag * (c1 - ts - h2 * bs)
-        e0, e1, e2, e3, e4, e5 = rhs(psi + h * d2, u + h * d3, v + h * d4, r + h * d5,
-                                     tp + h * dp, ts + h * ds, prm, current, tau_e)
-        ep, es = k_lag * (c0 - tp - h * dp), k_lag * (c1 - ts - h * ds)
-        px += h6 * (a0 + 2.0 * b0 + 2.0 * d0 + e0)
-        py += h6 * (a1 + 2.0 * b1 + 2.0 * d1 + e1)
-        psi += h6 * (a2 + 2.0 * b2 + 2.0 * d2 + e2)
-        u += h6 * (a3 + 2.0 * b3 + 2.0 * d3 + e3)
-        v += h6 * (a4 + 2.0 * b4 + 2.0 * d4 + e4)
-        r += h6 * (a5 + 2.0 * b5 + 2.0 * d5 + e5)
-        tp += h6 * (ap + 2.0 * bp + 2.0 * dp + ep)
-        ts += h6 * (as_ + 2.0 * bs + 2.0 * ds + es)
-    x[0], x[1], x[2], x[3], x[4], x[5] = px, py, psi, u, v, r
-    if lag:
-        x[6], x[7] = tp, ts
-
-
-@njit(cache=True)
 def batch_rk4(x, cmd, prm, current, tau_e, h, nstep, active):
-    """Advance the `active` vehicles of x (n, 6|8) in place by `nstep` classical RK4 steps of h [s],
-    with the commands, current and disturbance held (zero-order hold)."""
+    """Advance the `active` vehicles of x (n, 6|8) in place by `nstep` classical RK4 steps of h [s]
+    (`rk4_step`), with the commands, current and disturbance held (zero-order hold)."""
+    lag = x.shape[1] == 8
+    row = np.zeros(8)
     for i in range(x.shape[0]):
-        if active[i]:
-            rk4(x[i], cmd[i], prm[i], current[i], tau_e[i], h, nstep)
+        if not active[i]:
+            continue
+        row[: x.shape[1]] = x[i]
+        for _ in range(nstep):
+            rk4_step(row, prm[i], lag, h, cmd[i, 0], cmd[i, 1], current[i, 0], current[i, 1], tau_e[i, 0],
+                     tau_e[i, 1], tau_e[i, 2])
+        x[i] = row[: x.shape[1]]
