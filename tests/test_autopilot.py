@@ -9,13 +9,21 @@ import pytest
 from numba import njit
 
 import controllers
-from auv_mj.envs import dmc
+from auv_mj.envs import DM_CONTROL_MISSING
 from auv_mj.experiments import hil
+from auv_mj.guidance.laws import Guidance, GuidanceConfig
 from auv_mj.layout import Layout
 from auv_mj.loop.autopilot import OUTPUT, Autopilot
 from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import simulate
+from auv_mj.physics.vehicle import load_vehicle
 from controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout
+
+try:
+    from auv_mj.envs import dmc
+except ModuleNotFoundError:   # Python >= 3.13: no dm-control (labmaze has no wheels)
+    dmc = None
+needs_dm_control = pytest.mark.skipif(dmc is None, reason=DM_CONTROL_MISSING)
 
 # a disturbed run without measurement noise: the autopilot saw exactly the logged true states
 RUN = ["duration=8", "controller.name=sta-sosmc", "disturbance.bias=0.1", "disturbance.current=[0.1, -0.05]",
@@ -42,56 +50,52 @@ def test_a_fresh_autopilot_replays_the_runs_commands(logged):
     assert r.metrics["saturation_fraction"] == pytest.approx(out[:, OUTPUT.col("saturated")].mean())
 
 
-def _free_ports(n=2):
-    socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(n)]
-    for sk in socks:
-        sk.bind(("127.0.0.1", 0))
-    ports = [sk.getsockname()[1] for sk in socks]
-    for sk in socks:
-        sk.close()
-    return ports
-
-
 def test_the_hil_controller_answers_with_the_same_commands(logged):
-    """The HIL controller process's loop, driven over UDP by a scripted plant."""
+    """The HIL controller process's loop, driven over UDP (protocol v2) by a scripted plant."""
+    from auv_mj.experiments import hil_protocol as proto
+
     s, r, states = logged
-    plant_port, ctrl_port = _free_ports()
-    cfg = hil.HILConfig(plant_port=plant_port, controller_port=ctrl_port, timeout=5.0)
-    result = {}
-    worker = threading.Thread(target=lambda: result.update(hil.run_controller(s, cfg)))
+    session = proto.new_session()
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.bind(("127.0.0.1", plant_port))
+    sock.bind(("127.0.0.1", 0))
+    ctrl_sock = hil.bind("127.0.0.1", 0)
+    ctrl = ("127.0.0.1", ctrl_sock.getsockname()[1])
+    cfg = hil.HILConfig(plant_port=sock.getsockname()[1], controller_port=ctrl[1], timeout=5.0, session=session)
+    result = {}
+    worker = threading.Thread(target=lambda: result.update(hil.run_controller(s, cfg, sock=ctrl_sock)))
     worker.start()
     answers = []
     try:
         sock.settimeout(0.2)
-        for _ in range(50):   # the controller may not listen yet: repeat the first state until answered
-            sock.sendto(hil.STATE.pack(0, 0.0, *states[0]), ("127.0.0.1", ctrl_port))
+        for _ in range(50):   # the start-up state, repeated until answered
+            sock.sendto(proto.encode(proto.STATE, session, 0, (0.0, *states[0]), proto.HANDSHAKE), ctrl)
             try:
-                first = hil.COMMAND.unpack(sock.recv(256))
+                first = proto.decode(sock.recv(256), session)
                 break
             except TimeoutError:
                 continue
-        assert first[0] == 0
-        answers.append(first[1:])
+        assert first.seq == 0
+        answers.append(first.values)
         sock.settimeout(5.0)
         for k, x in enumerate(states[1:], start=1):
-            sock.sendto(hil.STATE.pack(k, k * s.control_period, *x), ("127.0.0.1", ctrl_port))
-            seq, *fields = hil.COMMAND.unpack(sock.recv(256))
-            assert seq == k
-            answers.append(fields)
+            sock.sendto(proto.encode(proto.STATE, session, k, (k * s.control_period, *x)), ctrl)
+            pkt = proto.decode(sock.recv(256), session)
+            assert pkt.seq == k
+            answers.append(pkt.values)
     finally:
-        sock.sendto(hil.STOP, ("127.0.0.1", ctrl_port))
+        sock.sendto(proto.encode(proto.STOP, session, len(states)), ctrl)
         worker.join(10.0)
         sock.close()
     a = np.array(answers)
-    np.testing.assert_array_equal(a[:, 0], r.log["thrust_port"])
-    np.testing.assert_array_equal(a[:, 1], r.log["thrust_stbd"])
-    np.testing.assert_array_equal(a[:, 4], r.log["N"])
-    np.testing.assert_array_equal(a[:, 6], r.log["saturated"])   # HIL reports saturation
-    assert result["answered"] == len(states)
+    C = proto.COMMAND.index
+    np.testing.assert_array_equal(a[:, C("thrust_port")], r.log["thrust_port"])
+    np.testing.assert_array_equal(a[:, C("thrust_stbd")], r.log["thrust_stbd"])
+    np.testing.assert_array_equal(a[:, C("N")], r.log["N"])
+    np.testing.assert_array_equal(a[:, C("saturated")], r.log["saturated"])   # HIL reports saturation
+    assert result["answered"] == len(states) and result["states"]["duplicated"] == 0
 
 
+@needs_dm_control
 def test_the_dm_control_policy_gives_the_same_commands(logged):
     s, r, states = logged
     env = dmc.load("paper-ellipse", random=0, time_limit=10.0)
@@ -102,20 +106,24 @@ def test_the_dm_control_policy_gives_the_same_commands(logged):
         c, sn = math.cos(psi), math.sin(psi)
         env.physics.data.qpos[:] = (x, y, psi)
         env.physics.data.qvel[:] = (c * u - sn * v, sn * u + c * v, yaw_rate)
-        actions.append(policy(ts if k == 0 else ts._replace(step_type=ts.step_type.MID)))
+        action = policy(ts if k == 0 else ts._replace(step_type=ts.step_type.MID))
+        assert np.all(np.abs(action) <= 1.0)
+        actions.append(action * 150.0)        # the action space [-1, 1] spans the +-150 N limits
+        np.testing.assert_allclose(policy.last.thrust[0], actions[-1], rtol=0, atol=1e-9)
     a = np.array(actions)
     # the physics round trip body -> world -> body velocities costs ~1e-16 relative
     np.testing.assert_allclose(a[:, 0], r.log["thrust_port"], rtol=0, atol=1e-9)
     np.testing.assert_allclose(a[:, 1], r.log["thrust_stbd"], rtol=0, atol=1e-9)
 
 
+@needs_dm_control
 def test_the_dm_control_task_advances_the_target_with_the_shared_guidance():
     env = dmc.load("paper-ellipse", random=2, time_limit=2.0)
-    env.reset()   # the suite's Task.initialize_episode already calls after_step once
-    g = dmc.Guidance(env.task._table, dmc.GuidanceConfig(speed=1.0), dmc.load_vehicle(), 1, 0.05)
+    env.reset()
+    assert env.task.s == 0.0     # the target starts at the path's start and moves only with the steps
+    g = Guidance(env.task.task.table, GuidanceConfig(speed=1.0), load_vehicle(), 1, 0.05)
     for k in range(5):
-        if k:
-            env.step([80.0, 80.0])
+        env.step([80.0 / 150.0, 80.0 / 150.0])
         expected = g.update(env.physics.body_state()[None, :], np.zeros(1))
         assert env.task.s == pytest.approx(expected.s[0] + 0.05 * expected.s_dot[0], abs=1e-12)
     assert env.task.s > 0.2

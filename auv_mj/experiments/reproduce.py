@@ -30,7 +30,7 @@ error of the step (the bound stated in ``table.md``).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 from auv_mj.config import read_toml
@@ -216,9 +216,13 @@ def _folder(out: Path, study_name: str, label: str, ctrl: str, seed: int) -> Pat
     return out / "runs" / study_name / label.replace("/", "_") / ctrl / f"seed{seed}"
 
 
-def run_study(out: Path, cfg: StudyConfig = FULL, executor: str = "local", gains_file: str | None = None,
-              extra: list[str] | None = None, figures: bool = True) -> dict:
-    """Run parts (a) and (b) and write everything into `out`; returns a summary dict."""
+def run_study(out: Path, cfg: StudyConfig = FULL, executor="local", gains_file: str | None = None,
+              extra: list[str] | None = None, figures: bool = True, resume: bool = False) -> dict:
+    """Run parts (a) and (b) and write everything into `out`; returns a summary dict.
+
+    Each run is written into its folder (`_folder`) as soon as it finishes; with `resume`, runs
+    whose folders are complete for the same configuration are read back, not rerun.
+    """
     from auv_mj.tuning.executors import running
 
     out = Path(out)
@@ -228,18 +232,23 @@ def run_study(out: Path, cfg: StudyConfig = FULL, executor: str = "local", gains
     paper_pairs = paper_scenarios(cfg, gains, extra)
     robust_pairs = robust_scenarios(cfg, gains, extra)
     with running(executor) as pool:
-        return _run(out, cfg, pool, gains_file, gains, extra, figures, t_start, paper_pairs, robust_pairs)
+        return _run(out, cfg, pool, gains_file, gains, extra, figures, t_start, paper_pairs, robust_pairs, resume)
 
 
-def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_pairs, robust_pairs) -> dict:
+def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_pairs, robust_pairs, resume) -> dict:
     from auv_mj.experiments import figures as figs
 
     t0 = time.perf_counter()
-    paper_res = study.run_many([s for _, s in paper_pairs], plant=cfg.plant, executor=executor,
-                               record=[s.seed == 0 for _, s in paper_pairs], desc="reproduce (a) paper")
-    robust_res = study.run_many([s for _, s in robust_pairs], plant=cfg.plant, executor=executor,
-                                record=[s.seed < cfg.record_seeds for _, s in robust_pairs],
-                                desc="reproduce (b) robust", decimate=cfg.decimate)
+    paper_res, reused_a = study.run_into_folders(
+        [s for _, s in paper_pairs], [_folder(out, "paper", lab, s.controller.name, s.seed) for lab, s in paper_pairs],
+        plant=cfg.plant, executor=executor, record=[s.seed == 0 for _, s in paper_pairs],
+        desc="reproduce (a) paper", resume=resume)
+    robust_res, reused_b = study.run_into_folders(
+        [s for _, s in robust_pairs],
+        [_folder(out, "robust", lab, s.controller.name, s.seed) for lab, s in robust_pairs],
+        plant=cfg.plant, executor=executor, record=[s.seed < cfg.record_seeds for _, s in robust_pairs],
+        desc="reproduce (b) robust", resume=resume, decimate=cfg.decimate,
+        write_log=[s.seed == 0 for _, s in robust_pairs])
     sim_wall = time.perf_counter() - t0
     all_pairs = paper_pairs + robust_pairs
     steps = sum(s.updates * s.substeps for _, s in all_pairs)
@@ -266,10 +275,6 @@ def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_p
     stats_wall = time.perf_counter() - t2
     stx.write_stats(stats, comparisons, out)
 
-    for study_name, pairs, results in (("paper", paper_pairs, paper_res), ("robust", robust_pairs, robust_res)):
-        for (label, s), r in zip(pairs, results):
-            keep = r if s.seed == 0 else _without_log(r)
-            artifacts.write_run(keep, _folder(out, study_name, label, s.controller.name, s.seed))
     artifacts.write_combined([r for r in paper_res if r.log is not None], out)   # part (a), seed 0 of each pair
 
     paper = load_paper_tables()
@@ -295,11 +300,7 @@ def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_p
     return {"stats": stats, "comparisons": comparisons, "rankings": rankings, "agreement": agreement,
             "checks": checks, "wall_s": sim_wall, "total_s": total, "markdown": md, "steps_per_s": steps / sim_wall,
             "runs": len(all_pairs), "diverged": sum(r.status != "ok" for r in paper_res + robust_res),
-            "figures": written}
-
-
-def _without_log(r):
-    return replace(r, log=None) if r.log is not None else r
+            "figures": written, "reused": reused_a + reused_b}
 
 
 def _gains_status(gains_file) -> str:

@@ -80,22 +80,74 @@ def make_jobs(scenarios: Sequence[Scenario], plant: str, record: Sequence[bool],
 
 
 def run_many(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool | Sequence[bool] = False,
-             executor: str | Pool = "local", desc: str | None = None, decimate: int = 1) -> list[RunResult]:
+             executor: str | Pool = "local", desc: str | None = None, on_result=None,
+             decimate: int = 1) -> list[RunResult]:
     """Simulate all `scenarios` through `executor`: a spec (a pool is started for this call) or a
     running `auv_mj.tuning.executors.Pool`, which a command opens once and reuses for every call.
-    Logs of recorded runs keep every `decimate`-th control update."""
+
+    `on_result(i, result)`, if given, is called as each run's job finishes (``i``: input index).
+    Logs of recorded runs keep every `decimate`-th control update (thinned in the worker).
+    """
     scenarios = list(scenarios)
     rec = list(np.broadcast_to(np.asarray(record, dtype=bool), (len(scenarios),)))
+
+    def job_done(j, results):
+        if on_result is not None:
+            for i, r in zip(index[j], results):
+                on_result(i, r)
+
     with running(executor) as pool:
         serial = pool.kind == "serial"
         jobs, index = make_jobs(scenarios, plant, rec, 1 if serial else pool.workers or available_cores(),
                                 nthread=0 if serial else 1, decimate=decimate)
-        parts = map_ordered(run_job, jobs, pool, desc=desc)
+        parts = map_ordered(run_job, jobs, pool, desc=desc, on_result=job_done)
     out: list[RunResult | None] = [None] * len(scenarios)
     for ids, results in zip(index, parts):
         for i, r in zip(ids, results):
             out[i] = r
     return out
+
+
+def run_into_folders(scenarios: Sequence[Scenario], folders: Sequence[Path], plant: str = "mujoco",
+                     record: bool | Sequence[bool] = False, executor: str = "local", desc: str | None = None,
+                     resume: bool = False, decimate: int = 1,
+                     write_log: Sequence[bool] | None = None) -> tuple[list[RunResult], int]:
+    """`run_many` that writes each run into its folder as soon as it finishes (with the folder's own
+    manifest), and with `resume` first reads back the runs whose folders are complete for the same
+    configuration instead of simulating them again.
+
+    Logs of recorded runs keep every `decimate`-th update; with `write_log`, only the flagged runs
+    write theirs (``trajectory.csv``, ``run.rrd``), the others keep it in memory only (e.g. for the
+    median/band figures of a study).
+
+    Returns the results in input order and how many were read back.
+    """
+    from dataclasses import replace
+
+    from auv_mj.io import artifacts
+
+    scenarios = list(scenarios)
+    rec = [bool(x) for x in np.broadcast_to(np.asarray(record, dtype=bool), (len(scenarios),))]
+    wlog = rec if write_log is None else [bool(a and b) for a, b in zip(rec, write_log)]
+    keys = [artifacts.run_key(s, plant, w, decimate) for s, w in zip(scenarios, wlog)]
+    results: list[RunResult | None] = [None] * len(scenarios)
+    if resume:
+        for i, (s, folder) in enumerate(zip(scenarios, folders)):
+            results[i] = artifacts.load_run(folder, s, plant, keys[i])
+    todo = [i for i, r in enumerate(results) if r is None]
+
+    def write(j, r):
+        i = todo[j]
+        stored = r if wlog[i] or r.log is None else replace(r, log=None)
+        artifacts.write_run(stored, folders[i], key=keys[i],
+                            recording_id=artifacts.run_recording_id(stored, decimate) if stored.log is not None
+                            else None)
+        results[i] = r
+
+    if todo:
+        run_many([scenarios[i] for i in todo], plant=plant, record=[rec[i] for i in todo], executor=executor,
+                 desc=desc, on_result=write, decimate=decimate)
+    return results, len(scenarios) - len(todo)
 
 
 # -- tables ---------------------------------------------------------------------------------------

@@ -19,15 +19,17 @@ along their end tangents, as `auv_mj.guidance.paths` does.
 from __future__ import annotations
 
 import math
+import weakref
 from collections import namedtuple
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
 
 from auv_mj.layout import Layout
 
-__all__ = ["PathTable", "PathArrays", "COLUMNS", "lookup", "path_frame", "DEFAULT_DS"]
+__all__ = ["PathTable", "PathArrays", "COLUMNS", "WAYPOINT_LEG", "waypoint_legs", "lookup", "path_frame",
+           "DEFAULT_DS"]
 
 DEFAULT_DS = 0.25  # [m]
 #: one sample of the table: position [m], tangent angle psi_F [rad], curvature c_c [1/m], dc_c/ds [1/m^2]
@@ -35,8 +37,35 @@ COLUMNS = Layout("path_sample", ("x", "y", "psi", "kappa", "dkappa"))
 _C = COLUMNS.index
 X, Y, PSI, KAPPA, DKAPPA = _C.x, _C.y, _C.psi, _C.kappa, _C.dkappa
 
-#: what the compiled kernels receive of a table (one argument instead of five)
-PathArrays = namedtuple("PathArrays", ("data", "ds", "length", "closed", "turn"))
+#: one leg of a waypoint polyline (waypoint switching guidance): start and end waypoints [m], bearing
+#: [rad] (unwrapped along the list), length [m] and the polyline distance at its start [m]
+WAYPOINT_LEG = Layout("waypoint_leg", ("x0", "y0", "x1", "y1", "bearing", "length", "s0"))
+
+_TABLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()   # path -> {ds: PathTable}
+
+#: what the compiled kernels receive of a table (one argument instead of several): the samples, and
+#: the waypoint legs (n_legs, WAYPOINT_LEG) of a waypoint path (0 rows otherwise), whether they close
+#: a loop, the net turning [rad] and the polyline length [m] of one lap of them
+PathArrays = namedtuple("PathArrays", ("data", "ds", "length", "closed", "turn", "legs", "legs_closed",
+                                       "legs_turn", "legs_length"))
+
+
+def waypoint_legs(points, closed: bool) -> tuple[np.ndarray, float, float]:
+    """(rows (n_legs, WAYPOINT_LEG), net turning per lap [rad], polyline length [m]) of a waypoint
+    list; a closed list adds the leg from the last waypoint back to the first. Bearings are
+    unwrapped: each differs from the previous by the deflection at their waypoint, in (-pi, pi)."""
+    P = np.asarray(points, float)
+    ring = np.vstack([P, P[:1]]) if closed else P
+    d = np.diff(ring, axis=0)
+    length = np.hypot(d[:, 0], d[:, 1])
+    raw = np.arctan2(d[:, 1], d[:, 0])
+    defl = np.remainder(np.diff(raw) + math.pi, 2.0 * math.pi) - math.pi
+    bearing = raw[0] + np.concatenate([[0.0], np.cumsum(defl)])
+    turn = 0.0
+    if closed:
+        turn = float(bearing[-1] - bearing[0] + (math.remainder(raw[0] - raw[-1], 2.0 * math.pi)))
+    rows = np.column_stack([ring[:-1], ring[1:], bearing, length, np.concatenate([[0.0], np.cumsum(length)[:-1]])])
+    return np.ascontiguousarray(rows), turn, float(length.sum())
 
 
 @dataclass(frozen=True)
@@ -53,6 +82,10 @@ class PathTable:
     closed : bool
     turn : float
         Net change of psi_F over one traversal [rad] (laps of a closed path add it).
+    legs : (n_legs, WAYPOINT_LEG) array
+        A waypoint path's legs (`waypoint_legs`), for waypoint-switching guidance; 0 rows otherwise.
+    legs_turn, legs_length : float
+        Net turning [rad] and polyline length [m] of one lap of the legs.
     """
 
     data: np.ndarray
@@ -60,21 +93,46 @@ class PathTable:
     length: float
     closed: bool
     turn: float
+    legs: np.ndarray = field(default_factory=lambda: np.zeros((0, WAYPOINT_LEG.size)))
+    legs_turn: float = 0.0
+    legs_length: float = 0.0
 
     @classmethod
     def from_path(cls, path, ds: float = DEFAULT_DS) -> PathTable:
+        """The table of `path` (built once per path object and spacing; tables are read-only)."""
+        try:
+            cached = _TABLES[path].get(ds)
+        except (KeyError, TypeError):
+            cached = None
+        if cached is None:
+            cached = cls._build(path, ds)
+            try:
+                _TABLES.setdefault(path, {})[ds] = cached
+            except TypeError:   # not weak-referenceable: no caching
+                pass
+        return cached
+
+    @classmethod
+    def _build(cls, path, ds: float) -> PathTable:
         length = float(path.length)
         n = max(int(math.ceil(length / ds)), 2)
         s = np.linspace(0.0, length, n + 1)
         pt = path.at_arc_length(s)
         data = np.column_stack([getattr(pt, f) for f in COLUMNS.fields]).astype(float)
         turn = float(data[-1, PSI] - data[0, PSI])
-        return cls(np.ascontiguousarray(data), length / n, length, bool(path.closed), turn)
+        extra = {}
+        points = getattr(path, "points", None)     # a waypoint path: its legs, for waypoint switching
+        if points is not None:
+            rows, legs_turn, legs_length = waypoint_legs(points, path.closed)
+            extra = {"legs": rows, "legs_turn": legs_turn, "legs_length": legs_length}
+        return cls(np.ascontiguousarray(data), length / n, length, bool(path.closed), turn, **extra)
 
     @property
     def arrays(self) -> PathArrays:
         """The table as the `PathArrays` tuple the compiled kernels take."""
-        return PathArrays(self.data, float(self.ds), float(self.length), bool(self.closed), float(self.turn))
+        return PathArrays(self.data, float(self.ds), float(self.length), bool(self.closed), float(self.turn),
+                          np.ascontiguousarray(self.legs, dtype=float), bool(self.closed), float(self.legs_turn),
+                          float(self.legs_length))
 
     def evaluate(self, s) -> np.ndarray:
         """(..., 5) array of `COLUMNS` (x, y, psi_F, c_c, dc_c/ds) at arc lengths `s` (any shape)."""
@@ -98,7 +156,15 @@ def path_frame(x, y, px, py, psi_f):
 @njit(cache=True)
 def lookup(data, ds, length, closed, turn, s):
     """(x, y, psi_F, c_c, dc_c/ds) at arc length `s`, as a (5,) `COLUMNS` array (module docstring)."""
+    pt = hermite(data, ds, length, closed, turn, s)
     out = np.empty(5)
+    out[X], out[Y], out[PSI], out[KAPPA], out[DKAPPA] = pt
+    return out
+
+
+@njit(cache=True)
+def hermite(data, ds, length, closed, turn, s):
+    """`lookup` as a tuple in `COLUMNS` order (no allocation: the form the compiled loop uses)."""
     n = data.shape[0] - 1
     offset = 0.0
     if closed:
@@ -109,12 +175,7 @@ def lookup(data, ds, length, closed, turn, s):
         k = 0 if s < 0.0 else n
         d = s if s < 0.0 else s - length
         psi = data[k, PSI]
-        out[X] = data[k, X] + d * math.cos(psi)
-        out[Y] = data[k, Y] + d * math.sin(psi)
-        out[PSI] = psi
-        out[KAPPA] = 0.0
-        out[DKAPPA] = 0.0
-        return out
+        return data[k, X] + d * math.cos(psi), data[k, Y] + d * math.sin(psi), psi, 0.0, 0.0
     k = min(int(s / ds), n - 1)
     t = s / ds - k
     t2, t3 = t * t, t * t * t
@@ -122,16 +183,16 @@ def lookup(data, ds, length, closed, turn, s):
     h10 = t3 - 2.0 * t2 + t
     h01 = -2.0 * t3 + 3.0 * t2
     h11 = t3 - t2
-    a, b = data[k], data[k + 1]
-    out[X] = h00 * a[X] + h10 * ds * math.cos(a[PSI]) + h01 * b[X] + h11 * ds * math.cos(b[PSI])
-    out[Y] = h00 * a[Y] + h10 * ds * math.sin(a[PSI]) + h01 * b[Y] + h11 * ds * math.sin(b[PSI])
-    out[PSI] = h00 * a[PSI] + h10 * ds * a[KAPPA] + h01 * b[PSI] + h11 * ds * b[KAPPA] + offset
-    out[KAPPA] = h00 * a[KAPPA] + h10 * ds * a[DKAPPA] + h01 * b[KAPPA] + h11 * ds * b[DKAPPA]
-    out[DKAPPA] = (1.0 - t) * a[DKAPPA] + t * b[DKAPPA]
-    return out
+    ax, ay, apsi, ak, adk = data[k, X], data[k, Y], data[k, PSI], data[k, KAPPA], data[k, DKAPPA]
+    bx, by, bpsi, bk, bdk = data[k + 1, X], data[k + 1, Y], data[k + 1, PSI], data[k + 1, KAPPA], data[k + 1, DKAPPA]
+    x = h00 * ax + h10 * ds * math.cos(apsi) + h01 * bx + h11 * ds * math.cos(bpsi)
+    y = h00 * ay + h10 * ds * math.sin(apsi) + h01 * by + h11 * ds * math.sin(bpsi)
+    psi = h00 * apsi + h10 * ds * ak + h01 * bpsi + h11 * ds * bk + offset
+    kappa = h00 * ak + h10 * ds * adk + h01 * bk + h11 * ds * bdk
+    return x, y, psi, kappa, (1.0 - t) * adk + t * bdk
 
 
 @njit(cache=True)
 def lookup_at(path, s):
-    """`lookup` on a `PathArrays` tuple."""
-    return lookup(path.data, path.ds, path.length, path.closed, path.turn, s)
+    """`hermite` on a `PathArrays` tuple: (x, y, psi_F, c_c, dc_c/ds) in `COLUMNS` order."""
+    return hermite(path.data, path.ds, path.length, path.closed, path.turn, s)

@@ -133,6 +133,9 @@ class Scenario:
         if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
             raise ConfigError(f"must be a whole multiple of dt = {self.dt} (got {self.control_period})",
                               key="control_period")
+        if self.updates < 1:
+            raise ConfigError(f"must be at least one control period ({self.control_period:g} s) (got "
+                              f"{self.duration:g})", key="duration")
         if self.guidance.derivative_filter < self.control_period:
             raise ConfigError(f"must be >= control_period = {self.control_period} s for a stable filter "
                               f"(got {self.guidance.derivative_filter})", key="guidance.derivative_filter")
@@ -236,17 +239,40 @@ def load_scenario(name_or_path: str, overrides: list[str] | None = None) -> Scen
     """
     data, source, base = _read(name_or_path)
     scenario = _build(data, source, base)
+    _check_vehicle(scenario, source)
     _check_path(scenario, source, warn=not overrides)
     if not overrides:
         return scenario
     # apply the overrides one at a time, so that an error names the option that caused it
     for i, option in enumerate(overrides):
+        previous = scenario
         try:
             scenario = _build(cfg.apply_overrides(data, overrides[: i + 1]), source, base)
         except ConfigError as exc:
             raise ConfigError(exc.reason, source=f"--set {option}", key=exc.key) from None
-    _check_path(scenario, "--set")
+        if scenario.vehicle != previous.vehicle:
+            _check_vehicle(scenario, f"--set {option}")
+        if scenario.path != previous.path:
+            _check_path(scenario, f"--set {option}", warn=False)
+    _check_path(scenario, "--set")  # the turns of the final scenario (errors were caught above)
     return scenario
+
+
+@functools.lru_cache(maxsize=64)
+def _vehicle_checked(vehicle: str, base_dir: str) -> None:
+    Scenario(name="-", vehicle=vehicle, base_dir=base_dir).vehicle_params()
+
+
+def _check_vehicle(scenario: Scenario, source: str) -> None:
+    """Load the vehicle now, so that an unknown or missing vehicle names the scenario file."""
+    try:
+        _vehicle_checked(scenario.vehicle, scenario.base_dir)
+    except ConfigError as exc:
+        if exc.source is None:  # an unknown built-in name
+            raise ConfigError(exc.reason, source=source, key="vehicle") from None
+        if exc.reason == "file not found":
+            raise ConfigError(f"vehicle file not found ({exc.source})", source=source, key="vehicle") from None
+        raise
 
 
 def _check_path(scenario: Scenario, source: str, warn: bool = True) -> None:
@@ -257,8 +283,26 @@ def _check_path(scenario: Scenario, source: str, warn: bool = True) -> None:
     except ConfigError as exc:
         key = "path" + (f".{exc.key}" if exc.key and exc.key != "path" else "")
         raise ConfigError(exc.reason, source=exc.source or source, key=key) from None
+    check_switching(scenario, path, source)
     if warn:
         check_turns(scenario, path)
+
+
+def check_switching(scenario: Scenario, path, source: str) -> None:
+    """Waypoint switching needs a waypoint path, and R_switch below its shortest leg (as MSS checks)."""
+    if scenario.guidance.switching == "off":
+        return
+    points = getattr(path, "points", None)
+    if points is None:
+        raise ConfigError(f"waypoint switching needs a waypoint path (type = waypoints, lawnmower or racetrack; "
+                          f"got {path.name!r})", source=source, key="guidance.switching")
+    import numpy as np
+
+    ring = np.vstack([points, points[:1]]) if path.closed else np.asarray(points)
+    shortest = float(np.min(np.hypot(*np.diff(ring, axis=0).T)))
+    if not scenario.guidance.switch_radius < shortest:
+        raise ConfigError(f"must be below the shortest leg, {shortest:.4g} m (got {scenario.guidance.switch_radius:g})",
+                          source=source, key="guidance.switch_radius")
 
 
 def path_min_radius(path) -> float:
