@@ -113,7 +113,7 @@ def test_reproduce_smoke_writes_the_two_part_study(tmp_path):
 @pytest.mark.slow
 def test_reproduce_quick_writes_the_two_part_study(tmp_path):
     _reproduce(tmp_path / "rq", "--quick")
-    stats = _check_reproduce_folder(tmp_path / "rq", seeds=10, paper_seeds=3)
+    stats = _check_reproduce_folder(tmp_path / "rq", seeds=10, paper_seeds=8)
     # under `robust` the metrics spread across seeds (the paper set alone varied them by 1e-6)
     for r in stats:
         if r["study"] == "robust" and r["metric"] == "rmse_y" and int(r["n"]) > 2:

@@ -9,7 +9,7 @@
     applied thrusts with the thruster limits.
 ``<scenario>_metrics``
     Box plots across seeds by controller of RMSE y_e, RMSE x_e, the reaching time and the control
-    total variation (never-reached runs counted in the title).
+    total variation (diverged and never-reached runs counted in the titles).
 
 Figures are drawn in worker processes (the study's executor) and written here atomically.
 """
@@ -244,7 +244,8 @@ def _boxes(plt, job, ctrls):
             patch.set_facecolor(color(c, ctrls))
             patch.set_alpha(0.5)
         a.set_xticks(range(1, len(ctrls) + 1), ctrls, rotation=20)
-        a.set_title(lab + (f" ({never} never)" if never else ""), fontsize=9)
+        what = "never reached" if m == "reaching_time" else "diverged"
+        a.set_title(lab + (f" ({never} {what})" if never else ""), fontsize=9)
         a.grid(alpha=0.3, axis="y")
     n = max(len(v) for v in job["metrics"].values())
     fig.suptitle(f"{job['label']}: metrics across {n} seeds")

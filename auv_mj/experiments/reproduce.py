@@ -30,7 +30,7 @@ error of the step (the bound stated in ``table.md``).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from auv_mj.config import read_toml
@@ -70,7 +70,9 @@ class StudyConfig:
     seeds : int
         Seeds per (scenario, controller) of the robustness study (b).
     paper_seeds : int
-        Seeds per pair of part (a) (the paper's set varies only delta_d <= 0.0707 N per seed).
+        Seeds per pair of part (a) (the paper's set varies only delta_d <= 0.0707 N per seed). At
+        least 8, so that a consistent paired difference can be significant after Holm's correction
+        over the 6 pairs (the exact two-sided Wilcoxon p is at least 2 / 2^n).
     horizon : float
         Horizon of the robustness runs [s] (each scenario's own duration if shorter).
     paper_horizon : float or None
@@ -87,7 +89,7 @@ class StudyConfig:
     """
 
     seeds: int = 100
-    paper_seeds: int = 5
+    paper_seeds: int = 10
     horizon: float = 300.0
     paper_horizon: float | None = None
     dt: float = 0.05
@@ -99,7 +101,7 @@ class StudyConfig:
 
 
 FULL = StudyConfig()
-QUICK = StudyConfig(seeds=10, paper_seeds=3, horizon=150.0, paper_horizon=150.0, record_seeds=10)
+QUICK = StudyConfig(seeds=10, paper_seeds=8, horizon=150.0, paper_horizon=150.0, record_seeds=10)
 SMOKE = StudyConfig(seeds=3, paper_seeds=2, horizon=30.0, paper_horizon=30.0, record_seeds=3)
 
 
@@ -112,9 +114,15 @@ def _horizon(name: str, cap: float | None) -> float:
     return own if cap is None else min(own, cap)
 
 
-def _common(ctrl: str, gains: dict, seed: int, duration: float, dt: float) -> list[str]:
-    return [f"controller.name={ctrl}", *tuned.gain_overrides(ctrl, gains), f"seed={seed}", f"duration={duration}",
+def _common(ctrl: str, gains: dict, duration: float, dt: float) -> list[str]:
+    return [f"controller.name={ctrl}", *tuned.gain_overrides(ctrl, gains), f"duration={duration}",
             f"dt={dt}", f"metrics.transient={TRANSIENT if duration >= 4 * TRANSIENT else duration / 4}"]
+
+
+def _seeded(name: str, overrides: list[str], seeds) -> list:
+    """The scenario once (validated), then one copy per seed (the seed is a plain field)."""
+    base = load_scenario(name, overrides)
+    return [replace(base, seed=int(k)) for k in seeds]
 
 
 def paper_scenarios(cfg: StudyConfig, gains: dict, extra: list[str], dt: float | None = None, seeds=None):
@@ -123,10 +131,9 @@ def paper_scenarios(cfg: StudyConfig, gains: dict, extra: list[str], dt: float |
     for name, over in PAPER_CASES.items():
         duration = _horizon(name, cfg.paper_horizon)
         for ctrl in CONTROLLERS:
-            for seed in (range(cfg.paper_seeds) if seeds is None else seeds):
-                o = [*over, "disturbance.preset=paper", "initial_state=[0, 0, 0, 0, 0, 0]",
-                     *_common(ctrl, gains, seed, duration, dt or cfg.dt), *extra]
-                runs.append((name, load_scenario(name, o)))
+            o = [*over, "disturbance.preset=paper", "initial_state=[0, 0, 0, 0, 0, 0]",
+                 *_common(ctrl, gains, duration, dt or cfg.dt), *extra]
+            runs += [(name, s) for s in _seeded(name, o, range(cfg.paper_seeds) if seeds is None else seeds)]
     return runs
 
 
@@ -138,10 +145,8 @@ def robust_scenarios(cfg: StudyConfig, gains: dict, extra: list[str]):
         for mode, mo in MODES.items():
             for start, so in STARTS.items():
                 for ctrl in CONTROLLERS:
-                    for seed in range(cfg.seeds):
-                        o = [*mo, *so, "disturbance.preset=robust", *_common(ctrl, gains, seed, duration, cfg.dt),
-                             *extra]
-                        runs.append((f"{name}/{mode}/{start}", load_scenario(name, o)))
+                    o = [*mo, *so, "disturbance.preset=robust", *_common(ctrl, gains, duration, cfg.dt), *extra]
+                    runs += [(f"{name}/{mode}/{start}", s) for s in _seeded(name, o, range(cfg.seeds))]
     return runs
 
 
