@@ -46,8 +46,8 @@ from controllers import registry
 from controllers.base import LAW_INPUT, SURGE_GAINS, SurgeConfig, law_inputs, surge_force
 from controllers.registry import law_output
 
-__all__ = ["Autopilot", "AutopilotOutput", "AutopilotConfig", "AutopilotState", "COMMAND", "OUTPUT",
-           "autopilot_update"]
+__all__ = ["Autopilot", "AutopilotOutput", "AutopilotConfig", "AutopilotState", "COMMAND", "OUTPUT", "MEMORY",
+           "autopilot_update", "update_run"]
 
 #: what the autopilot commands (after the guidance output in `OUTPUT`): requested surge force F_u
 #: [N] and yaw moment N [N m], sliding variable sigma, heading error e [rad], the thrusts [N], the
@@ -62,35 +62,44 @@ _NG, _NI = laws.OUTPUT.size, LAW_INPUT.size
 #: (n, law gains), surge gains (n, SURGE_GAINS), allocation mode, control period [s]
 AutopilotConfig = namedtuple("AutopilotConfig", ("path", "guidance", "nominal", "law", "gains", "surge_gains",
                                                  "yaw_priority", "period"))
-#: advanced by every update: guidance STATE (n, 3), law states and rates (n, S), surge integral
-#: (n,), last applied surge force (n,) [N], first-update flags (n,)
-AutopilotState = namedtuple("AutopilotState", ("guidance", "law", "law_rate", "surge", "F_applied", "first"))
+#: advanced by every update: guidance STATE (n, ...), law states and rates (n, S), `MEMORY` (n, 3)
+AutopilotState = namedtuple("AutopilotState", ("guidance", "law", "law_rate", "memory"))
+#: per-run memory of the autopilot: surge-loop integral int e_u [m], the last applied surge force
+#: [N] (the next update's sideslip rate), 1.0 before the first update
+MEMORY = Layout("autopilot_memory", ("surge_integral", "F_applied", "first"))
+_M = MEMORY.index
 
 
-def _autopilot_update(i, meas, cfg, st, inp, out, guided):
-    """One control update of run `i` (module docstring): `meas` (6,) measured state, `inp` a
-    (LAW_INPUT.size,) scratch row, `out` the run's (OUTPUT.size,) row (written). With `guided`
-    False the guidance step is skipped and the guidance part of `out` is taken as given (a fixed
-    reference, for testing the laws in isolation)."""
+def _update_run(meas, cfg, gains, surge_gains, gst, law_state, law_rate, mem, inp, out, guided):
+    """One control update of one run (module docstring), on the run's rows: `meas` (6,) measured
+    state, its gains and surge gains, guidance `STATE` row, law states and rates, `MEMORY` row,
+    `inp` a (LAW_INPUT.size,) scratch row, `out` the run's (OUTPUT.size,) row (written). With
+    `guided` False the guidance step is skipped and the guidance part of `out` is taken as given
+    (a fixed reference, for testing the laws in isolation)."""
     if guided:
-        laws.guidance_update(meas, st.F_applied[i], st.guidance[i], st.first[i], cfg.path, cfg.guidance,
+        laws.guidance_update(meas, mem[_M.F_applied], gst, mem[_M.first] > 0.5, cfg.path, cfg.guidance,
                              cfg.nominal, cfg.period, out[:_NG])
     nom = cfg.nominal
     f_u = law_inputs(meas, out, nom, inp)
-    law_state, law_rate = st.law[i], st.law_rate[i]
-    N, sigma = law_output(cfg.law, inp, cfg.gains[i], law_state, law_rate)
-    F_u, surge_rate = surge_force(meas[3], out, f_u, nom[P.m11], cfg.surge_gains[i], st.surge[i])
+    N, sigma = law_output(cfg.law, inp, gains, law_state, law_rate)
+    F_u, surge_rate = surge_force(meas[3], out, f_u, nom[P.m11], surge_gains, mem[_M.surge_integral])
     tp, ts, F_a, N_a, sat = allocate_one(F_u, N, nom[P.lever_arm], nom[P.thrust_min], nom[P.thrust_max],
                                          cfg.yaw_priority)
     if not sat:   # anti-windup: conditional integration
         for j in range(law_state.shape[0]):
             law_state[j] += cfg.period * law_rate[j]
-        st.surge[i] += cfg.period * surge_rate
-    st.F_applied[i] = F_a
-    st.first[i] = False
+        mem[_M.surge_integral] += cfg.period * surge_rate
+    mem[_M.F_applied] = F_a
+    mem[_M.first] = 0.0
     out[_O.F_u], out[_O.N], out[_O.sigma], out[_O.e] = F_u, N, sigma, inp[_I.e]
     out[_O.thrust_port], out[_O.thrust_stbd], out[_O.F_u_applied], out[_O.N_applied] = tp, ts, F_a, N_a
     out[_O.saturated] = 1.0 if sat else 0.0
+
+
+def _autopilot_update(i, meas, cfg, st, inp, out, guided):
+    """`update_run` of run `i` of the batch state `st`."""
+    update_run(meas, cfg, cfg.gains[i], cfg.surge_gains[i], st.guidance[i], st.law[i], st.law_rate[i], st.memory[i],
+               inp, out, guided)
 
 
 def _autopilot_batch(meas, cfg, st, out, guided):
@@ -100,6 +109,7 @@ def _autopilot_batch(meas, cfg, st, out, guided):
         autopilot_update(i, meas[i], cfg, st, inp, out[i], guided)
 
 
+update_run = njit(cache=True)(_update_run)
 autopilot_update = njit(cache=True)(_autopilot_update)
 _batch_builtin = njit(cache=True)(_autopilot_batch)
 _KERNELS: dict[str, tuple] = {}
@@ -116,13 +126,15 @@ def respecialise(pyfunc, **replace):
 
 
 def kernels_for(name: str) -> dict:
-    """The compiled kernels for law `name`: ``{"update": per-run, "batch": batched}``."""
+    """The compiled kernels for law `name`: ``{"update_run": on rows, "update": per run of a batch
+    state, "batch": batched}``."""
     if registry.is_builtin(name):
-        return {"update": autopilot_update, "batch": _batch_builtin}
+        return {"update_run": update_run, "update": autopilot_update, "batch": _batch_builtin}
     if name not in _KERNELS:
-        update = njit(respecialise(_autopilot_update, law_output=registry.dispatch_for(name)))
+        run = njit(respecialise(_update_run, law_output=registry.dispatch_for(name)))
+        update = njit(respecialise(_autopilot_update, update_run=run))
         batch = njit(respecialise(_autopilot_batch, autopilot_update=update))
-        _KERNELS[name] = {"update": update, "batch": batch}
+        _KERNELS[name] = {"update_run": run, "update": update, "batch": batch}
     return _KERNELS[name]
 
 
@@ -202,8 +214,9 @@ class Autopilot:
     def reset(self) -> None:
         """Back to the start of a run: target at s = 0, every integrator zero."""
         n, ns = self.n, self.law.state_layout().size
-        self.state = AutopilotState(np.zeros((n, laws.STATE.size)), np.zeros((n, ns)), np.zeros((n, ns)),
-                                    np.zeros(n), np.zeros(n), np.ones(n, dtype=np.bool_))
+        memory = np.zeros((n, MEMORY.size))
+        memory[:, MEMORY.index.first] = 1.0
+        self.state = AutopilotState(np.zeros((n, laws.STATE.size)), np.zeros((n, ns)), np.zeros((n, ns)), memory)
 
     def command(self, meas: np.ndarray, reference: np.ndarray | None = None) -> AutopilotOutput:
         """The commands for the measured states `meas` (n, 6); advances by one control period.
@@ -226,4 +239,4 @@ class Autopilot:
     @property
     def surge_states(self) -> np.ndarray:
         """(n,) surge-loop integrals int e_u [m]."""
-        return self.state.surge
+        return self.state.memory[:, MEMORY.index.surge_integral]

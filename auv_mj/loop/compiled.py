@@ -1,7 +1,7 @@
 """The compiled closed loop: a whole batch of runs in Numba, without Python per control update.
 
 `auv_mj.loop.simulation.simulate` (``engine="compiled"``, the default) hands its batch to `run`:
-the autopilot (`auv_mj.loop.autopilot.autopilot_update`), the disturbances, the divergence check,
+the autopilot (`auv_mj.loop.autopilot.update_run`), the disturbances, the divergence check,
 the metrics (`auv_mj.loop.metrics.accumulate`), the log (`simulation.record_row`) and the plant
 run inside one compiled function per block of control updates. Python only refills the random
 draws every `auv_mj.loop.disturbances.BLOCK` updates (when a random source is on) and reports
@@ -52,7 +52,7 @@ from numba.extending import intrinsic
 from auv_mj.guidance.laws import STATE as GUIDANCE_STATE
 from auv_mj.guidance.path_table import path_frame
 from auv_mj.loop import autopilot as _autopilot
-from auv_mj.loop.autopilot import OUTPUT, autopilot_update
+from auv_mj.loop.autopilot import OUTPUT, update_run
 from auv_mj.loop.disturbances import BLOCK
 from auv_mj.loop.leg_metrics import LEG_ACCUMULATOR, LEG_TABLE, leg_accumulate_one
 from auv_mj.loop.metrics import ACCUMULATOR, LAST_OUT, accumulate
@@ -192,6 +192,10 @@ def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs, lg):
     out = np.empty(_NO)
     tau = np.empty(3)
     cur = np.zeros(2)
+    # the run's rows of the autopilot's arrays, taken once per block
+    gains, surge_gains = cfg.gains[i], cfg.surge_gains[i]
+    gst, law_state, law_rate, mem = ap.guidance[i], ap.law[i], ap.law_rate[i], ap.memory[i]
+    acc, gm = rs.acc[i], rs.gm[i]
     for k in range(k0, k1):
         kb = k - k0
         t = k * T
@@ -202,7 +206,7 @@ def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs, lg):
         else:
             for j in range(6):
                 meas[j] = state[j]
-        autopilot_update(i, meas, cfg, ap, inp, out, True)
+        update_run(meas, cfg, gains, surge_gains, gst, law_state, law_rate, mem, inp, out, True)
         if env.has_noise:   # metrics and logs use the true errors, the autopilot the measured ones
             s1, y1 = path_frame(state[0], state[1], out[_A.x_t], out[_A.y_t], out[_A.psi_f])
         else:
@@ -223,16 +227,16 @@ def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs, lg):
             sg, a = env.current_sigma[i], env.current_a[i]
             for j in range(2):
                 if k == 0:      # start in the stationary distribution
-                    rs.gm[i, j] = sg * env.gm_noise[kb, i, j]
+                    gm[j] = sg * env.gm_noise[kb, i, j]
                 else:
-                    rs.gm[i, j] = a * rs.gm[i, j] + sg * math.sqrt(1.0 - a * a) * env.gm_noise[kb, i, j]
-                cur[j] = env.current0[i, j] + rs.gm[i, j]
+                    gm[j] = a * gm[j] + sg * math.sqrt(1.0 - a * a) * env.gm_noise[kb, i, j]
+                cur[j] = env.current0[i, j] + gm[j]
         elif env.has_current:
             cur[0], cur[1] = env.current0[i, 0], env.current0[i, 1]
         sat = out[_A.saturated] > 0.5
-        accumulate(rs.acc[i], t, s1, y1, out[_A.N], out[_A.sigma], sat, T, ls.transient, ls.band)
+        accumulate(acc, t, s1, y1, out[_A.N], out[_A.sigma], sat, T, ls.transient, ls.band)
         if lg.on:
-            leg = ap.guidance[i, _LEG] if lg.switching else -1.0   # switching: the active leg
+            leg = gst[_LEG] if lg.switching else -1.0   # switching: the active leg
             leg_accumulate_one(rs.legs[i], lg.rows, lg.length, lg.closed, out[_A.s], leg, y1)
         if rs.slot[i] >= 0:
             record_row(rs.log[rs.slot[i], k], t, state, out, s1, y1, tau, cur)
@@ -259,7 +263,7 @@ def _loop(law: str):
     if registry.is_builtin(law):
         return _run_runs
     if law not in _CUSTOM:
-        one = njit(_autopilot.respecialise(_run_one_py, autopilot_update=_autopilot.kernels_for(law)["update"]))
+        one = njit(_autopilot.respecialise(_run_one_py, update_run=_autopilot.kernels_for(law)["update_run"]))
         _CUSTOM[law] = njit(nogil=True)(_autopilot.respecialise(_run_runs_py, _run_one=one))
     return _CUSTOM[law]
 
