@@ -3,6 +3,9 @@
 The control laws live in the top-level package ``controllers`` shipped beside this one. A folder or
 module named ``controllers`` earlier on ``sys.path`` (typically in the working directory of a notebook
 or of ``python -m``) would hide it; importing auv_mj then fails at once with one line naming it.
+
+Importing the package registers the Gymnasium environment ``auv_mj/PathFollowing-v0`` (lazily, without
+importing Gymnasium: see `auv_mj._registration`).
 """
 
 import sys as _sys
@@ -43,3 +46,7 @@ def _check_controllers() -> None:
 
 
 _check_controllers()
+
+from auv_mj import _registration  # noqa: E402
+
+_registration.install()

@@ -248,6 +248,7 @@ def _check_executor(text: str) -> str:
 def cmd_compare(args) -> int:
     from auv_mj.experiments import study
     from auv_mj.io import artifacts
+    from auv_mj.io import outputs
     from auv_mj.experiments import tuned
 
     folder = _output_folder(args, resumable=True)
@@ -278,7 +279,17 @@ def cmd_compare(args) -> int:
         study.write_table(rows, out, title=f"auv-mj compare ({args.plant}, {args.seeds} seed(s), mean ± std)")
         study.write_figures(results, out)
         combined = artifacts.write_combined(results, out)
+        check = None
+        if args.plant == "analytic":   # the fast path: re-run a sample on MuJoCo and report the difference
+            from auv_mj.experiments.plant_check import plant_check
+
+            check = plant_check(results, args.executor)
+            outputs.write_json(out / "plant_check.json", check)
     print(study.format_markdown(rows))
+    if check is not None:
+        from auv_mj.experiments.plant_check import format_check
+
+        print(format_check(check) + f"; wrote {out}/plant_check.json")
     if args.resume:
         print(f"resumed: {reused} of {len(results)} runs were complete and kept")
     print(f"wrote {out}/table.md, table.csv, figures/, {'combined.rrd, ' if combined else ''}one folder per run, "
@@ -371,6 +382,10 @@ def cmd_tune(args) -> int:
           f"({summary['wall_s']:.1f} s of evaluation)")
     for k, v in zip(problem.params, summary["best_x"]):
         print(f"  {k} = {v:.6g}")
+    check = summary.get("plant_check")
+    if check is not None:
+        print(f"on MuJoCo the same gains: J = {check['cost']:.6g} ({100 * check['relative_difference']:+.3g} % "
+              f"vs the analytic plant)")
     print(f"wrote {out}/best.toml, history.csv, convergence.png, checkpoint.json, manifest.json")
     return 0
 
@@ -543,6 +558,7 @@ def cmd_view(args) -> int:
                                                                    or os.environ.get("WAYLAND_DISPLAY")):
         raise ConfigError("no display (DISPLAY and WAYLAND_DISPLAY are unset); use `auv-mj view --web FILE.rrd` "
                           "and open the address it prints in a browser")
+    _warn_incomplete(args.files)
     exe = Path(sys.executable).with_name("rerun")
     cmd = [str(exe) if exe.exists() else "rerun"]
     if args.web:
@@ -566,6 +582,18 @@ def cmd_view(args) -> int:
         return subprocess.call(cmd)
     except FileNotFoundError:
         raise ConfigError("the Rerun viewer ('rerun') is not on PATH; install rerun-sdk==0.41.*") from None
+
+
+def _warn_incomplete(files) -> None:
+    """One warning line per file that lies in an output folder still marked INCOMPLETE."""
+    from auv_mj.io.outputs import INCOMPLETE
+
+    for f in files:
+        for folder in list(Path(f).resolve().parents)[:4]:
+            if (folder / INCOMPLETE).is_file():
+                print(f"auv-mj: warning: {f}: its folder {folder} is incomplete (the command that wrote it did "
+                      f"not finish; see auv-mj verify)", file=sys.stderr)
+                break
 
 
 def cmd_verify(args) -> int:
