@@ -271,10 +271,12 @@ def cmd_compare(args) -> int:
                 scenarios.append(_load_labelled(name, labelled))
     record = [args.record == "all" or (args.record == "first" and i % args.seeds == 0)
               for i in range(len(scenarios))]
-    with folder.open("compare") as out:
+    from auv_mj.tuning.executors import running
+
+    with folder.open("compare") as out, running(args.executor) as pool:   # one worker pool for the command
         folders = [out / "runs" / s.name / s.controller.name / f"seed{s.seed}" for s in scenarios]
         results, reused = study.run_into_folders(scenarios, folders, plant=args.plant, record=record,
-                                                 executor=args.executor, desc="compare", resume=args.resume)
+                                                 executor=pool, desc="compare", resume=args.resume)
         rows = study.summarize(results)
         study.write_table(rows, out, title=f"auv-mj compare ({args.plant}, {args.seeds} seed(s), mean ± std)")
         study.write_figures(results, out)
@@ -283,7 +285,7 @@ def cmd_compare(args) -> int:
         if args.plant == "analytic":   # the fast path: re-run a sample on MuJoCo and report the difference
             from auv_mj.experiments.plant_check import plant_check
 
-            check = plant_check(results, args.executor)
+            check = plant_check(results, pool)
             outputs.write_json(out / "plant_check.json", check)
     print(study.format_markdown(rows))
     if check is not None:
