@@ -136,3 +136,28 @@ def test_compare_on_the_analytic_fast_path_checks_a_sample_on_mujoco(tmp_path):
     assert all(r["seed"] == 0 for r in check["sample"])
     # the same model integrated by both plants (RK4, dt 0.01 s: ~1e-8 m): the metrics agree to < 1e-6
     assert check["max_abs_relative_difference"] < 1e-6
+
+
+def test_thruster_effectiveness_and_fault_reach_the_plant(monkeypatch):
+    """Per-run thruster effectiveness and a partial fault (as `Disturbances` draws them per seed):
+    the plant receives the commanded thrust times the effectiveness, and the faulty thruster loses
+    its fraction from the fault time on."""
+    from auv_mj.loop import disturbances
+
+    init = disturbances.Disturbances.__init__
+
+    def impaired(self, *args, **kw):
+        init(self, *args, **kw)
+        self.thrust_gain = np.array([[0.8, 1.0]])
+        self.fault_thruster, self.fault_time, self.fault_fraction = np.array([1]), np.array([5.0]), np.array([0.5])
+
+    monkeypatch.setattr(disturbances.Disturbances, "__init__", impaired)
+    s = load_scenario("circle", ["duration=10"])
+    for plant in ("analytic", "mujoco"):
+        r = simulate([s], plant=plant)[0]
+        cmd_p = r.log["F_u_applied"] / 2 - r.log["N_applied"] / (2 * s.vehicle_params().lever_arm)
+        cmd_s = r.log["F_u_applied"] - cmd_p
+        late = r.log["t"] >= 5.0
+        np.testing.assert_allclose(r.log["thrust_port"], np.clip(0.8 * cmd_p, -150, 150), atol=1e-9)
+        np.testing.assert_allclose(r.log["thrust_stbd"][late], np.clip(0.5 * cmd_s[late], -150, 150), atol=1e-9)
+        np.testing.assert_allclose(r.log["thrust_stbd"][~late], cmd_s[~late], atol=1e-9)

@@ -15,7 +15,8 @@ in `simulation`, ``engine="reference"``):
     measure    + noise_sigma * n_k                                      disturbances.py, model §6
     autopilot  guidance, law, surge, allocation, anti-windup            autopilot.py (model §2-§3)
     diverged?  non-finite, |U| > MAX_SPEED, |r| > MAX_YAW_RATE, |s1|, |y1| > limit: the run stops
-    thrust     commanded thrusts                                        allocation.py, model §1.4
+    thrust     commanded thrusts x each thruster's effectiveness (and 1 - fault fraction on a
+               faulty thruster from the fault time), within the limits     allocation.py, disturbances.py
     forces     tau_E = bias m_ii + delta_k sin(w t)                     disturbances.py, model §6
     current    V_c + w_k, w_{k+1} = a w_k + sigma sqrt(1 - a^2) n_k     disturbances.py, model §6
     metrics    accumulate(true errors, N, sigma, saturated)             metrics.py, model §5.1
@@ -80,9 +81,12 @@ _LEG = GUIDANCE_STATE.col("leg")
 PlantArrays = namedtuple("PlantArrays", ("kind", "dt", "lag", "x", "prm", "mj_step", "model", "data", "qpos",
                                          "qvel", "ctrl", "userdata", "wind"))
 #: per-run disturbance settings (`Disturbances`) and the current block of random draws
+#: thruster effectiveness (delivered / commanded, (n, 2)) and a partial fault of one thruster
+#: (index 0 port, 1 starboard, -1 none; time [s]; fraction lost), delivered thrust kept in [t_min, t_max]
 Environment = namedtuple("Environment", ("bias", "frequency", "current0", "current_sigma", "current_a",
                                          "noise_sigma", "delta", "gm_noise", "noise", "has_force", "has_gm",
-                                         "has_current", "has_noise"))
+                                         "has_current", "has_noise", "thrust_gain", "fault_thruster", "fault_time",
+                                         "fault_fraction", "t_min", "t_max", "has_thrust_change"))
 #: loop constants: control period [s], physics steps per period, divergence limits, metrics settings
 LoopSettings = namedtuple("LoopSettings", ("period", "substeps", "limit", "max_speed", "max_rate", "transient",
                                            "band"))
@@ -233,14 +237,24 @@ def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs, lg):
                 cur[j] = env.current0[i, j] + gm[j]
         elif env.has_current:
             cur[0], cur[1] = env.current0[i, 0], env.current0[i, 1]
+        t_p, t_s = out[_A.thrust_port], out[_A.thrust_stbd]
+        if env.has_thrust_change:   # thruster effectiveness and fault: what the plant receives
+            g_p, g_s = env.thrust_gain[i, 0], env.thrust_gain[i, 1]
+            if t >= env.fault_time[i] - 1e-9:
+                if env.fault_thruster[i] == 0:
+                    g_p *= 1.0 - env.fault_fraction[i]
+                elif env.fault_thruster[i] == 1:
+                    g_s *= 1.0 - env.fault_fraction[i]
+            t_p = min(max(g_p * t_p, env.t_min), env.t_max)
+            t_s = min(max(g_s * t_s, env.t_min), env.t_max)
         sat = out[_A.saturated] > 0.5
         accumulate(acc, t, s1, y1, out[_A.N], out[_A.sigma], sat, T, ls.transient, ls.band)
         if lg.on:
             leg = gst[_LEG] if lg.switching else -1.0   # switching: the active leg
             leg_accumulate_one(rs.legs[i], lg.rows, lg.length, lg.closed, out[_A.s], leg, y1)
         if rs.slot[i] >= 0:
-            record_row(rs.log[rs.slot[i], k], t, state, out, s1, y1, tau, cur)
-        _step_plant(plant, i, ls.substeps, out[_A.thrust_port], out[_A.thrust_stbd], tau, cur, env.has_current)
+            record_row(rs.log[rs.slot[i], k], t, state, out, t_p, t_s, s1, y1, tau, cur)
+        _step_plant(plant, i, ls.substeps, t_p, t_s, tau, cur, env.has_current)
 
 
 def _run_runs_py(ids, k0, k1, plant, cfg, ap, env, ls, rs, lg):
@@ -376,6 +390,13 @@ def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0:
     loop = _loop(autopilot.law.name)
     ids = [np.arange(j, n, threads, dtype=np.int64) for j in range(threads)]   # interleaved: balanced
     pool = _POOL.setdefault(threads, ThreadPoolExecutor(threads)) if threads > 1 else None
+    # thruster effectiveness and faults (per-run draws of `Disturbances`, where it has them)
+    f = lambda name, default: np.ascontiguousarray(getattr(dist, name, default))  # noqa: E731
+    thrust_gain = f("thrust_gain", np.ones((n, 2))).astype(float)
+    fault_thruster = f("fault_thruster", np.full(n, -1)).astype(np.int64)
+    fault_time, fault_fraction = f("fault_time", np.full(n, np.inf)).astype(float), f("fault_fraction", np.zeros(n))
+    thrust_change = bool((thrust_gain != 1.0).any() or (fault_thruster >= 0).any())
+    nominal = autopilot.nominal
     for k0 in range(0, K, chunk):
         k1 = min(k0 + chunk, K)
         delta, gm, noise = dist.block_draws() if random else (np.zeros((0, n)), np.zeros((0, n, 2)),
@@ -386,7 +407,9 @@ def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0:
                           np.ascontiguousarray(dist.current_a, dtype=float),
                           np.ascontiguousarray(dist.noise_sigma, dtype=float), delta, gm, noise,
                           dist._force is not None, dist._current is not None, bool(dist.has_current),
-                          dist._noise is not None)
+                          dist._noise is not None, thrust_gain, fault_thruster, fault_time,
+                          fault_fraction.astype(float), float(nominal.thrust_min), float(nominal.thrust_max),
+                          thrust_change)
         if pool is None:
             loop(ids[0], k0, k1, arrays, autopilot.config, autopilot.state, env, ls, rs, lg)
         else:

@@ -1,4 +1,10 @@
-"""The closed-loop runner: one code path for a single run and for a batch of runs.
+"""The closed-loop runner: one entry point, `simulate`, for a single run and for a batch of runs.
+
+Two engines run the same steps with the same kernels and give the same numbers (tested to 1e-9):
+``engine="compiled"`` (default) hands the batch to `auv_mj.loop.compiled`, where whole blocks of
+control updates -- autopilot, disturbances, divergence, metrics, log and the plant (the analytic
+RK4 or MuJoCo's C ``mj_step``) -- run in Numba without Python between updates;
+``engine="reference"`` is the Python loop below over the batched `auv_mj.physics.plants`.
 
 Per control update k (t_k = k T, T = control period), for all runs of the batch at once:
 
@@ -185,7 +191,7 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
         if legs is not None:   # switching: the active leg of this sample is the guidance state's
             legs.update(cmd.s, y1, active, autopilot.state.guidance[:, _LEG] if switching else None)
         if record_any:
-            _record(log, rec_ids, k, t, state, cmd.array, s1, y1, tau_e, current)
+            _record(log, rec_ids, k, t, state, cmd.array, thrust, s1, y1, tau_e, current)
         if all_active:
             pl.step(thrust, nstep=sub)
         elif active.any():
@@ -241,11 +247,11 @@ def _true_errors(state, g):
 
 
 @njit(cache=True)
-def _record(log, ids, k, t, state, a, s1, y1, tau_e, current):
+def _record(log, ids, k, t, state, a, thrust, s1, y1, tau_e, current):
     """Write update k of runs `ids` into log (len(ids), K, LOG.size)."""
     for j in range(ids.shape[0]):
         i = ids[j]
-        record_row(log[j, k], t, state[i], a[i], s1[i], y1[i], tau_e[i], current[i])
+        record_row(log[j, k], t, state[i], a[i], thrust[i, 0], thrust[i, 1], s1[i], y1[i], tau_e[i], current[i])
 
 
 def _reason(state, s1, y1, limit) -> str:

@@ -23,12 +23,13 @@ _L, _A = LOG.index, OUTPUT.index
 
 
 @njit(cache=True)
-def record_row(row, t, state, a, s1, y1, tau_e, current):
-    """One `LOG` row: time, true state (6,), autopilot output `a` (OUTPUT), true errors, environment."""
+def record_row(row, t, state, a, thrust_port, thrust_stbd, s1, y1, tau_e, current):
+    """One `LOG` row: time, true state (6,), autopilot output `a` (OUTPUT), the thrusts delivered to
+    the plant [N] (the commanded ones unless a thruster is impaired), true errors, environment."""
     row[_L.t] = t
     row[_L.x], row[_L.y], row[_L.psi] = state[0], state[1], state[2]
     row[_L.u], row[_L.v], row[_L.r] = state[3], state[4], state[5]
-    row[_L.thrust_port], row[_L.thrust_stbd] = a[_A.thrust_port], a[_A.thrust_stbd]
+    row[_L.thrust_port], row[_L.thrust_stbd] = thrust_port, thrust_stbd
     row[_L.s], row[_L.x_e], row[_L.y_e], row[_L.psi_d], row[_L.u_d] = a[_A.s], s1, y1, a[_A.psi_d], a[_A.u_d]
     row[_L.F_u], row[_L.N], row[_L.sigma], row[_L.e_psi] = a[_A.F_u], a[_A.N], a[_A.sigma], a[_A.e]
     row[_L.r_d], row[_L.x_t], row[_L.y_t] = a[_A.r_d], a[_A.x_t], a[_A.y_t]
