@@ -218,8 +218,20 @@ def cmd_run(args) -> int:
         print(f"  {key.upper():<5s} x_e {m[key]['x_e']:10.4g}   y_e {m[key]['y_e']:10.4g}")
     print(f"  control TV {m['control_tv']:.4g} N m, saturation {100 * m['saturation_fraction']:.3g} %, "
           f"settling {m['settling_time']:.4g} s")
+    _print_legs(m.get("legs"))
     print(f"wrote {out}/trajectory.csv, metrics.json, run.rrd, manifest.json")
     return 0
+
+
+def _print_legs(legs) -> None:
+    """One line per leg of a survey run (metrics.json ``legs``)."""
+    if not legs:
+        return
+    print("  leg  waypoints  time [s]  RMSE y_e [m]  max |y_e| [m]  overshoot after turn [m]")
+    fmt = lambda v: "-" if v is None else f"{v:.3g}"  # noqa: E731
+    for leg in legs:
+        print(f"  {leg['leg']:>3d}  {leg['from_waypoint']:>3d} -> {leg['to_waypoint']:<3d} {leg['time_s']:8.1f}  "
+              f"{fmt(leg['rmse_y_e']):>12s}  {fmt(leg['max_abs_y_e']):>13s}  {fmt(leg['overshoot_m']):>24s}")
 
 
 def _controllers_arg(text: str | None) -> list[str]:

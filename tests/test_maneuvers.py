@@ -153,3 +153,13 @@ def test_steady_turning_radius_is_the_turning_circle():
     res = maneuvers.run_maneuver("turning-circle", plants.make_plant("analytic", P), duration=60, inputs=inputs)
     assert r == pytest.approx(0.5 * res.summary["steady_turning_diameter_m"], rel=1e-3)
     assert maneuvers.steady_turning_radius(P, 1.3) > r     # faster: less moment to spare, wider turn
+
+
+def test_zigzag_to_starboard_first_mirrors_the_port_one():
+    port = maneuvers.run_maneuver("zigzag", plants.make_plant("analytic", P), duration=40,
+                                  inputs=ManeuverInputs.resolve("zigzag", P, moment=10.0))
+    stbd = maneuvers.run_maneuver("zigzag", plants.make_plant("analytic", P), duration=40,
+                                  inputs=ManeuverInputs.resolve("zigzag", P, moment=-10.0))
+    np.testing.assert_allclose(stbd.columns["psi"], -port.columns["psi"], atol=1e-12)
+    assert stbd.summary["switch_times_s"] == port.summary["switch_times_s"]
+    np.testing.assert_allclose(stbd.summary["overshoot_angles_deg"], port.summary["overshoot_angles_deg"], atol=1e-9)

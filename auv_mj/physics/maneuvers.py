@@ -187,16 +187,16 @@ def turning_summary(cols) -> dict:
     }
 
 
-def zigzag_switches(psi: np.ndarray, angle: float) -> list[tuple[int, int]]:
+def zigzag_switches(psi: np.ndarray, angle: float, first: int = +1) -> list[tuple[int, int]]:
     """The zig-zag's command reversals on a heading trace: ``[(k, sign_before), ...]``.
 
-    The command starts at +1 (turn to port). A switch happens at the first sample k at which
-    ``sign (psi_k - psi_0) >= angle`` for the current command sign; the command then reverses.
-    `run_maneuver` applies exactly this rule sample by sample, so the switches read off a logged
-    trace are the ones the run made.
+    The command starts at `first` (+1: turn to port, the sign of the yaw moment). A switch happens
+    at the first sample k at which ``sign (psi_k - psi_0) >= angle`` for the current command sign;
+    the command then reverses. `run_maneuver` applies exactly this rule sample by sample, so the
+    switches read off a logged trace are the ones the run made.
     """
     dpsi = np.asarray(psi, float) - float(psi[0])
-    out, sign = [], +1
+    out, sign = [], (1 if first >= 0 else -1)
     for k in range(len(dpsi)):
         if sign * dpsi[k] >= angle:
             out.append((k, sign))
@@ -204,7 +204,7 @@ def zigzag_switches(psi: np.ndarray, angle: float) -> list[tuple[int, int]]:
     return out
 
 
-def zigzag_summary(t: np.ndarray, psi: np.ndarray, angle: float) -> dict:
+def zigzag_summary(t: np.ndarray, psi: np.ndarray, angle: float, first: int = +1) -> dict:
     """ITTC zig-zag figures of a heading trace (the switches from `zigzag_switches`).
 
     overshoot angle n    after switch n (made when the heading reached ``s angle``, s the sign of
@@ -216,7 +216,7 @@ def zigzag_summary(t: np.ndarray, psi: np.ndarray, angle: float) -> dict:
     """
     t, psi = np.asarray(t, float), np.asarray(psi, float)
     dpsi = psi - psi[0]
-    sw = zigzag_switches(psi, angle)
+    sw = zigzag_switches(psi, angle, first)
     times = [float(t[k]) for k, _ in sw]
     overshoots = []
     for n, (k, sign) in enumerate(sw):
@@ -295,14 +295,15 @@ def run_maneuver(name: str, plant: Plant, duration: float | None = None, inputs:
     p = plant.params[0]
     inputs = inputs or ManeuverInputs.resolve(name, p)
     nsteps = int(round(duration / plant.dt))
-    T0, dT = inputs.thrust, inputs.differential
+    T0, dT = inputs.thrust, abs(inputs.differential)
+    first = 1 if inputs.differential >= 0 else -1       # the first command: to port for N > 0
     if name == "surge-step":
         plant.reset()
         origin = np.zeros(6)
     else:
         origin = _approach(plant, T0)
     log = np.empty((nsteps + 1, len(STATE_COLUMNS)))
-    sign = +1
+    sign = first
     for k in range(nsteps + 1):
         s = plant.state[0]
         if name == "zigzag" and sign * (s[2] - origin[2]) >= zigzag_angle:   # the rule of zigzag_switches
@@ -317,12 +318,12 @@ def run_maneuver(name: str, plant: Plant, duration: float | None = None, inputs:
     if name == "turning-circle":
         summary = turning_summary(cols)
     elif name == "zigzag":
-        summary = zigzag_summary(cols["t"], cols["psi"], zigzag_angle)
+        summary = zigzag_summary(cols["t"], cols["psi"], zigzag_angle, first)
     else:
         summary = _surge_summary(cols, p, T0)
     approach = {} if name == "surge-step" else {"approach_speed_mps": float(origin[3])}
     summary = {"maneuver": name, "plant": plant.kind, "vehicle": p.name, "duration_s": duration,
-               "dt_s": plant.dt, "thrust_per_thruster_N": T0, "differential_thrust_N": dT,
+               "dt_s": plant.dt, "thrust_per_thruster_N": T0, "differential_thrust_N": inputs.differential,
                "yaw_moment_Nm": inputs.moment, **approach, **summary}
     return ManeuverResult(name, plant.kind, p.name, plant.dt, cols, summary)
 
