@@ -18,10 +18,19 @@ memory
 tuning
     two iterations of the salp-swarm tuning of STA-SOSMC at population 30, projected to 50, as a
     ratio to bare batched stepping and as a speed-up over one run at a time.
+rl
+    ``vector_env_steps_per_s``: environment steps per second of the compiled Gymnasium vector
+    environment (auv_mj.envs.vector) with N = 1000 vehicles on the paper ellipse, one step = one
+    control period of 0.05 s = 5 RK4 physics steps of 0.01 s on the analytic plant, random actions,
+    per-episode randomisation and autoresets included (wall time, all threads); the same per CPU
+    second (``vector_env_steps_per_cpu_s``, process CPU time: insensitive to other load, the per-core
+    figure); beside them the MuJoCo single environment (``auv_mj/PathFollowing-v0``), the speed-up
+    of the vector environment over it, and the 1-minute load average during the run.
 """
 
 from __future__ import annotations
 
+import os
 import platform
 import resource
 import time
@@ -222,6 +231,11 @@ def tuning_benchmark(population: int = 30, iterations: int = 2, duration: float 
         w, r = _tuning_iterations(problem, population, iterations)
         walls[plant] = float(np_.median(w))
         rss += r
+    # MuJoCo at the physics step of the control period (RK4, dt 0.05 s): the 630 s closed loop differs
+    # from dt 0.005 s by < 1e-7 m and its cost J by < 1e-6 relative (docs/architecture.md §4)
+    coarse = TuningProblem(("paper-ellipse",), "sta-sosmc", plant="mujoco",
+                           overrides=(f"duration={duration}", "dt=0.05"))
+    w, _ = _tuning_iterations(coarse, population, iterations)
     s = load_scenario("paper-ellipse", [f"duration={duration}", "controller.name=sta-sosmc"])
     steps_iter = population * s.updates * s.substeps
     t0 = time.perf_counter()
@@ -235,12 +249,60 @@ def tuning_benchmark(population: int = 30, iterations: int = 2, duration: float 
                     f"(dt 0.01 s, {duration:g} s missions)"),
         "wall_per_iteration_s": dict(walls),
         "projected_50_iterations_s": {plant: 50 * w for plant, w in walls.items()},
+        "projected_50_iterations_mujoco_dt_0.05_s": 50 * float(np_.median(w)),
         "closed_loop_steps_per_s": {plant: steps_iter / w for plant, w in walls.items()},
         "bare_batch_steps_per_s": bare_b,
         "ratio_to_bare_batch": steps_iter / it / bare_b,
         "one_run_at_a_time_s_per_iteration": population * one,
         "speedup_over_one_at_a_time": population * one / it,
         "parent_peak_rss_mb_per_iteration": rss,
+    }
+
+
+def rl_benchmark(num_envs: int = 1000, steps: int = 200, single_steps: int = 1000) -> dict:
+    """Steps per second of the compiled vector environment (N = `num_envs`) and of the single
+    MuJoCo Gymnasium environment, random actions in [-1, 1]."""
+    from auv_mj.envs.gymnasium_env import PathFollowingEnv
+    from auv_mj.envs.vector import PathFollowingVectorEnv
+
+    rng = np.random.default_rng(0)
+    venv = PathFollowingVectorEnv(num_envs, path="paper-ellipse")
+    venv.reset(seed=0)
+    actions = rng.uniform(-1.0, 1.0, size=(16, num_envs, 2))
+    venv.step(actions[0])          # compiled kernels loaded
+
+    cpu = []
+
+    def vector_run():
+        c0 = time.process_time()
+        for k in range(steps):
+            venv.step(actions[k % 16])
+        cpu.append(time.process_time() - c0)
+    t_vec = _timed(vector_run)
+    venv.close()
+    env = PathFollowingEnv(path="paper-ellipse")
+    env.reset(seed=0)
+    single_actions = rng.uniform(-1.0, 1.0, size=(single_steps, 2))
+
+    def single_run():
+        env.reset(seed=0)
+        for a in single_actions:
+            env.step(a)
+    t_single = _timed(single_run)
+    cfg = venv.task.config
+    vec = num_envs * steps / t_vec
+    single = single_steps / t_single
+    return {
+        "num_envs": num_envs,
+        "control_period_s": cfg.control_period,
+        "physics_substeps": cfg.substeps,
+        "threads": venv.threads,
+        "load_average_1min": os.getloadavg()[0],
+        "vector_env_steps_per_s": vec,
+        "vector_env_physics_steps_per_s": vec * cfg.substeps,
+        "vector_env_steps_per_cpu_s": num_envs * steps / min(cpu),
+        "single_mujoco_env_steps_per_s": single,
+        "speedup_vector_over_single": vec / single,
     }
 
 
@@ -300,7 +362,7 @@ def compiled_benchmark(duration: float = 630.0, batch: int = 64, batch_duration:
     }
 
 
-SECTIONS = ("plant", "closed_loop", "compiled", "memory", "tuning")
+SECTIONS = ("plant", "closed_loop", "compiled", "memory", "tuning", "rl")
 
 
 def run_benchmarks(quick: bool = False, sections: tuple[str, ...] = SECTIONS) -> dict:
@@ -324,6 +386,8 @@ def run_benchmarks(quick: bool = False, sections: tuple[str, ...] = SECTIONS) ->
     if "tuning" in sections:
         report["tuning"] = tuning_benchmark(population=30 if not quick else 4, iterations=2,
                                             duration=630.0 * scale)
+    if "rl" in sections:
+        report["rl"] = rl_benchmark(steps=200 if not quick else 20, single_steps=1000 if not quick else 100)
     report["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return report
 

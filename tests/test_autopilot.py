@@ -11,10 +11,12 @@ from numba import njit
 import controllers
 from auv_mj.envs import DM_CONTROL_MISSING
 from auv_mj.experiments import hil
+from auv_mj.guidance.laws import Guidance, GuidanceConfig
 from auv_mj.layout import Layout
 from auv_mj.loop.autopilot import OUTPUT, Autopilot
 from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import simulate
+from auv_mj.physics.vehicle import load_vehicle
 from controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout
 
 try:
@@ -104,7 +106,10 @@ def test_the_dm_control_policy_gives_the_same_commands(logged):
         c, sn = math.cos(psi), math.sin(psi)
         env.physics.data.qpos[:] = (x, y, psi)
         env.physics.data.qvel[:] = (c * u - sn * v, sn * u + c * v, yaw_rate)
-        actions.append(policy(ts if k == 0 else ts._replace(step_type=ts.step_type.MID)))
+        action = policy(ts if k == 0 else ts._replace(step_type=ts.step_type.MID))
+        assert np.all(np.abs(action) <= 1.0)
+        actions.append(action * 150.0)        # the action space [-1, 1] spans the +-150 N limits
+        np.testing.assert_allclose(policy.last.thrust[0], actions[-1], rtol=0, atol=1e-9)
     a = np.array(actions)
     # the physics round trip body -> world -> body velocities costs ~1e-16 relative
     np.testing.assert_allclose(a[:, 0], r.log["thrust_port"], rtol=0, atol=1e-9)
@@ -114,11 +119,11 @@ def test_the_dm_control_policy_gives_the_same_commands(logged):
 @needs_dm_control
 def test_the_dm_control_task_advances_the_target_with_the_shared_guidance():
     env = dmc.load("paper-ellipse", random=2, time_limit=2.0)
-    env.reset()   # the suite's Task.initialize_episode already calls after_step once
-    g = dmc.Guidance(env.task._table, dmc.GuidanceConfig(speed=1.0), dmc.load_vehicle(), 1, 0.05)
+    env.reset()
+    assert env.task.s == 0.0     # the target starts at the path's start and moves only with the steps
+    g = Guidance(env.task.task.table, GuidanceConfig(speed=1.0), load_vehicle(), 1, 0.05)
     for k in range(5):
-        if k:
-            env.step([80.0, 80.0])
+        env.step([80.0 / 150.0, 80.0 / 150.0])
         expected = g.update(env.physics.body_state()[None, :], np.zeros(1))
         assert env.task.s == pytest.approx(expected.s[0] + 0.05 * expected.s_dot[0], abs=1e-12)
     assert env.task.s > 0.2
