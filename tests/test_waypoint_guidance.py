@@ -138,3 +138,18 @@ def test_switching_needs_a_waypoint_path(tmp_path, capsys):
                      "--set", "guidance.law=los", "--set", "guidance.switching=circle"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "guidance.switching: waypoint switching needs a waypoint path" in err[0]
+
+
+@pytest.mark.parametrize("plant", ["analytic", "mujoco"])
+def test_compiled_loop_includes_the_switching_law(plant):
+    """The switching kernel and the per-leg metrics run inside the compiled loop: the same numbers,
+    bit for bit, as the Python-per-update reference loop."""
+    from auv_mj.loop.scenario import load_scenario
+    from auv_mj.loop.simulation import simulate
+
+    s = load_scenario("racetrack", ["controller.name=smc", "duration=170", "path.length=40", "path.turn_radius=10", "guidance.law=ilos",
+                                    "guidance.switching=along-track", "disturbance.preset=paper"])
+    a = simulate([s], plant=plant, engine="compiled")[0]
+    b = simulate([s], plant=plant, engine="reference")[0]
+    np.testing.assert_array_equal(a.log["y_e"], b.log["y_e"])
+    assert a.metrics["legs"] == b.metrics["legs"] and all(leg["time_s"] > 0 for leg in a.metrics["legs"])
