@@ -147,8 +147,8 @@ def test_compiled_loop_includes_the_switching_law(plant):
     from auv_mj.loop.scenario import load_scenario
     from auv_mj.loop.simulation import simulate
 
-    s = load_scenario("racetrack", ["controller.name=smc", "duration=170", "path.length=40", "path.turn_radius=10", "guidance.law=ilos",
-                                    "guidance.switching=along-track", "disturbance.preset=paper"])
+    s = load_scenario("racetrack", ["controller.name=smc", "duration=170", "path.length=40", "path.turn_radius=10",
+                                    "guidance.law=ilos", "guidance.switching=along-track", "disturbance.preset=paper"])
     a = simulate([s], plant=plant, engine="compiled")[0]
     b = simulate([s], plant=plant, engine="reference")[0]
     np.testing.assert_array_equal(a.log["y_e"], b.log["y_e"])

@@ -107,7 +107,8 @@ class ManeuverInputs:
         n_max = 2 * b * min(t_max - thrust, thrust - t_min)
         if moment_fraction is not None:
             if not -1 <= moment_fraction <= 1:
-                raise ConfigError(f"--moment-fraction must be in [-1, 1] of N_max = {n_max:.4g} N m (got {moment_fraction})")
+                raise ConfigError(f"--moment-fraction must be in [-1, 1] of N_max = {n_max:.4g} N m "
+                                  f"(got {moment_fraction})")
             moment = moment_fraction * n_max
         elif moment is None:
             moment = MOMENT_FRACTION[name] * n_max
