@@ -305,6 +305,8 @@ CASES = [
     _c("out-file-maneuver", "maneuver zigzag --out {d}/f", "--out {d}/f: exists and is not a folder", {"f": "x"}),
     _c("out-file-hil", "hil circle --out {d}/f", "--out {d}/f: exists and is not a folder", {"f": "x"}),
     _c("out-empty-name", ["run", "circle", "--out", ""], "--out '': an empty folder name"),
+    _c("out-default-blocked", "run circle --duration 1", "--out runs/ (the default): lies under a file",
+       {"runs": "not a folder"}),
     # -- hil -------------------------------------------------------------------------------
     _c("hil-port", "hil circle --plant-port 80", "--plant-port must be 0 (any free port) or in [1024, 65535] (got 80)"),
     _c("hil-port-high", "hil circle --controller-port 70000", "--controller-port must be 0 (any free port) or in"),
@@ -428,7 +430,7 @@ def test_bad_input_exits_2_with_one_line_and_leaves_nothing(case, tmp_path, monk
     if case.setup == "lock":  # the lock of the holder is its own bookkeeping
         before.pop(f"o/{LOCK}", None), after.pop(f"o/{LOCK}", None)
     assert after == before, "files changed or were left behind"
-    assert not (d / "runs").exists()
+    assert not (d / "runs").is_dir()
 
 
 def test_the_corpus_is_large_and_covers_every_subcommand():

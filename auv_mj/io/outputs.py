@@ -339,7 +339,9 @@ class OutputFolder:
 
     # validation (no side effects) -----------------------------------------------------------
     def _fail(self, message: str, path: Path | str | None = None):
-        raise ConfigError(message, source=f"{self.option} {path if path is not None else self.given}")
+        if path is None:
+            path = self.given if self.given is not None else f"{RUNS_DIR}/ (the default)"
+        raise ConfigError(message, source=f"{self.option} {path}")
 
     def _validate(self, path: Path) -> None:
         if not self.given.strip():
