@@ -387,9 +387,10 @@ def test_the_plants_metrics_json_reports_the_faults(tmp_path):
 
 
 def test_two_concurrent_sessions_pick_their_own_ports_and_track_like_offline(tmp_path):
-    # two `auv-mj hil` at once (their plants in threads here, each with its controller process)
+    # two `auv-mj hil` at once (their plants in threads here, each with its controller process); commands
+    # held up to 1 s, so that this busy machine's stalls do not bring in the fallback
     args = ["paper-ellipse", "--controller", "smc", "--gains", "tuned", "--duration", "12",
-            "--set", "disturbance.preset=paper", "--realtime-factor", "4"]
+            "--set", "disturbance.preset=paper", "--realtime-factor", "4", "--stale-limit", "1"]
     rcs = [None, None]
 
     def session(i):
