@@ -266,7 +266,8 @@ def test_commands_older_than_the_stale_limit_give_zero_thrust():
 
 def test_a_burst_of_lost_states_holds_then_falls_back_then_resumes():
     burst = set(range(40, 50))                 # 10 periods = 0.5 s without an answer
-    res, proxy, ctl = _hil(Fault(drop=burst), None)
+    # at 2x real time: a stall of this busy machine must last 0.125 s (wall) to look like a fallback
+    res, proxy, ctl = _hil(Fault(drop=burst), None, duration=3.5, rtf=2.0)
     h, st, c = res["hil"], res["hil"]["states_at_controller"], res["columns"]
     assert st["lost"] == 10 and ctl[0]["states"]["forward_jumps"] == 1   # the jump 39 -> 50 is accepted
     assert h["commands"]["lost"] == 10 and h["fallback"]["episodes"] >= 1
