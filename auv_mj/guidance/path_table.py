@@ -155,11 +155,12 @@ def path_frame(x, y, px, py, psi_f):
 
 @njit(cache=True)
 def lookup(data, ds, length, closed, turn, s):
-    """(x, y, psi_F, c_c, dc_c/ds) at arc length `s`, as a (5,) `COLUMNS` array (module docstring)."""
-    pt = hermite(data, ds, length, closed, turn, s)
-    out = np.empty(5)
-    out[X], out[Y], out[PSI], out[KAPPA], out[DKAPPA] = pt
-    return out
+    """(x, y, psi_F, c_c, dc_c/ds) at arc length `s`, a tuple in `COLUMNS` order (module docstring).
+
+    A tuple, not an array: a cached Numba function that returns a new array to Python can fail
+    to box it ("NRT_adapt_ndarray_to_python: descr is NULL") when it is loaded from the cache after
+    other cached kernels that share its callees (here `hermite`) were loaded first."""
+    return hermite(data, ds, length, closed, turn, s)
 
 
 @njit(cache=True)
