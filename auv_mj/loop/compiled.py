@@ -1,7 +1,7 @@
 """The compiled closed loop: a whole batch of runs in Numba, without Python per control update.
 
 `auv_mj.loop.simulation.simulate` (``engine="compiled"``, the default) hands its batch to `run`:
-the autopilot (`auv_mj.loop.autopilot.autopilot_update`), the disturbances, the divergence check,
+the autopilot (`auv_mj.loop.autopilot.update_run`), the disturbances, the divergence check,
 the metrics (`auv_mj.loop.metrics.accumulate`), the log (`simulation.record_row`) and the plant
 run inside one compiled function per block of control updates. Python only refills the random
 draws every `auv_mj.loop.disturbances.BLOCK` updates (when a random source is on) and reports
@@ -15,9 +15,9 @@ in `simulation`, ``engine="reference"``):
     measure    + noise_sigma * n_k                                      disturbances.py, model §6
     autopilot  guidance, law, surge, allocation, anti-windup            autopilot.py (model §2-§3)
     diverged?  non-finite, |U| > MAX_SPEED, |r| > MAX_YAW_RATE, |s1|, |y1| > limit: the run stops
-    reference  trajectory tracking: s_r, U_r, dU_r/dt of update k       laws.set_reference_one, §2.5
-    thrust     commanded thrusts x effectiveness (x (1 - f) on the      allocation.py, model §1.4;
-               faulted thruster from the fault time), within limits     disturbances.effective_thrust, §6
+    reference  trajectory tracking: s_r, U_r, dU_r/dt of update k (laws.set_reference_one, model §2.5)
+    thrust     commanded thrusts x each thruster's effectiveness (and 1 - fault fraction on a
+               faulty thruster from the fault time), within the limits     allocation.py, disturbances.py
     forces     tau_E = bias m_ii + delta_k sin(w t)                     disturbances.py, model §6
     current    V_c + w_k, w_{k+1} = a w_k + sigma sqrt(1 - a^2) n_k     disturbances.py, model §6
     metrics    accumulate(true errors, N, sigma, saturated)             metrics.py, model §5.1
@@ -55,7 +55,7 @@ from auv_mj.guidance.laws import STATE as GUIDANCE_STATE
 from auv_mj.guidance.laws import set_reference_one
 from auv_mj.guidance.path_table import path_frame
 from auv_mj.loop import autopilot as _autopilot
-from auv_mj.loop.autopilot import OUTPUT, autopilot_update
+from auv_mj.loop.autopilot import OUTPUT, update_run
 from auv_mj.loop.disturbances import BLOCK
 from auv_mj.loop.leg_metrics import LEG_ACCUMULATOR, LEG_TABLE, leg_accumulate_one
 from auv_mj.loop.metrics import ACCUMULATOR, LAST_OUT, LAST_OUT_XY, accumulate
@@ -83,14 +83,16 @@ _LEG = GUIDANCE_STATE.col("leg")
 PlantArrays = namedtuple("PlantArrays", ("kind", "dt", "lag", "x", "prm", "mj_step", "model", "data", "qpos",
                                          "qvel", "ctrl", "userdata", "wind"))
 #: per-run disturbance settings (`Disturbances`) and the current block of random draws
+#: thruster effectiveness (delivered / commanded, (n, 2)) and a partial fault of one thruster
+#: (index 0 port, 1 starboard, -1 none; time [s]; fraction lost), delivered thrust kept in [t_min, t_max]
 Environment = namedtuple("Environment", ("bias", "frequency", "current0", "current_sigma", "current_a",
                                          "noise_sigma", "delta", "gm_noise", "noise", "has_force", "has_gm",
-                                         "has_current", "has_noise", "thrust_gain", "fault_thruster",
-                                         "fault_time", "fault_fraction", "has_thrust"))
+                                         "has_current", "has_noise", "thrust_gain", "fault_thruster", "fault_time",
+                                         "fault_fraction", "t_min", "t_max", "has_thrust_change"))
 #: loop constants: control period [s], physics steps per period, divergence limits, metrics settings,
-#: the thruster limits [N], and in trajectory tracking the reference per update (K, 3) (`tracking`)
+#: and in trajectory tracking the reference per update (K, 3) (`tracking`)
 LoopSettings = namedtuple("LoopSettings", ("period", "substeps", "limit", "max_speed", "max_rate", "transient",
-                                           "band", "t_min", "t_max", "timing", "tracking"))
+                                           "band", "timing", "tracking"))
 #: per-run results and loop memory: active flags, divergence time and reason code, the current's
 #: Gauss-Markov state (n, 2), metrics accumulators (n, ACCUMULATOR), log (recorded, K, LOG) and
 #: each run's log row (-1: not recorded)
@@ -197,6 +199,10 @@ def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs, lg):
     out = np.empty(_NO)
     tau = np.empty(3)
     cur = np.zeros(2)
+    # the run's rows of the autopilot's arrays, taken once per block
+    gains, surge_gains = cfg.gains[i], cfg.surge_gains[i]
+    gst, law_state, law_rate, mem = ap.guidance[i], ap.law[i], ap.law_rate[i], ap.memory[i]
+    acc, gm = rs.acc[i], rs.gm[i]
     for k in range(k0, k1):
         kb = k - k0
         t = k * T
@@ -207,9 +213,9 @@ def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs, lg):
         else:
             for j in range(6):
                 meas[j] = state[j]
-        if ls.tracking:   # trajectory tracking: the reference point of this update
-            set_reference_one(ap.guidance[i], ls.timing, k)
-        autopilot_update(i, meas, cfg, ap, inp, out, True)
+        if ls.tracking:   # trajectory tracking: the reference point of this update (model §2.5)
+            set_reference_one(gst, ls.timing, k)
+        update_run(meas, cfg, gains, surge_gains, gst, law_state, law_rate, mem, inp, out, True)
         if env.has_noise:   # metrics and logs use the true errors, the autopilot the measured ones
             s1, y1 = path_frame(state[0], state[1], out[_A.x_t], out[_A.y_t], out[_A.psi_f])
         else:
@@ -220,13 +226,6 @@ def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs, lg):
             rs.diverged_at[i] = t
             rs.reason[i] = code
             return
-        if env.has_thrust:   # thrust effectiveness and thruster fault: what the plant delivers
-            for j in range(2):
-                g = env.thrust_gain[i, j]
-                if j == env.fault_thruster[i] and t >= env.fault_time[i] - 1e-9:
-                    g *= 1.0 - env.fault_fraction[i]
-                col = _A.thrust_port if j == 0 else _A.thrust_stbd
-                out[col] = min(max(g * out[col], ls.t_min), ls.t_max)
         for j in range(3):
             tau[j] = env.bias[i, j]
         if env.has_force:
@@ -237,20 +236,30 @@ def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs, lg):
             sg, a = env.current_sigma[i], env.current_a[i]
             for j in range(2):
                 if k == 0:      # start in the stationary distribution
-                    rs.gm[i, j] = sg * env.gm_noise[kb, i, j]
+                    gm[j] = sg * env.gm_noise[kb, i, j]
                 else:
-                    rs.gm[i, j] = a * rs.gm[i, j] + sg * math.sqrt(1.0 - a * a) * env.gm_noise[kb, i, j]
-                cur[j] = env.current0[i, j] + rs.gm[i, j]
+                    gm[j] = a * gm[j] + sg * math.sqrt(1.0 - a * a) * env.gm_noise[kb, i, j]
+                cur[j] = env.current0[i, j] + gm[j]
         elif env.has_current:
             cur[0], cur[1] = env.current0[i, 0], env.current0[i, 1]
+        t_p, t_s = out[_A.thrust_port], out[_A.thrust_stbd]
+        if env.has_thrust_change:   # thruster effectiveness and fault: what the plant receives
+            g_p, g_s = env.thrust_gain[i, 0], env.thrust_gain[i, 1]
+            if t >= env.fault_time[i] - 1e-9:
+                if env.fault_thruster[i] == 0:
+                    g_p *= 1.0 - env.fault_fraction[i]
+                elif env.fault_thruster[i] == 1:
+                    g_s *= 1.0 - env.fault_fraction[i]
+            t_p = min(max(g_p * t_p, env.t_min), env.t_max)
+            t_s = min(max(g_s * t_s, env.t_min), env.t_max)
         sat = out[_A.saturated] > 0.5
-        accumulate(rs.acc[i], t, s1, y1, out[_A.N], out[_A.sigma], sat, T, ls.transient, ls.band)
+        accumulate(acc, t, s1, y1, out[_A.N], out[_A.sigma], sat, T, ls.transient, ls.band)
         if lg.on:
-            leg = ap.guidance[i, _LEG] if lg.switching else -1.0   # switching: the active leg
+            leg = gst[_LEG] if lg.switching else -1.0   # switching: the active leg
             leg_accumulate_one(rs.legs[i], lg.rows, lg.length, lg.closed, out[_A.s], leg, y1)
         if rs.slot[i] >= 0:
-            record_row(rs.log[rs.slot[i], k], t, state, out, s1, y1, tau, cur)
-        _step_plant(plant, i, ls.substeps, out[_A.thrust_port], out[_A.thrust_stbd], tau, cur, env.has_current)
+            record_row(rs.log[rs.slot[i], k], t, state, out, t_p, t_s, s1, y1, tau, cur)
+        _step_plant(plant, i, ls.substeps, t_p, t_s, tau, cur, env.has_current)
 
 
 def _run_runs_py(ids, k0, k1, plant, cfg, ap, env, ls, rs, lg):
@@ -273,7 +282,7 @@ def _loop(law: str):
     if registry.is_builtin(law):
         return _run_runs
     if law not in _CUSTOM:
-        one = njit(_autopilot.respecialise(_run_one_py, autopilot_update=_autopilot.kernels_for(law)["update"]))
+        one = njit(_autopilot.respecialise(_run_one_py, update_run=_autopilot.kernels_for(law)["update_run"]))
         _CUSTOM[law] = njit(nogil=True)(_autopilot.respecialise(_run_runs_py, _run_one=one))
     return _CUSTOM[law]
 
@@ -379,10 +388,9 @@ def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0:
         leg_acc = np.zeros((n, 1, LEG_ACCUMULATOR.size))
     rs = RunState(np.ones(n, dtype=np.bool_), np.full(n, np.nan), np.zeros(n, dtype=np.int64), np.zeros((n, 2)), acc,
                   np.full((int(keep.sum()), K, LOG.size), np.nan), slot, leg_acc)
-    timing = autopilot.timing
+    timing = autopilot.timing   # trajectory tracking: (K, 3) s_r, U_r, dU_r/dt per update, else None
     ls = LoopSettings(float(autopilot.period), int(substeps), float(limits[0]), float(limits[1]), float(limits[2]),
                       float(metrics_cfg.transient), float(metrics_cfg.settling_band),
-                      float(autopilot.nominal.thrust_min), float(autopilot.nominal.thrust_max),
                       np.ascontiguousarray(timing if timing is not None else np.zeros((1, 3)), dtype=float),
                       timing is not None)
     random = dist._force is not None or dist._current is not None or dist._noise is not None
@@ -391,6 +399,13 @@ def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0:
     loop = _loop(autopilot.law.name)
     ids = [np.arange(j, n, threads, dtype=np.int64) for j in range(threads)]   # interleaved: balanced
     pool = _POOL.setdefault(threads, ThreadPoolExecutor(threads)) if threads > 1 else None
+    # thruster effectiveness and faults (per-run draws of `Disturbances`, where it has them)
+    f = lambda name, default: np.ascontiguousarray(getattr(dist, name, default))  # noqa: E731
+    thrust_gain = f("thrust_gain", np.ones((n, 2))).astype(float)
+    fault_thruster = f("fault_thruster", np.full(n, -1)).astype(np.int64)
+    fault_time, fault_fraction = f("fault_time", np.full(n, np.inf)).astype(float), f("fault_fraction", np.zeros(n))
+    thrust_change = bool((thrust_gain != 1.0).any() or (fault_thruster >= 0).any())
+    nominal = autopilot.nominal
     for k0 in range(0, K, chunk):
         k1 = min(k0 + chunk, K)
         delta, gm, noise = dist.block_draws() if random else (np.zeros((0, n)), np.zeros((0, n, 2)),
@@ -401,10 +416,9 @@ def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0:
                           np.ascontiguousarray(dist.current_a, dtype=float),
                           np.ascontiguousarray(dist.noise_sigma, dtype=float), delta, gm, noise,
                           dist._force is not None, dist._current is not None, bool(dist.has_current),
-                          dist._noise is not None, np.ascontiguousarray(dist.thrust_gain, dtype=float),
-                          np.ascontiguousarray(dist.fault_thruster, dtype=np.int64),
-                          np.ascontiguousarray(dist.fault_time, dtype=float),
-                          np.ascontiguousarray(dist.fault_fraction, dtype=float), bool(dist.has_thrust_change))
+                          dist._noise is not None, thrust_gain, fault_thruster, fault_time,
+                          fault_fraction.astype(float), float(nominal.thrust_min), float(nominal.thrust_max),
+                          thrust_change)
         if pool is None:
             loop(ids[0], k0, k1, arrays, autopilot.config, autopilot.state, env, ls, rs, lg)
         else:
