@@ -90,7 +90,7 @@ CASES = [
     _c("run-set-unknown-gain", "run circle --set controller.gains.zeta=1", "unknown gain zeta for controller 'pd'"),
     _c("run-set-allocation", "run circle --set controller.allocation=magic", "controller.allocation: must be one of"),
     _c("run-set-guidance-law", "run circle --set guidance.law=warp", "--set guidance.law=warp"),
-    _c("run-set-preset", "run circle --set disturbance.preset=storm", "disturbance.preset: must be 'none' or"),
+    _c("run-set-preset", "run circle --set disturbance.preset=storm", "disturbance.preset: must be one of none, paper, robust"),
     _c("run-set-current", "run circle --set disturbance.current=[9,0]", "disturbance.current[0]: must be in"),
     _c("run-set-path", "run circle --set path=spiral",
        "--set path=spiral: path.type: unknown path 'spiral'"),

@@ -28,7 +28,7 @@ __all__ = ["COLORS", "color", "write_study_figures", "draw_scenario"]
 
 COLORS = {"pd": "#1f77b4", "smc": "#ff7f0e", "tsmc": "#2ca02c", "sta-sosmc": "#d62728"}
 _EXTRA = ("#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf")
-SIGNALS = ("t", "x", "y", "psi", "psi_d", "u", "v", "r", "N", "thrust_port", "thrust_stbd", "x_e", "y_e")
+SIGNALS = ("t", "x", "y", "psi", "psi_d", "u", "v", "r", "N", "thrust_port", "thrust_stbd", "x_e", "y_e", "s")
 BAND = ("t", "x_e", "y_e", "psi", "psi_d")
 BOX_METRICS = (("rmse_y", "RMSE y_e [m]"), ("rmse_x", "RMSE x_e [m]"), ("reaching_time", "reaching time [s]"),
                ("control_tv", "control TV [N m]"))
@@ -80,23 +80,42 @@ def _jobs(study_name, pairs, results) -> list[dict]:
     for label, job in by.items():
         s = job["scenario"]
         path = s.make_path()
-        length = max(s.duration * max(s.guidance.speed, 0.5) * 1.2, 50.0)
-        ref = path.sample(ds=0.5)
-        arc = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(ref[:, 0]), np.diff(ref[:, 1])))])
-        ref = ref[arc <= min(length, arc[-1])]
+        # the reference over the arc lengths the targets visited (seed 0 logs), else the horizon's
+        visited = [log["s"] for log in job["seed0"].values() if len(log["s"])]
+        if visited:
+            lo, hi = min(float(v.min()) for v in visited), max(float(v.max()) for v in visited)
+        else:
+            lo, hi = 0.0, s.duration * s.guidance.speed
+        pad = 0.03 * max(hi - lo, 10.0)
+        lo, hi = lo - pad, hi + pad
+        if not path.closed:
+            lo, hi = max(lo, -50.0), min(hi, path.length + 50.0)
+        grid = np.linspace(lo, hi, max(int((hi - lo) / 0.5), 2))
+        pt = path.at_arc_length(grid)
+        ref = np.column_stack([pt.x, pt.y])
         p = s.vehicle_params()
         jobs.append({"study": study_name, "label": label, "ref": ref, "logs": dict(job["logs"]),
                      "seed0": job["seed0"], "metrics": dict(job["metrics"]),
-                     "kappa": _sharpest(path, min(length, path.length)),
+                     "kappa": _zoom_point(path, grid, job["seed0"]),
                      "thrust_limits": (p.thrust_min, p.thrust_max), "N_max": 2 * p.lever_arm * p.thrust_max})
     return jobs
 
 
-def _sharpest(path, length: float) -> tuple[float, float]:
-    s = np.linspace(0.0, length, 2001)
-    pt = path.at_arc_length(s)
-    i = int(np.argmax(np.abs(pt.kappa)))
-    return float(pt.x[i]), float(pt.y[i])
+def _zoom_point(path, grid: np.ndarray, seed0: dict) -> tuple[str, float, float]:
+    """The second zoom: the sharpest turn of the reference on the visited arc, or, on a straight
+    path, where the seed-0 tracks stray farthest from it."""
+    pt = path.at_arc_length(grid)
+    k = np.abs(pt.kappa)
+    if k.size and k.max() > 1e-4:
+        i = int(np.argmax(k))
+        return "sharpest turn", float(pt.x[i]), float(pt.y[i])
+    best, where = -1.0, (float(pt.x[0]), float(pt.y[0]))
+    for log in seed0.values():
+        if len(log["y_e"]):
+            j = int(np.argmax(np.abs(log["y_e"])))
+            if abs(log["y_e"][j]) > best:
+                best, where = abs(float(log["y_e"][j])), (float(log["x"][j]), float(log["y"][j]))
+    return "largest cross-track error", *where
 
 
 def draw_scenario(job: dict) -> dict[str, bytes]:
@@ -157,7 +176,7 @@ def _tracks(plt, job, ctrls):
     half0 = max([8.0] + [1.2 * np.hypot(px - ref[0, 0], py - ref[0, 1]) for px, py in starts])
     cx0 = np.mean([p[0] for p in starts] + [ref[0, 0]])
     cy0 = np.mean([p[1] for p in starts] + [ref[0, 1]])
-    for k, (title, cx, cy, half) in enumerate((("start", cx0, cy0, half0), ("sharpest turn", *job["kappa"], 4.0))):
+    for k, (title, cx, cy, half) in enumerate((("start", cx0, cy0, half0), (*job["kappa"], 4.0))):
         z = fig.add_subplot(gs[2, k])
         z.plot(ref[:, 0], ref[:, 1], "k--", lw=0.8)
         for c in ctrls:
