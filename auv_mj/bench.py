@@ -49,6 +49,17 @@ __all__ = ["plant_benchmark", "run_benchmarks", "format_report"]
 BATCH_SIZE = 64
 
 
+def _cpu_timed(fn) -> float:
+    """Best-of-3 CPU time of this process running `fn()` [s] (single-threaded work only; less
+    sensitive than wall time to other processes sharing the cores)."""
+    best = np.inf
+    for _ in range(3):
+        t0 = time.process_time()
+        fn()
+        best = min(best, time.process_time() - t0)
+    return best
+
+
 def _timed(fn) -> float:
     """Best-of-3 wall time of `fn()` in seconds."""
     best = np.inf
@@ -333,6 +344,11 @@ def compiled_benchmark(duration: float = 630.0, batch: int = 64, batch_duration:
                  for k in range(runs_per_core)]
     steps_core = runs_per_core * core_runs[0].updates * core_runs[0].substeps
     core = _timed(lambda: simulate(core_runs, plant="analytic", record=False, nthread=1))
+    core_cpu = _cpu_timed(lambda: simulate(core_runs, plant="analytic", record=False, nthread=1))
+    mission_cpu = _cpu_timed(lambda: simulate([s], plant="analytic", record=False))
+    mj_core_runs = core_runs[: max(2, runs_per_core // 4)]
+    steps_mj_core = len(mj_core_runs) * core_runs[0].updates * core_runs[0].substeps
+    mj_core_cpu = _cpu_timed(lambda: simulate(mj_core_runs, plant="mujoco", record=False, nthread=1))
     seeds = [load_scenario("paper-ellipse", [f"duration={batch_duration}", f"seed={k}"]) for k in range(batch)]
     steps_b = batch * seeds[0].updates * seeds[0].substeps
     mj = _timed(lambda: simulate(seeds, plant="mujoco", record=False, nthread=0))
@@ -359,7 +375,25 @@ def compiled_benchmark(duration: float = 630.0, batch: int = 64, batch_duration:
         "mujoco_rigid_batch_steps_per_s": rigid_b,
         "mujoco_closed_loop_ratio_to_rigid_batch": steps_b / mj / rigid_b,
         "mujoco_reference_loop_ratio_to_bare_batch": steps_b / mj_ref / bare_b,
+        # the same work timed by this process's CPU time (one thread): steps per CPU second
+        "analytic_steps_per_cpu_s": steps_core / core_cpu,
+        "mission_630s_cpu_ms": 1e3 * mission_cpu * 630.0 / duration,
+        "mujoco_closed_loop_steps_per_cpu_s": steps_mj_core / mj_core_cpu,
+        "mujoco_bare_mj_step_steps_per_cpu_s": _bare_cpu_rate(model, 20_000),
     }
+
+
+def _bare_cpu_rate(model, steps: int) -> float:
+    """``mujoco.mj_step`` of `model` (with its callback) per CPU second, in a Python loop."""
+    data = mujoco.MjData(model)
+
+    def loop():
+        mujoco.mj_resetData(model, data)
+        for _ in range(steps):
+            mujoco.mj_step(model, data)
+
+    hydro.install()
+    return steps / _cpu_timed(loop)
 
 
 SECTIONS = ("plant", "closed_loop", "compiled", "memory", "tuning", "rl")
