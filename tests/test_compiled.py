@@ -161,3 +161,16 @@ def test_thruster_effectiveness_and_fault_reach_the_plant(monkeypatch):
         np.testing.assert_allclose(r.log["thrust_port"], np.clip(0.8 * cmd_p, -150, 150), atol=1e-9)
         np.testing.assert_allclose(r.log["thrust_stbd"][late], np.clip(0.5 * cmd_s[late], -150, 150), atol=1e-9)
         np.testing.assert_allclose(r.log["thrust_stbd"][~late], cmd_s[~late], atol=1e-9)
+
+
+def test_tuning_candidates_are_the_scenarios_the_set_options_give():
+    from auv_mj.tuning.problem import TuningProblem
+
+    problem = TuningProblem(("paper-ellipse", "circle"), "sta-sosmc", ("K", "Lambda", "surge.k_p"), seeds=2,
+                            overrides=("duration=30", "disturbance.preset=paper"))
+    X = np.array([[1.5, 0.7, 0.9], [3.0, 1.2, 1.1]])
+    expected = [load_scenario(name, ["controller.name=sta-sosmc", "duration=30", "disturbance.preset=paper",
+                                     f"controller.gains.K={float(x[0])!r}", f"controller.gains.Lambda={float(x[1])!r}",
+                                     f"controller.surge.k_p={float(x[2])!r}", f"seed={seed}"])
+                for x in X for name in problem.scenarios for seed in range(2)]
+    assert problem.candidate_scenarios(X) == expected

@@ -21,6 +21,8 @@ The cost of a candidate is the mean of J over the problem's scenarios and seeds 
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -82,6 +84,11 @@ def run_cost(result, w: CostWeights) -> float:
         return penalty(result.scenario, w, None)
     return (w.W1 * m["sigma_ise"] + w.W2 * (m["ise"]["x_e"] + m["ise"]["y_e"])
             + w.W3 * m["control_rate_ise"])
+
+
+@functools.lru_cache(maxsize=256)
+def _base_scenario(name: str, controller: str, overrides: tuple[str, ...], seed: int) -> Scenario:
+    return load_scenario(name, [f"controller.name={controller}", *overrides, f"seed={seed}"])
 
 
 @dataclass(frozen=True)
@@ -148,14 +155,25 @@ class TuningProblem:
         return f"controller.surge.{key}={value!r}" if group == "surge" else f"controller.gains.{key}={value!r}"
 
     def candidate_scenarios(self, X: np.ndarray) -> list[Scenario]:
-        """The runs of a population X (N, d): N x scenarios x seeds, candidate-major."""
+        """The runs of a population X (N, d): N x scenarios x seeds, candidate-major.
+
+        Each is the scenario loaded with the problem's overrides and seed (once per problem), with
+        the candidate's gains set: the same Scenario as loading it with ``--set`` options for
+        them (`_setting`), without re-reading and re-checking the files per candidate."""
         out = []
         for x in np.atleast_2d(X):
-            sets = [self._setting(p, float(v)) for p, v in zip(self.params, x)]
+            gains, surge = {}, {}
+            for p, v in zip(self.params, x):
+                group, _, key = p.rpartition(".")
+                (surge if group == "surge" else gains)[key] = float(v)
             for name in self.scenarios:
                 for seed in range(self.seeds):
-                    out.append(load_scenario(name, [f"controller.name={self.controller}", *self.overrides,
-                                                    *sets, f"seed={seed}"]))
+                    base = _base_scenario(name, self.controller, self.overrides, seed)
+                    c = base.controller
+                    controller = dataclasses.replace(
+                        c, gains={**c.gains, **gains},
+                        surge=dataclasses.replace(c.surge, **surge) if surge else c.surge)
+                    out.append(dataclasses.replace(base, controller=controller))
         return out
 
     def costs(self, results, n: int) -> np.ndarray:
