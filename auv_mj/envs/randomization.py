@@ -1,8 +1,10 @@
 """Per-episode domain randomisation for the RL environments: a true plant and a current per episode.
 
 An RL policy trained on the nominal model only is brittle; the environments therefore draw, at
-every reset, the vehicle the episode simulates from the same kind of uncertainty as the robustness
-study (auv_mj.loop.disturbances):
+every reset, the vehicle the episode simulates from the robustness study's uncertainty model (every
+coefficient drawn independently, uniform +-20 % by default). `Randomization.sample` is the one place
+that draws; it is to delegate to the study's per-seed sampler in auv_mj.loop.disturbances once that
+exists (the draws below are the same distribution):
 
 uncertainty ``w``
     every inertia, added-mass and damping coefficient (m, I_z, X_udot, Y_vdot, N_rdot, X_u, X_uu,

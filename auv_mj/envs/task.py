@@ -32,6 +32,9 @@ Episode end
     *failure* (discount 0) when |s1| or |y1| leaves the corridor or the state is not finite;
     *success* (discount 1) when s_max reaches the end of the path (open paths) or `laps` laps
     (closed paths); the environments truncate at their time limit.
+Packed arrays (auv_mj.layout): `OBSERVATION` (the flat observation), `STATE` (per-vehicle task
+state: the guidance's STATE, then s_max), `SETTINGS` (a `TaskConfig` as the kernels read it).
+
 Start
     On the path at s = 0 with a lateral offset U(-init_offset, init_offset) [m], a heading error
     U(-init_heading, init_heading) [rad] and the design speed, then the vehicle and current of
@@ -183,14 +186,6 @@ class PathTask:
         state = np.array([x0 - offset * math.sin(psi0), y0 + offset * math.cos(psi0), heading, cfg.speed, 0.0, 0.0])
         params, current = self.randomization.sample(self.nominal, rng)
         return state, params, current
-
-    def thrust(self, action) -> np.ndarray:
-        """Thrusts [N] of an action in [-1, 1]^2 for the nominal limits."""
-        out = np.empty(2)
-        a = np.asarray(action, dtype=float)
-        for j in range(2):
-            out[j] = action_to_thrust(a[j], self.nominal.thrust_min, self.nominal.thrust_max)
-        return out
 
 
 def episode_generator(random_state: np.random.RandomState) -> np.random.Generator:
