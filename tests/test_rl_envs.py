@@ -190,3 +190,17 @@ def test_rl_example_trains_and_compares_with_the_baselines(tmp_path):
     for name in ("pd", "sta-sosmc"):
         assert 150.0 < result["returns"][name]["mean"] <= 200.0
     assert (tmp_path / "policy.zip").exists()
+
+
+def test_vector_rewards_lie_in_0_1_and_observations_in_the_space_under_random_actions():
+    """r = p (1 - w_y c - w_psi h) with p, c, h in [0, 1] and w_y + w_psi <= 1: in [0, 1] always, so
+    leaving the corridor early can never pay; observations are clipped to the (finite) bounds."""
+    venv = PathFollowingVectorEnv(256, path="sinusoid", threads=2)
+    venv.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        obs, reward, _, _, _ = venv.step(rng.uniform(-1.0, 1.0, size=(256, 2)))
+        assert np.all((reward >= 0.0) & (reward <= 1.0))
+        assert venv.observation_space.contains(obs)
+    venv.close()
+    assert venv.progress.max() < 20.0     # random thrust makes (almost) no headway
