@@ -22,7 +22,10 @@ Observation (`OBSERVATION`, float64, clipped to `observation_bounds`)
     speed_error      (1,)  u - U_d [m/s]
     ================ ===== ==================================================================
 Reward (in [0, 1])
-    ``r = p (1 - w_y min(|y1| / y_0, 1) - w_psi (1 - cos(psi - psi_F)) / 2)``,
+    ``r = p (1 - w_y c(y1) - w_psi (1 - cos(psi - psi_F)) / 2)``,
+    ``c(y1) = ln(1 + |y1| / y_0) / ln(1 + corridor / y_0)``: 0 on the path, 1 at the corridor's edge
+    and increasing all the way (a penalty that saturated inside the corridor would leave an agent
+    beyond it no reason to come back; the logarithm keeps the slope steep near the path),
     ``p = min(max(s_k+1 - s_max, 0) / (U_d T), 1)``: the **new ground** the target gained this step
     (s_max is the furthest arc length reached in the episode) as a fraction of what the design speed
     U_d covers in one step. Going backwards, standing still or re-covering ground earns nothing, and
@@ -93,7 +96,7 @@ class TaskConfig:
     laps : float
         Closed paths end after this many laps (open paths at their end).
     cross_track_scale : float
-        y_0 [m]: the cross-track error at which the cross-track penalty is full.
+        y_0 [m]: the scale of the cross-track penalty's logarithm (half of it at ~sqrt(y_0 corridor)).
     cross_track_weight, heading_weight : float
         w_y, w_psi >= 0 with w_y + w_psi <= 1.
     target_gain : float
@@ -107,7 +110,7 @@ class TaskConfig:
     speed: float = 1.0
     corridor: float = 10.0
     laps: float = 1.0
-    cross_track_scale: float = 2.0
+    cross_track_scale: float = 0.5
     cross_track_weight: float = 0.5
     heading_weight: float = 0.5
     target_gain: float = 0.5
@@ -261,10 +264,11 @@ def task_step(i, state, st, path, gprm, gnom, cfg, period, gout, obs):
     else:
         gained = 0.0
     progress = min(gained / (cfg[_C.speed] * period), 1.0)
-    cross = min(abs(y1) / cfg[_C.cross_track_scale], 1.0)
+    c = cfg[_C.corridor]
+    y0 = cfg[_C.cross_track_scale]
+    cross = min(math.log1p(abs(y1) / y0) / math.log1p(c / y0), 1.0)
     heading = 0.5 * (1.0 - obs[i, _OB.cos_heading_error])          # (1 - cos(psi - psi_F)) / 2
     reward = progress * (1.0 - cfg[_C.cross_track_weight] * cross - cfg[_C.heading_weight] * heading)
-    c = cfg[_C.corridor]
     if not (abs(s1) <= c and abs(y1) <= c and math.isfinite(reward)):   # NaN fails here too
         return 0.0, FAILED
     if st[i, _ST.s_max] >= cfg[_C.end]:
