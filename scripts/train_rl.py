@@ -13,7 +13,7 @@ Writes ``OUT/policy.zip`` (the PPO model), ``OUT/vecnormalize.pkl`` (observation
 ``OUT/result.json`` (returns per policy: per seed, mean, std; settings; wall times) and prints a
 table. Example::
 
-    python scripts/train_rl.py --path circle --steps 300000 --out runs/rl
+    python scripts/train_rl.py --path circle --steps 1000000 --out runs/rl
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--path", default="circle", help="built-in path (auv-mj list)")
-    p.add_argument("--steps", type=int, default=300_000, help="training steps (all vehicles together)")
+    p.add_argument("--steps", type=int, default=1_000_000, help="training steps (all vehicles together)")
     p.add_argument("--envs", type=int, default=32, help="vehicles in the training vector environment")
     p.add_argument("--episodes", type=int, default=5, help="evaluation episodes (seeds 1000, 1001, ...)")
     p.add_argument("--time-limit", type=float, default=60.0, help="episode length [s]")
