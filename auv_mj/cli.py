@@ -218,8 +218,20 @@ def cmd_run(args) -> int:
         print(f"  {key.upper():<5s} x_e {m[key]['x_e']:10.4g}   y_e {m[key]['y_e']:10.4g}")
     print(f"  control TV {m['control_tv']:.4g} N m, saturation {100 * m['saturation_fraction']:.3g} %, "
           f"settling {m['settling_time']:.4g} s")
+    _print_legs(m.get("legs"))
     print(f"wrote {out}/trajectory.csv, metrics.json, run.rrd, manifest.json")
     return 0
+
+
+def _print_legs(legs) -> None:
+    """One line per leg of a survey run (metrics.json ``legs``)."""
+    if not legs:
+        return
+    print("  leg  waypoints  time [s]  RMSE y_e [m]  max |y_e| [m]  overshoot after turn [m]")
+    fmt = lambda v: "-" if v is None else f"{v:.3g}"  # noqa: E731
+    for leg in legs:
+        print(f"  {leg['leg']:>3d}  {leg['from_waypoint']:>3d} -> {leg['to_waypoint']:<3d} {leg['time_s']:8.1f}  "
+              f"{fmt(leg['rmse_y_e']):>12s}  {fmt(leg['max_abs_y_e']):>13s}  {fmt(leg['overshoot_m']):>24s}")
 
 
 def _controllers_arg(text: str | None) -> list[str]:
@@ -248,6 +260,7 @@ def _check_executor(text: str) -> str:
 def cmd_compare(args) -> int:
     from auv_mj.experiments import study
     from auv_mj.io import artifacts
+    from auv_mj.io import outputs
     from auv_mj.experiments import tuned
 
     folder = _output_folder(args, resumable=True)
@@ -270,15 +283,27 @@ def cmd_compare(args) -> int:
                 scenarios.append(_load_labelled(name, labelled))
     record = [args.record == "all" or (args.record == "first" and i % args.seeds == 0)
               for i in range(len(scenarios))]
-    with folder.open("compare") as out:
+    from auv_mj.tuning.executors import running
+
+    with folder.open("compare") as out, running(args.executor) as pool:   # one worker pool for the command
         folders = [out / "runs" / s.name / s.controller.name / f"seed{s.seed}" for s in scenarios]
         results, reused = study.run_into_folders(scenarios, folders, plant=args.plant, record=record,
-                                                 executor=args.executor, desc="compare", resume=args.resume)
+                                                 executor=pool, desc="compare", resume=args.resume)
         rows = study.summarize(results)
         study.write_table(rows, out, title=f"auv-mj compare ({args.plant}, {args.seeds} seed(s), mean ± std)")
         study.write_figures(results, out)
         combined = artifacts.write_combined(results, out)
+        check = None
+        if args.plant == "analytic":   # the fast path: re-run a sample on MuJoCo and report the difference
+            from auv_mj.experiments.plant_check import plant_check
+
+            check = plant_check(results, pool)
+            outputs.write_json(out / "plant_check.json", check)
     print(study.format_markdown(rows))
+    if check is not None:
+        from auv_mj.experiments.plant_check import format_check
+
+        print(format_check(check) + f"; wrote {out}/plant_check.json")
     if args.resume:
         print(f"resumed: {reused} of {len(results)} runs were complete and kept")
     print(f"wrote {out}/table.md, table.csv, figures/, {'combined.rrd, ' if combined else ''}one folder per run, "
@@ -547,6 +572,7 @@ def cmd_view(args) -> int:
                                                                    or os.environ.get("WAYLAND_DISPLAY")):
         raise ConfigError("no display (DISPLAY and WAYLAND_DISPLAY are unset); use `auv-mj view --web FILE.rrd` "
                           "and open the address it prints in a browser")
+    _warn_incomplete(args.files)
     exe = Path(sys.executable).with_name("rerun")
     cmd = [str(exe) if exe.exists() else "rerun"]
     if args.web:
@@ -570,6 +596,18 @@ def cmd_view(args) -> int:
         return subprocess.call(cmd)
     except FileNotFoundError:
         raise ConfigError("the Rerun viewer ('rerun') is not on PATH; install rerun-sdk==0.41.*") from None
+
+
+def _warn_incomplete(files) -> None:
+    """One warning line per file that lies in an output folder still marked INCOMPLETE."""
+    from auv_mj.io.outputs import INCOMPLETE
+
+    for f in files:
+        for folder in list(Path(f).resolve().parents)[:4]:
+            if (folder / INCOMPLETE).is_file():
+                print(f"auv-mj: warning: {f}: its folder {folder} is incomplete (the command that wrote it did "
+                      f"not finish; see auv-mj verify)", file=sys.stderr)
+                break
 
 
 def cmd_verify(args) -> int:
