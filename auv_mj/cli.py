@@ -357,7 +357,7 @@ def cmd_reproduce(args) -> int:
     if args.plant is not None:
         cfg = replace(cfg, plant=args.plant)
     if args.dt is not None:
-        ratio = 0.05 / args.dt
+        ratio = 0.05 / args.dt if args.dt > 0 else 0.5
         if not (1e-3 <= args.dt <= 0.05 and abs(ratio - round(ratio)) < 1e-9):
             raise ConfigError(f"--dt must be in [0.001, 0.05] s and divide the 0.05 s control period (got {args.dt})")
         cfg = replace(cfg, dt=args.dt)
@@ -793,8 +793,10 @@ def _add_reproduce(sub):
     p.add_argument("--seeds", type=int, default=None,
                    help="seeds per scenario and controller of the robustness study (default: 100, 10 with --quick)")
     p.add_argument("--plant", choices=PLANTS, default=None,
-                   help="simulation model (default: analytic; part (a) is re-run on MuJoCo and the difference reported)")
-    p.add_argument("--dt", type=float, default=None, help="physics step [s] (default 0.05; must divide 0.05)")
+                   help="simulation model (default: analytic; part (a) is re-run on MuJoCo and the difference "
+                        "reported)")
+    p.add_argument("--dt", type=_positive_float, default=None,
+                   help="physics step [s] (default 0.05; must divide 0.05)")
     p.add_argument("--executor", default="local", help=EXECUTOR_HELP)
     p.add_argument("--gains", default=None,
                    help="a gains file, or 'defaults' for the hand-tuned defaults (default: the shipped tuned gains)")
