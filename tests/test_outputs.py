@@ -205,3 +205,26 @@ def test_a_killed_reproduce_quick_resumes_to_the_uninterrupted_tables(tmp_path, 
     for f in ("table.csv", "stats.csv", "comparisons.csv", "ranking.json"):
         assert (out / f).read_bytes() == (ref / f).read_bytes(), f
     assert outputs.verify(out) == []
+
+
+def test_forked_workers_do_not_keep_a_killed_commands_lock(tmp_path):
+    out = tmp_path / "o"
+    script = ("import os, signal, sys, time\n"
+              "from auv_mj.io.outputs import OutputFolder\n"
+              f"with OutputFolder({str(out)!r}).open():\n"
+              "    pid = os.fork()\n"
+              "    if pid == 0:\n"
+              "        time.sleep(30); os._exit(0)\n"          # a worker that outlives its parent
+              "    print(pid, flush=True)\n"
+              "    os.kill(os.getpid(), signal.SIGKILL)\n")
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    worker = int(proc.stdout.readline())
+    proc.wait()
+    try:
+        assert (out / LOCK).exists() and (out / INCOMPLETE).exists()
+        folder = OutputFolder(out, overwrite=True)            # not "another auv-mj command is writing"
+        with folder.open() as path:
+            outputs.write_json(path / "x.json", {})
+        assert outputs.verify(out) == []
+    finally:
+        os.kill(worker, signal.SIGKILL)

@@ -12,6 +12,8 @@ An output folder (``--out``) is handled by `OutputFolder`:
    auv-mj folder) or ``--resume`` (which continues it). Nothing is created while validating.
 2. **locked** for the whole command (`OutputFolder.open`): an exclusive ``fcntl.flock`` on
    ``.auv-mj.lock`` in the folder; a second writer is refused with one line naming the holder's pid.
+   Forked workers drop their copy of the lock (``os.register_at_fork``), so a killed command's
+   folder is free as soon as the command itself is gone.
 3. **marked** while running: an ``INCOMPLETE`` file (JSON: command, pid, start time) is the first
    file written; a killed command leaves it, so an incomplete folder says so.
 4. **closed** by ``manifest.json``, written last: every file with its size and SHA-256, the command
@@ -63,6 +65,20 @@ VIRTUAL_ROOTS = ("/proc", "/sys", "/dev")
 _BOOKKEEPING = {MANIFEST, INCOMPLETE, LOCK}
 _UMASK = os.umask(0)
 os.umask(_UMASK)
+#: lock files this process holds open (`OutputFolder.open`)
+_HELD_LOCKS: set[int] = set()
+
+
+def _release_inherited_locks() -> None:
+    """In a forked child (a worker of the process pool): drop the copies of the parent's lock fds, so
+    that the lock ends with the command that took it, not with its last worker."""
+    for fd in list(_HELD_LOCKS):
+        with contextlib.suppress(OSError):
+            os.close(fd)
+    _HELD_LOCKS.clear()
+
+
+os.register_at_fork(after_in_child=_release_inherited_locks)
 
 
 # -- atomic files ---------------------------------------------------------------------------------
@@ -482,6 +498,7 @@ class OutputFolder:
                 os.ftruncate(fd, 0)
                 os.write(fd, f"{os.getpid()}\n".encode())
                 self._fd = fd
+                _HELD_LOCKS.add(fd)
                 return
             os.close(fd)
         self._fail("another auv-mj command is writing into this folder", path)
@@ -529,6 +546,7 @@ class OutputFolder:
             return
         with contextlib.suppress(OSError):
             (path / LOCK).unlink()  # while still holding it (see _lock)
+        _HELD_LOCKS.discard(self._fd)
         os.close(self._fd)
         self._fd = None
 
