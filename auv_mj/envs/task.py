@@ -72,7 +72,9 @@ OBS_GROUPS = (("path_errors", ("s1", "y1")), ("heading_error", ("sin_heading_err
 OBSERVATION = Layout("rl_observation", (f for _, fields in OBS_GROUPS for f in fields))
 #: per-vehicle task state: the guidance's STATE (target arc length s, law integral, derivative
 #: filter), then the furthest arc length s_max reached in the episode [m]
-STATE = laws.STATE + Layout("rl_progress", ("s_max",))
+STATE = laws.STATE + Layout("rl_progress", ("s_max",))   # s_max after every guidance field (6 of them since
+# trajectory tracking added ref_speed, ref_accel; a change of laws.STATE needs this file's Numba cache
+# refreshed, auv_mj.layout)
 #: a TaskConfig (and the path's end and largest curvature) as the kernels read it
 SETTINGS = Layout("rl_task", ("speed", "corridor", "end", "cross_track_scale", "cross_track_weight",
                               "heading_weight", "kappa_max"))
