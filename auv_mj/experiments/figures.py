@@ -94,7 +94,10 @@ def _jobs(study_name, pairs, results) -> list[dict]:
         pt = path.at_arc_length(grid)
         ref = np.column_stack([pt.x, pt.y])
         p = s.vehicle_params()
+        s0 = float(next(iter(job["seed0"].values()))["s"][0]) if job["seed0"] else 0.0
+        p0 = path.at_arc_length(s0)
         jobs.append({"study": study_name, "label": label, "ref": ref, "logs": dict(job["logs"]),
+                     "start_ref": (float(p0.x), float(p0.y)),
                      "seed0": job["seed0"], "metrics": dict(job["metrics"]),
                      "kappa": _zoom_point(path, grid, job["seed0"]),
                      "thrust_limits": (p.thrust_min, p.thrust_max), "N_max": 2 * p.lever_arm * p.thrust_max})
@@ -173,9 +176,10 @@ def _tracks(plt, job, ctrls):
     ax.legend(loc="best", fontsize=8)
     # zooms: the start and the sharpest turn of the reference
     starts = [(float(job["seed0"][c]["x"][0]), float(job["seed0"][c]["y"][0])) for c in ctrls if c in job["seed0"]]
-    half0 = max([8.0] + [1.2 * np.hypot(px - ref[0, 0], py - ref[0, 1]) for px, py in starts])
-    cx0 = np.mean([p[0] for p in starts] + [ref[0, 0]])
-    cy0 = np.mean([p[1] for p in starts] + [ref[0, 1]])
+    rx, ry = job["start_ref"]   # the reference point at the start
+    half0 = max([8.0] + [1.2 * np.hypot(px - rx, py - ry) for px, py in starts])
+    cx0 = np.mean([p[0] for p in starts] + [rx])
+    cy0 = np.mean([p[1] for p in starts] + [ry])
     for k, (title, cx, cy, half) in enumerate((("start", cx0, cy0, half0), (*job["kappa"], 4.0))):
         z = fig.add_subplot(gs[2, k])
         z.plot(ref[:, 0], ref[:, 1], "k--", lw=0.8)
@@ -190,7 +194,9 @@ def _tracks(plt, job, ctrls):
         z.tick_params(labelsize=7)
         z.grid(alpha=0.3)
         ax.indicate_inset([cx - half, cy - half, 2 * half, 2 * half], inset_ax=None, edgecolor="0.3")
-        ax.annotate(title, (cx + half, cy + half), fontsize=7, color="0.3")
+        right = cx > 0.5 * (x.min() + x.max())
+        ax.annotate(title, (cx + half if not right else cx - half, cy + half), fontsize=7, color="0.3",
+                    ha="right" if right else "left", va="bottom")
     axes = [fig.add_subplot(gs[i, 2]) for i in range(3)]
     for c in ctrls:
         rows = job["logs"].get(c, [])
@@ -203,7 +209,8 @@ def _tracks(plt, job, ctrls):
         _band(axes[1], t, [r["y_e"][:n] for r in rows], col, c)
         _band(axes[2], t, [np.degrees(_wrap(r["psi"][:n] - r["psi_d"][:n])) for r in rows], col, c)
     nseeds = max((len(v) for v in job["logs"].values()), default=0)
-    axes[0].set(ylabel="x_e [m]", title=f"median and 5-95 % band over {nseeds} seeds")
+    axes[0].set(ylabel="x_e [m]", title=f"median and 5-95 % band over {nseeds} seeds" if nseeds > 1
+                else "seed 0 (logged); the statistics over all seeds are in stats.csv")
     axes[1].set(ylabel="y_e [m]")
     axes[2].set(ylabel="heading error [deg]", xlabel="t [s]")
     for a in axes:
