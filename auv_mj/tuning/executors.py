@@ -191,8 +191,9 @@ class Pool:
         """The Dask scheduler's address while entered (Dask kinds), else None."""
         return None if self.client is None else self.client.scheduler.address
 
-    def map(self, fn: Callable, items: list, retries: int, bar=None) -> list:
+    def map(self, fn: Callable, items: list, retries: int, bar: _Progress | None = None) -> list:
         """``[fn(item) for item in items]`` on this engine (see `map_ordered`)."""
+        bar = bar or _Progress(None, None)
         if not self.entered:
             raise RuntimeError(f"executor {self.spec!r} is not running: use `with parse_executor(...) as pool`")
         if self.kind == "serial":
@@ -236,7 +237,7 @@ class Pool:
                 if _is_infrastructure(exc):
                     raise WorkerError(i, retries + 1, f"item {i}: the Dask workers failed ({_one_line(exc)})") from exc
                 raise EvaluationError(i, exc, traceback.format_exc()) from exc
-            _tick(bar, i, results[i])
+            bar.done(i, results[i])
         return results
 
 
@@ -250,7 +251,7 @@ def _map_serial(fn, items, bar) -> list:
             out.append(fn(item))
         except Exception as exc:
             raise EvaluationError(i, exc, traceback.format_exc()) from exc
-        _tick(bar, i, out[-1])
+        bar.done(i, out[-1])
     return out
 
 
@@ -267,7 +268,7 @@ def _collect(futures: dict, results: list, bar) -> None:
                 tb = getattr(cause, "tb", None) or "".join(traceback.format_exception(exc))
                 raise EvaluationError(futures[f], exc, tb) from exc
             results[futures[f]] = f.result()
-            _tick(bar, futures[f], results[futures[f]])
+            bar.done(futures[f], results[futures[f]])
     finally:
         for f in futures:
             f.cancel()
@@ -298,13 +299,6 @@ class _Progress:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
-
-
-def _tick(bar, i: int, result) -> None:
-    if isinstance(bar, _Progress):
-        bar.done(i, result)
-    elif bar is not None:
-        bar.update(1)
 
 
 def map_ordered(fn: Callable[[Any], Any], items: Iterable, executor: Pool | Executor | None = None,
