@@ -14,27 +14,26 @@ current ``c``
     an inertial-frame current of uniformly random direction and magnitude ``U(0, c)`` [m/s],
     constant over the episode.
 
-The draws come from the episode's seeded `numpy.random.Generator` in a fixed order (the
-coefficients in `UNCERTAIN` order, then magnitude and direction of the current), so the same seed
-gives the same vehicles in the dm_control task, the Gymnasium environment and the vector
-environment.
+The episode's seeded `numpy.random.Generator` gives one integer seed per episode, from which `draw`
+spawns its own streams, so the same seed gives the same vehicles in the dm_control task, the
+Gymnasium environment and the vector environment. Thrust effectiveness is not drawn (the
+environments apply the commanded thrust).
 """
 
 from __future__ import annotations
 
-import dataclasses
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from auv_mj.config import check_range
+from auv_mj.loop.disturbances import COEFFICIENTS, DisturbanceConfig, draw
 from auv_mj.physics.vehicle import VehicleParams
 
 __all__ = ["Randomization", "NOMINAL", "UNCERTAIN"]
 
 #: the coefficients drawn per episode (VehicleParams field names)
-UNCERTAIN = ("mass", "inertia_z", "X_udot", "Y_vdot", "N_rdot", "X_u", "X_uu", "Y_v", "Y_vv", "N_r", "N_rr")
+UNCERTAIN = COEFFICIENTS
 
 
 @dataclass(frozen=True)
@@ -58,14 +57,10 @@ class Randomization:
 
     def sample(self, nominal: VehicleParams, rng: np.random.Generator) -> tuple[VehicleParams, np.ndarray]:
         """(true vehicle, inertial current (2,) [m/s]) of one episode."""
-        w = self.uncertainty
-        factors = rng.uniform(1.0 - w, 1.0 + w, size=len(UNCERTAIN))
-        params = nominal
-        if w > 0:
-            params = dataclasses.replace(nominal, name=f"{nominal.name}~",
-                                         **{k: getattr(nominal, k) * f for k, f in zip(UNCERTAIN, factors)})
-        speed, direction = rng.uniform(0.0, self.current), rng.uniform(-math.pi, math.pi)
-        return params, np.array([speed * math.cos(direction), speed * math.sin(direction)])
+        config = DisturbanceConfig(uncertainty=self.uncertainty, uncertainty_distribution="uniform",
+                                   current_max=self.current)
+        d = draw(config, int(rng.integers(2**63)), nominal, 1.0)
+        return d.true_params, d.current
 
 
 #: no randomisation: every episode on the nominal vehicle in still water
