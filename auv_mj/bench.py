@@ -49,25 +49,25 @@ __all__ = ["plant_benchmark", "run_benchmarks", "format_report"]
 BATCH_SIZE = 64
 
 
+def _best_of_3(fn, clock) -> float:
+    """Best of three `clock()` differences around `fn()` [s]."""
+    best = np.inf
+    for _ in range(3):
+        t0 = clock()
+        fn()
+        best = min(best, clock() - t0)
+    return best
+
+
 def _cpu_timed(fn) -> float:
     """Best-of-3 CPU time of this process running `fn()` [s] (single-threaded work only; less
     sensitive than wall time to other processes sharing the cores)."""
-    best = np.inf
-    for _ in range(3):
-        t0 = time.process_time()
-        fn()
-        best = min(best, time.process_time() - t0)
-    return best
+    return _best_of_3(fn, time.process_time)
 
 
 def _timed(fn) -> float:
     """Best-of-3 wall time of `fn()` in seconds."""
-    best = np.inf
-    for _ in range(3):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+    return _best_of_3(fn, time.perf_counter)
 
 
 def plant_benchmark(steps: int = 20_000, batch_size: int = BATCH_SIZE, batch_steps: int = 2_000,
