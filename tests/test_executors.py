@@ -27,6 +27,7 @@ from auv_mj.tuning.executors import (
     map_ordered,
     parse_executor,
 )
+from procs import alive
 HAVE_DASK = importlib.util.find_spec("distributed") is not None
 
 
@@ -133,18 +134,9 @@ def worker_pid(_):
     return os.getpid()
 
 
-def _alive(pid: int) -> bool:
-    """True while `pid` exists and is not a zombie."""
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
-
-
 def _wait_dead(pid: int, timeout: float) -> float:
     t0 = time.monotonic()
-    while _alive(pid):
+    while alive(pid):
         if time.monotonic() - t0 > timeout:
             os.kill(pid, 9)
             pytest.fail(f"process {pid} still alive {timeout} s after its parent died")
@@ -164,7 +156,7 @@ def test_local_workers_die_with_a_killed_parent():
     parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     try:
         pids = [int(p) for p in parent.stdout.readline().split()]
-        assert len(pids) == 2 and all(_alive(p) for p in pids)
+        assert len(pids) == 2 and all(alive(p) for p in pids)
     finally:
         parent.kill()  # SIGKILL: no cleanup code runs in the parent
         parent.wait()

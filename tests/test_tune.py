@@ -16,6 +16,7 @@ from auv_mj.io.outputs import read_csv
 from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import simulate
 from auv_mj.tuning.problem import CostWeights, TuningProblem, penalty, run_cost
+from procs import alive
 
 SMALL = ["--population", "4", "--iterations", "3", "--set", "duration=40", "--set", "dt=0.05"]
 
@@ -103,14 +104,6 @@ def _children(pid: int) -> set[int]:
     return out
 
 
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except FileNotFoundError:
-        return False
-
-
 def _iteration(out) -> int:
     try:
         return json.loads((out / "checkpoint.json").read_text())["optimizer"]["iteration"]
@@ -119,7 +112,7 @@ def _iteration(out) -> int:
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-def test_tune_keeps_one_pool_and_kill_9_leaves_no_worker_alive(tmp_path):
+def test_tune_keeps_one_pool_and_kill_9_leaves_no_workeralive(tmp_path):
     """The same two workers serve every iteration; after `kill -9` of the tune process none survives."""
     out = tmp_path / "t"
     proc = subprocess.Popen([sys.executable, "-m", "auv_mj.cli", "tune", "circle", "--controller", "pd",
@@ -140,9 +133,9 @@ def test_tune_keeps_one_pool_and_kill_9_leaves_no_worker_alive(tmp_path):
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
     deadline = time.time() + 5.0
-    while any(_alive(p) for p in workers) and time.time() < deadline:
+    while any(alive(p) for p in workers) and time.time() < deadline:
         time.sleep(0.05)
-    survivors = [p for p in workers if _alive(p)]
+    survivors = [p for p in workers if alive(p)]
     for p in survivors:
         os.kill(p, signal.SIGKILL)
     assert not survivors, f"workers {survivors} outlived the killed tune process by 5 s"
