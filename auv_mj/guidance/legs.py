@@ -45,7 +45,7 @@ import numpy as np
 from scipy.special import fresnel
 
 from auv_mj.errors import ConfigError
-from auv_mj.guidance.paths import ClothoidPath, _real
+from auv_mj.guidance.paths import ClothoidPath, _real, waypoint_array
 
 __all__ = ["WaypointLegs", "TurnGeometry", "turn_geometry", "lawnmower_waypoints", "racetrack_waypoints",
            "DEFAULT_TURN_RADIUS", "LEG_COLUMNS", "validate_leg_points", "distance_from_legs"]
@@ -113,16 +113,7 @@ def turn_geometry(deflection: float, radius: float, clothoid_length: float) -> T
 
 def validate_leg_points(points, closed: bool, key: str = "points") -> np.ndarray:
     """Waypoints as a float (N, 2) array: finite, ≥ 2 (≥ 3 closed), no repeated consecutive point."""
-    try:
-        P = np.array(points, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"expected an (N, 2) array of numbers x, y ({exc})", key=key) from None
-    if P.ndim != 2 or P.shape[1] != 2:
-        raise ConfigError(f"expected an (N, 2) array of x, y (got shape {P.shape})", key=key)
-    bad = ~np.all(np.isfinite(P), axis=1)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise ConfigError(f"waypoint {i} is not finite ({P[i, 0]:g}, {P[i, 1]:g})", key=key)
+    P = waypoint_array(points, key, lambda i: f"waypoint {i}")
     if closed and len(P) > 1 and np.array_equal(P[0], P[-1]):
         P = P[:-1]
     need = 3 if closed else 2

@@ -1028,8 +1028,10 @@ class BulbTurn(ClothoidPath):
 # --------------------------------------------------------------------------- #
 # Waypoint splines
 # --------------------------------------------------------------------------- #
-def _validate_waypoints(points, closed: bool) -> np.ndarray:
-    key = "waypoints"
+def waypoint_array(points, key: str, label) -> np.ndarray:
+    """Waypoints as a float (N, 2) array of finite x, y [m]; ConfigError under `key` otherwise.
+
+    `label(i)` names point i in the messages (the spline and the legs number them differently)."""
     try:
         P = np.array(points, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -1037,9 +1039,15 @@ def _validate_waypoints(points, closed: bool) -> np.ndarray:
     if P.ndim != 2 or P.shape[1] != 2:
         raise ConfigError(f"expected an (N, 2) array of x, y (got shape {P.shape})", key=key)
     bad = ~np.all(np.isfinite(P), axis=1)
-    if np.any(bad):
+    if bad.any():
         i = int(np.argmax(bad))
-        raise ConfigError(f"waypoints[{i}] is not finite ({P[i, 0]:g}, {P[i, 1]:g})", key=key)
+        raise ConfigError(f"{label(i)} is not finite ({P[i, 0]:g}, {P[i, 1]:g})", key=key)
+    return P
+
+
+def _validate_waypoints(points, closed: bool) -> np.ndarray:
+    key = "waypoints"
+    P = waypoint_array(points, key, lambda i: f"waypoints[{i}]")
     n_distinct = len(np.unique(P, axis=0)) if P.size else 0
     if n_distinct < 2:
         raise ConfigError(f"need at least 2 distinct points (got {n_distinct})", key=key)
