@@ -39,9 +39,8 @@ import mujoco
 import numpy as np
 from mujoco import batch as mj_batch
 
-from auv_mj.physics import hydro
+from auv_mj.physics import hydro, plants
 from auv_mj.physics import model as mjmodel
-from auv_mj.physics import plants
 from auv_mj.physics.vehicle import load_vehicle
 
 __all__ = ["plant_benchmark", "run_benchmarks", "format_report"]
@@ -195,7 +194,8 @@ def memory_benchmark(runs: int = 1000, durations: tuple[float, ...] = (30.0, 60.
     import subprocess
     import sys
 
-    code = ("import resource, sys; from auv_mj.loop.scenario import load_scenario; from auv_mj.loop.simulation import simulate;"
+    code = ("import resource, sys; from auv_mj.loop.scenario import load_scenario; "
+            "from auv_mj.loop.simulation import simulate;"
             "n, d = int(sys.argv[1]), float(sys.argv[2]);"
             "simulate([load_scenario('paper-ellipse', [f'duration={d}', f'seed={k}']) for k in range(n)],"
             " record=False, nthread=0);"

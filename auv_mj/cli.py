@@ -17,7 +17,7 @@ from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "disable")  # headless: dm_control must not look for a display
 
-from auv_mj.errors import ConfigError  # noqa: E402
+from auv_mj.errors import ConfigError
 
 __all__ = ["main", "build_parser"]
 
@@ -35,7 +35,7 @@ class UsageError(ConfigError):
 class _Parser(argparse.ArgumentParser):
     """argparse that reports usage errors as one line and exit status 2."""
 
-    def error(self, message: str):  # noqa: D401
+    def error(self, message: str):
         raise UsageError(self.prog, message)
 
 
@@ -93,11 +93,8 @@ def _output_folder(args, resumable: bool = False):
 # -- commands -------------------------------------------------------------------------------------
 
 def cmd_maneuver(args) -> int:
-    from auv_mj.io import artifacts
-    from auv_mj.physics import maneuvers
-    from auv_mj.io import outputs
-    from auv_mj.physics import plants
-    from auv_mj.io import recording
+    from auv_mj.io import artifacts, outputs, recording
+    from auv_mj.physics import maneuvers, plants
     from auv_mj.physics.vehicle import load_vehicle
 
     folder = _output_folder(args)
@@ -278,10 +275,8 @@ def _check_executor(text: str) -> str:
 
 
 def cmd_compare(args) -> int:
-    from auv_mj.experiments import study
-    from auv_mj.io import artifacts
-    from auv_mj.io import outputs
-    from auv_mj.experiments import tuned
+    from auv_mj.experiments import study, tuned
+    from auv_mj.io import artifacts, outputs
 
     folder = _output_folder(args, resumable=True)
     if args.seeds < 1 or args.seeds > 10_000:
@@ -434,7 +429,7 @@ def cmd_tune(args) -> int:
         print(file=sys.stderr)
     print(f"best J = {summary['best_cost']:.6g} after {summary['nfev']} evaluations "
           f"({summary['wall_s']:.1f} s of evaluation)")
-    for k, v in zip(problem.params, summary["best_x"]):
+    for k, v in zip(problem.params, summary["best_x"], strict=False):
         print(f"  {k} = {v:.6g}")
     check = summary.get("plant_check")
     if check is not None:
@@ -447,11 +442,8 @@ def cmd_tune(args) -> int:
 def cmd_hil(args) -> int:
     import subprocess
 
-    from auv_mj.experiments import hil
-    from auv_mj.experiments import hil_protocol
-    from auv_mj.io import artifacts
-    from auv_mj.io import outputs
-    from auv_mj.io import recording
+    from auv_mj.experiments import hil, hil_protocol
+    from auv_mj.io import artifacts, outputs, recording
 
     folder = _output_folder(args) if args.role != "controller" else None
     if not 0 < args.realtime_factor <= 1000:

@@ -76,7 +76,7 @@ class Gain:
     doc: str
 
 
-def gain_layout(name: str, gains: Mapping[str, Gain], options: Mapping[str, Gain] = {}) -> Layout:  # noqa: B006
+def gain_layout(name: str, gains: Mapping[str, Gain], options: Mapping[str, Gain] = {}) -> Layout:
     """The packed gain row of a law: its GAINS, then its OPTIONS, in declaration order."""
     return Layout(f"{name}.gains", (*gains, *options))
 

@@ -19,8 +19,8 @@ import socket
 import threading
 import time
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 from auv_mj.experiments import hil_protocol as proto
 

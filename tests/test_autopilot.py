@@ -122,7 +122,7 @@ def test_the_dm_control_task_advances_the_target_with_the_shared_guidance():
     env.reset()
     assert env.task.s == 0.0     # the target starts at the path's start and moves only with the steps
     g = Guidance(env.task.task.table, GuidanceConfig(speed=1.0), load_vehicle(), 1, 0.05)
-    for k in range(5):
+    for _k in range(5):
         env.step([80.0 / 150.0, 80.0 / 150.0])
         expected = g.update(env.physics.body_state()[None, :], np.zeros(1))
         assert env.task.s == pytest.approx(expected.s[0] + 0.05 * expected.s_dot[0], abs=1e-12)

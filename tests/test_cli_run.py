@@ -57,7 +57,7 @@ def test_same_seed_twice_gives_identical_files(tmp_path):
 def test_user_scenario_with_waypoint_csv_and_relative_paths(tmp_path):
     (tmp_path / "track.csv").write_text("x,y\n0,0\n40,0\n80,20\n120,20\n160,0\n")
     (tmp_path / "v.toml").write_text(
-        (cli.__file__ and open(load_scenario("circle").vehicle_params().source).read()))
+        cli.__file__ and open(load_scenario("circle").vehicle_params().source).read())
     (tmp_path / "mine.toml").write_text(
         'name = "mine"\nvehicle = "v.toml"\nduration = 60.0\n'
         '[path]\ntype = "waypoints"\ncsv = "track.csv"\n'

@@ -69,7 +69,7 @@ def test_batch_of_seeds_equals_single_runs(plant):
     scenarios = [load_scenario("paper-ellipse", DISTURBED + [f"seed={k}"]) for k in range(8)]
     batch = simulate(scenarios, plant=plant)
     singles = [simulate([s], plant=plant)[0] for s in scenarios]
-    for b, s in zip(batch, singles):
+    for b, s in zip(batch, singles, strict=False):
         for col in ("x", "y", "psi", "u", "N", "y_e", "tau_x", "current_x"):
             np.testing.assert_allclose(b.log[col], s.log[col], rtol=0, atol=1e-9)
         assert b.metrics["ise"]["y_e"] == pytest.approx(s.metrics["ise"]["y_e"], abs=1e-9)

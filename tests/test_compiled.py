@@ -75,7 +75,7 @@ def test_threads_and_batching_do_not_change_the_numbers(plant):
     serial = simulate(runs, plant=plant, nthread=1)
     threaded = simulate(runs, plant=plant, nthread=0)
     singles = [simulate([s], plant=plant)[0] for s in runs]
-    for a, b, c in zip(serial, threaded, singles):
+    for a, b, c in zip(serial, threaded, singles, strict=False):
         for col in ("x", "y", "psi", "N", "y_e"):
             np.testing.assert_array_equal(a.log[col], b.log[col])
             np.testing.assert_array_equal(a.log[col], c.log[col])

@@ -5,11 +5,11 @@ import pytest
 
 import controllers
 from auv_mj.guidance import laws as guidance
-from auv_mj.physics import plants
 from auv_mj.guidance.paths import make_path
 from auv_mj.loop.autopilot import Autopilot
 from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import simulate
+from auv_mj.physics import plants
 from auv_mj.physics.vehicle import load_vehicle
 from controllers.base import SurgeConfig
 from controllers.sta_sosmc import super_twisting
@@ -141,7 +141,7 @@ def nominal_runs():
     out = {}
     for path in ("circle", "paper-ellipse"):
         scenarios = [load_scenario(path, [f"controller.name={n}", "metrics.transient=60"]) for n in NAMES]
-        for n, s in zip(NAMES, scenarios):
+        for n, s in zip(NAMES, scenarios, strict=False):
             out[path, n] = simulate([s], record=False)[0]
     return out
 

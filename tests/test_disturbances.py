@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from auv_mj.physics import plants
-from auv_mj.loop.disturbances import DisturbanceConfig, Disturbances, NoiseConfig
 from auv_mj.errors import ConfigError
+from auv_mj.loop.disturbances import DisturbanceConfig, Disturbances, NoiseConfig
+from auv_mj.physics import plants
 from auv_mj.physics.vehicle import load_vehicle
 
 P = load_vehicle()

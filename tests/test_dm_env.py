@@ -8,16 +8,16 @@ import pytest
 
 pytest.importorskip("dm_control", reason="dm-control is not installed (no labmaze wheel for this Python)")
 
-from absl.testing import absltest  # noqa: E402
-from dm_env import StepType, test_utils  # noqa: E402
+from absl.testing import absltest
+from dm_env import StepType, test_utils
 
-from auv_mj.envs import dmc as dm_env  # noqa: E402
-from auv_mj.envs.baselines import AutopilotPolicy  # noqa: E402
-from auv_mj.envs.randomization import NOMINAL, UNCERTAIN, Randomization  # noqa: E402
-from auv_mj.envs.task import FAILED, FINISHED, TaskConfig  # noqa: E402
-from auv_mj.guidance import paths  # noqa: E402
-from auv_mj.physics import plants  # noqa: E402
-from auv_mj.physics.vehicle import load_vehicle  # noqa: E402
+from auv_mj.envs import dmc as dm_env
+from auv_mj.envs.baselines import AutopilotPolicy
+from auv_mj.envs.randomization import NOMINAL, UNCERTAIN, Randomization
+from auv_mj.envs.task import FAILED, FINISHED, TaskConfig
+from auv_mj.guidance import paths
+from auv_mj.physics import plants
+from auv_mj.physics.vehicle import load_vehicle
 
 
 def test_specs_are_bounded_and_normalised():

@@ -14,10 +14,11 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
 import numpy as np
 import pytest
+from procs import alive
 
 from auv_mj.errors import ConfigError
-from auv_mj.tuning import minimize
 from auv_mj.tuning import executors as exmod
+from auv_mj.tuning import minimize
 from auv_mj.tuning.benchmarks import ackley, rastrigin
 from auv_mj.tuning.executors import (
     EvaluationError,
@@ -27,7 +28,7 @@ from auv_mj.tuning.executors import (
     map_ordered,
     parse_executor,
 )
-from procs import alive
+
 HAVE_DASK = importlib.util.find_spec("distributed") is not None
 
 

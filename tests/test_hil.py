@@ -15,14 +15,13 @@ import time
 
 import numpy as np
 import pytest
+from hil_proxy import LOOPBACK, Fault, UDPProxy
 
 from auv_mj import cli
-from auv_mj.experiments import hil
+from auv_mj.experiments import hil, tuned
 from auv_mj.experiments import hil_protocol as proto
-from auv_mj.experiments import tuned
 from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import simulate
-from hil_proxy import LOOPBACK, Fault, UDPProxy
 
 RTF = 5.0        # simulated seconds per wall second in the fault runs
 T = 0.05         # control period of the built-in scenarios [s]
@@ -137,7 +136,7 @@ def _hil(states=None, commands=None, *, duration=K * T, rtf=RTF, restart=None, s
     def controller(sock, stop):
         try:
             done.append(hil.run_controller(scenario, ctrl_cfg, sock=sock, stop=stop))
-        except Exception as exc:  # noqa: BLE001 - reported by the test
+        except Exception as exc:
             errors.append(exc)
 
     def restarter(first_stop, first_thread):
@@ -366,7 +365,7 @@ def test_the_plants_metrics_json_reports_the_faults(tmp_path):
     def controller():
         try:
             hil.run_controller(scenario, hil.HILConfig(plant_port=0, timeout=10.0), sock=ctrl_sock)
-        except Exception as exc:  # noqa: BLE001 - reported by the test
+        except Exception as exc:
             errors.append(exc)
 
     with UDPProxy((LOOPBACK, ctrl_sock.getsockname()[1]), Fault(nan=picks_s), Fault(nan=picks_c)) as proxy:

@@ -13,7 +13,7 @@ from scipy.optimize import minimize_scalar
 from auv_mj import cli
 from auv_mj.errors import ConfigError, ConfigWarning
 from auv_mj.guidance import paths
-from auv_mj.guidance.legs import (WaypointLegs, lawnmower_waypoints, racetrack_waypoints, turn_geometry)
+from auv_mj.guidance.legs import WaypointLegs, lawnmower_waypoints, racetrack_waypoints, turn_geometry
 from auv_mj.guidance.path_table import PathTable
 from auv_mj.loop.scenario import load_scenario
 
@@ -38,7 +38,7 @@ def test_legs_are_straight_and_turns_have_the_radius(path, lc):
         assert np.abs(off).max() < 1e-9                            # on the planned leg line
         assert np.abs(e.psi - h).max() < 1e-9 and np.abs(e.kappa[:-1]).max() == 0.0   # (the end knot starts the turn)
     assert len(path.turns) == len(P) - 2
-    for g, (s0, s1) in zip(path.turns, path.turn_s):
+    for g, (s0, s1) in zip(path.turns, path.turn_s, strict=False):
         arc = np.linspace(s0 + g.clothoid, s0 + g.clothoid + g.arc, 51)
         e = path.evaluate(arc)
         assert np.allclose(np.abs(e.kappa[:-1]), 1.0 / 8.0, rtol=1e-12)   # the arc has radius R
@@ -63,7 +63,7 @@ def test_turn_passes_the_corner_at_the_derived_distance(path, lc):
     """Circular turn: E = R (1/sin(theta/2) - 1); clothoid turn: E = (R + p)/sin(theta/2) - R with the
     clothoid's shift p = a S(L/a) - R (1 - cos(L/2R)), a = sqrt(pi R L) (derivation in legs.py)."""
     R = 8.0
-    for g, v, (s0, s1) in zip(path.turns, path.turn_vertex, path.turn_s):
+    for g, v, (s0, s1) in zip(path.turns, path.turn_vertex, path.turn_s, strict=False):
         corner = path.points[v]
         theta = math.pi - abs(g.deflection)                          # interior angle of the legs
         if g.clothoid == 0.0:
@@ -75,7 +75,7 @@ def test_turn_passes_the_corner_at_the_derived_distance(path, lc):
             a = math.sqrt(math.pi * R * L)
             p = a * fresnel(L / a)[0] - R * (1 - math.cos(L / (2 * R)))
             expected = (R + p) / math.sin(theta / 2) - R
-        dist = lambda s: float(np.hypot(path.evaluate(s).x - corner[0], path.evaluate(s).y - corner[1]))  # noqa: E731
+        dist = lambda s, corner=corner: float(np.hypot(path.evaluate(s).x - corner[0], path.evaluate(s).y - corner[1]))  # noqa: E731
         best = minimize_scalar(dist, bounds=(s0, s1), method="bounded", options={"xatol": 1e-10})
         dense = min(dist(s) for s in np.linspace(s0, s1, 2001))
         assert best.fun == pytest.approx(expected, abs=1e-9)

@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from auv_mj.errors import ConfigError
-from auv_mj.physics import maneuvers
-from auv_mj.physics import plants
+from auv_mj.physics import maneuvers, plants
 from auv_mj.physics.maneuvers import ManeuverInputs
 from auv_mj.physics.vehicle import load_vehicle
 
@@ -78,7 +77,7 @@ def test_zigzag_summary_on_a_constructed_trace():
     w = np.pi / 10.0
     exact_t = [10.0 * n + math.asin(20.0 / a) / w for n, a in enumerate(amps)]
     assert len(s["switch_times_s"]) == len(amps)
-    for got, want in zip(s["switch_times_s"], exact_t):
+    for got, want in zip(s["switch_times_s"], exact_t, strict=False):
         assert 0.0 <= got - want < 0.01 + 1e-9      # the first sample at or beyond the switching heading
     # the peaks a_n sit on samples (t = 10 n + 5): overshoot a_n - 20 exactly; the last peak is
     # complete too (the trace turns back before its end)
@@ -99,7 +98,7 @@ def _read_off(res):
     ks = np.flatnonzero(d[1:] != d[:-1]) + 1
     dpsi = np.rad2deg(c["psi"] - c["psi"][0])
     ext = []
-    for a, b in zip(ks[:-1], ks[1:]):
+    for a, b in zip(ks[:-1], ks[1:], strict=False):
         seg = dpsi[a:b + 1]
         ext.append(seg.max() - 20.0 if d[a - 1] > 0 else -seg.min() - 20.0)
     return c["t"][ks], np.array(ext)

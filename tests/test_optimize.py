@@ -116,7 +116,7 @@ def test_ssa_is_bit_identical_to_ssa_m_transcription(n, bounds, iters):
     opt = SalpSwarm(bounds, population=n, iterations=iters, seed=42)
     asked = run_ask_tell(opt, rosenbrock if len(bounds) > 1 else sphere)
     assert len(asked) == iters
-    for k, (a, r) in enumerate(zip(asked, ref_pops)):
+    for k, (a, r) in enumerate(zip(asked, ref_pops, strict=False)):
         assert np.array_equal(a, r), f"population of iteration {k + 1} differs"
     assert [h["best_cost"] for h in opt.history] == ref_curve
     assert np.array_equal(opt.best_x, ref_food) and opt.best_cost == ref_fit
@@ -133,7 +133,7 @@ def test_ssa_normalized_is_transcription_on_unit_cube():
         lambda u: rosenbrock(to_user(u)), [0.0, 0.0], [1.0, 1.0], 6, 10, np.random.default_rng(3))
     opt = SalpSwarm(bounds, population=6, iterations=10, seed=3, normalize=True)
     asked = run_ask_tell(opt, rosenbrock)
-    for a, r in zip(asked, ref_pops):
+    for a, r in zip(asked, ref_pops, strict=False):
         assert np.array_equal(a, to_user(r))
     assert [h["best_cost"] for h in opt.history] == ref_curve
 
@@ -156,7 +156,7 @@ def test_ssa_c1_schedule_matches_formula():
             seen.append(opt.c1)
     assert seen[0] is None  # iteration 1 is the random initial population
     assert seen[1:] == [2 * math.exp(-((4 * l / L) ** 2)) for l in range(2, L + 1)]
-    assert all(a > b for a, b in zip(seen[1:], seen[2:]))
+    assert all(a > b for a, b in zip(seen[1:], seen[2:], strict=False))
 
 
 def test_ssa_leader_step_bounded_by_c1():
@@ -212,9 +212,9 @@ def test_history_nfev_and_bounds(method, n, iters):
     assert [h["iteration"] for h in hist] == list(range(1, iters + 1))
     assert [h["nfev"] for h in hist] == [n * k for k in range(1, iters + 1)]
     bests = [h["best_cost"] for h in hist]
-    assert all(a >= b for a, b in zip(bests, bests[1:]))
+    assert all(a >= b for a, b in zip(bests, bests[1:], strict=False))
     assert bests[-1] == opt.best_cost == float(rosenbrock(opt.best_x))
-    for h, x in zip(hist, asked):
+    for h, x in zip(hist, asked, strict=False):
         c = rosenbrock(x)
         assert h["min"] == c.min() and h["max"] == c.max() and h["n_finite"] == n
         assert h["mean"] == pytest.approx(c.mean()) and h["std"] == pytest.approx(c.std())
@@ -339,7 +339,7 @@ def test_checkpoint_resume_is_bit_identical(method, options, stop_at):
     assert resumed.iteration == stop_at
     rest = run_ask_tell(resumed, _sometimes_inf)
     assert len(rest) == 10 - stop_at
-    for a, b in zip(rest, full_asked[stop_at:]):
+    for a, b in zip(rest, full_asked[stop_at:], strict=False):
         assert np.array_equal(a, b)
     assert resumed.best_cost == full.best_cost
     assert np.array_equal(resumed.best_x, full.best_x)
@@ -435,7 +435,7 @@ def test_de_comparable_to_scipy_at_equal_budget():
             rng = np.random.default_rng(100 + s)
             init = rng.random((n, d)) * (ub - lb) + lb
             sr = differential_evolution(
-                lambda x: float(b(x)), b.bounds(d), strategy="rand1bin", maxiter=iters - 1,
+                lambda x, b=b: float(b(x)), b.bounds(d), strategy="rand1bin", maxiter=iters - 1,
                 init=init, mutation=0.5, recombination=0.9, tol=0, atol=0, polish=False,
                 updating="deferred", rng=rng)
             assert sr.nfev <= n * iters

@@ -5,10 +5,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from auv_mj.physics import dynamics
-from auv_mj.physics import hydro
+from auv_mj.physics import dynamics, hydro, plants
 from auv_mj.physics import model as mjmodel
-from auv_mj.physics import plants
 from auv_mj.physics.vehicle import load_vehicle
 
 P = load_vehicle()

@@ -16,7 +16,7 @@ from auv_mj.loop.simulation import simulate
 def _csv(path):
     lines = path.read_text().strip().splitlines()
     keys = lines[0].split(",")
-    return [dict(zip(keys, line.split(","))) for line in lines[1:]]
+    return [dict(zip(keys, line.split(","), strict=False)) for line in lines[1:]]
 
 
 def test_compare_writes_table_figures_and_runs(tmp_path):
@@ -52,9 +52,9 @@ def test_run_many_gives_the_same_numbers_on_every_executor():
     serial = study.run_many(scenarios, executor="serial")
     local = study.run_many(scenarios, executor="local:2")
     single = [simulate([s], record=False)[0] for s in scenarios[:3]]
-    for a, b in zip(serial, local):
+    for a, b in zip(serial, local, strict=False):
         assert a.scenario == b.scenario and a.metrics == b.metrics
-    for a, b in zip(serial, single):
+    for a, b in zip(serial, single, strict=False):
         assert a.metrics == b.metrics
 
 

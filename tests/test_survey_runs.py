@@ -31,7 +31,7 @@ SWITCH_OVERSHOOT = 2.5
 def _poly_distance(xy, points, closed):
     ring = np.vstack([points, points[:1]]) if closed else points
     best = np.full(len(xy), np.inf)
-    for a, b in zip(ring[:-1], ring[1:]):
+    for a, b in zip(ring[:-1], ring[1:], strict=False):
         ab = b - a
         t = np.clip(((xy - a) @ ab) / (ab @ ab), 0.0, 1.0)
         best = np.minimum(best, np.hypot(*(xy - (a + t[:, None] * ab)).T))
@@ -97,7 +97,7 @@ def test_leg_metrics_agree_with_the_log(switching, tmp_path):
         m = len(P) - 1
         t_xy = np.column_stack([r.log["x_t"], r.log["y_t"]])
         off = []
-        for a, b in zip(P[:-1], P[1:]):
+        for a, b in zip(P[:-1], P[1:], strict=False):
             u = (b - a) / np.hypot(*(b - a))
             off.append(np.abs((t_xy - a) @ np.array([-u[1], u[0]])))
         off = np.array(off)

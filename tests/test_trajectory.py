@@ -37,7 +37,8 @@ def test_the_reference_point_moves_at_the_commanded_speed():
     np.testing.assert_allclose(v[t[:-1] >= 10.0], 0.8, rtol=1e-12)        # s_r = U (t - T_ramp/2)
     np.testing.assert_allclose(s[t <= 10.0], 0.8 * t[t <= 10.0] ** 2 / 20.0, atol=1e-12)   # ramp
     step = np.hypot(np.diff(r.log["x_t"]), np.diff(r.log["y_t"])) / np.diff(t)
-    np.testing.assert_allclose(step[t[:-1] >= 10.0], 0.8, rtol=2e-4)      # chord of the ellipse: ~ U (1 - k^2 ds^2 / 24)
+    # chord of the ellipse: ~ U (1 - k^2 ds^2 / 24)
+    np.testing.assert_allclose(step[t[:-1] >= 10.0], 0.8, rtol=2e-4)
 
 
 def test_paper_trajectory_is_the_papers_literal_reference_and_the_vehicle_turns_round():

@@ -10,13 +10,13 @@ import tomllib
 
 import numpy as np
 import pytest
+from procs import alive
 
 from auv_mj import cli
 from auv_mj.io.outputs import read_csv
 from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import simulate
 from auv_mj.tuning.problem import CostWeights, TuningProblem, penalty, run_cost
-from procs import alive
 
 SMALL = ["--population", "4", "--iterations", "3", "--set", "duration=40", "--set", "dt=0.05"]
 

@@ -31,7 +31,7 @@ def _drive(g, xy, psi):
     """Feed the guidance the positions `xy` (K, 2) with headings `psi` (K,), u = 1 m/s; returns the
     outputs (K, OUTPUT) and the active leg after each sample."""
     outs, legs = [], []
-    for (x, y), h in zip(xy, psi):
+    for (x, y), h in zip(xy, psi, strict=False):
         out = g.update(np.array([[x, y, h, 1.0, 0.0, 0.0]]), np.array([170.0]))
         outs.append(out.array[0].copy())
         legs.append(int(g.states[0, LEG]))

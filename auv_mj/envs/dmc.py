@@ -37,9 +37,21 @@ from dm_control.suite import base  # noqa: E402
 from dm_env import specs  # noqa: E402
 
 from auv_mj.envs.randomization import Randomization  # noqa: E402
-from auv_mj.envs.task import (FAILED, FINISHED, OBS_GROUPS, OBSERVATION, RUNNING, STATE, PathTask,  # noqa: E402
-                              TaskConfig, action_to_thrust, episode_generator, task_observe, task_step,
-                              thrust_to_action)
+from auv_mj.envs.task import (  # noqa: E402
+    FAILED,
+    FINISHED,
+    OBS_GROUPS,
+    OBSERVATION,
+    RUNNING,
+    STATE,
+    PathTask,
+    TaskConfig,
+    action_to_thrust,
+    episode_generator,
+    task_observe,
+    task_step,
+    thrust_to_action,
+)
 from auv_mj.guidance import paths  # noqa: E402
 from auv_mj.physics import hydro  # noqa: E402
 from auv_mj.physics import model as mjmodel  # noqa: E402

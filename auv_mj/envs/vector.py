@@ -27,18 +27,27 @@ status (`auv_mj.envs.task` RUNNING / FAILED / FINISHED) and furthest arc length 
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
-import os
-from concurrent.futures import ThreadPoolExecutor
-
 from numba import njit
 
 from auv_mj.envs.randomization import Randomization
-from auv_mj.envs.task import (OBSERVATION, RUNNING, STATE, PathTask, TaskConfig, action_to_thrust,
-                              episode_generator, task_observe, task_step)
+from auv_mj.envs.task import (
+    OBSERVATION,
+    RUNNING,
+    STATE,
+    PathTask,
+    TaskConfig,
+    action_to_thrust,
+    episode_generator,
+    task_observe,
+    task_step,
+)
 from auv_mj.guidance import paths
 from auv_mj.physics import dynamics
 from auv_mj.physics.vehicle import load_vehicle

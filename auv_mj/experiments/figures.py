@@ -67,7 +67,7 @@ def write_study_figures(out: Path, parts, executor="serial") -> list[Path]:
 def _jobs(study_name, pairs, results) -> list[dict]:
     by: dict[str, dict] = defaultdict(lambda: {"logs": defaultdict(list), "metrics": defaultdict(list),
                                                "seed0": {}, "scenario": None})
-    for (label, s), r in zip(pairs, results):
+    for (label, s), r in zip(pairs, results, strict=False):
         job = by[label]
         ctrl = s.controller.name
         job["scenario"] = job["scenario"] or s
@@ -245,7 +245,7 @@ def _signals(plt, job, ctrls):
         a.set_ylim(1.08 * tmin, 1.08 * tmax)
     axes[3].set_ylim(-1.08 * job["N_max"], 1.08 * job["N_max"])
     labels = ("u [m/s]", "v [m/s]", "r [rad/s]", "N command [N m]", "port thrust [N]", "stbd thrust [N]")
-    for a, lab in zip(axes, labels):
+    for a, lab in zip(axes, labels, strict=False):
         a.set_ylabel(lab)
         a.grid(alpha=0.3)
     axes[0].set_title(f"{job['label']}: velocities, yaw moment and thrusts (seed 0; dotted: limits)")
@@ -259,14 +259,14 @@ def _boxes(plt, job, ctrls):
 
     fig, axes = plt.subplots(1, len(BOX_METRICS), figsize=(14, 4.2))
     fig.subplots_adjust(left=0.05, right=0.99, bottom=0.2, top=0.85, wspace=0.3)
-    for a, (m, lab) in zip(axes, BOX_METRICS):
+    for a, (m, lab) in zip(axes, BOX_METRICS, strict=False):
         data, never = [], 0
         for c in ctrls:
             v = np.array([metric_value(x, m) for x in job["metrics"][c]], dtype=float)
             never += int(np.sum(~np.isfinite(v)))
             data.append(v[np.isfinite(v)])
         bp = a.boxplot(data, patch_artist=True, widths=0.6)
-        for patch, c in zip(bp["boxes"], ctrls):
+        for patch, c in zip(bp["boxes"], ctrls, strict=False):
             patch.set_facecolor(color(c, ctrls))
             patch.set_alpha(0.5)
         a.set_xticks(range(1, len(ctrls) + 1), ctrls, rotation=20)

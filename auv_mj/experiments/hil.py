@@ -8,8 +8,9 @@ delay act as real latency). Disturbance forces and the current are applied by th
 `auv_mj.loop.simulation`.
 
 The **controller** process (`ControlLaw`: the `auv_mj.loop.autopilot.Autopilot` -- guidance + heading
-law + surge loop + allocation + anti-windup -- the same object as the offline runner) waits for a state, computes the thrusts and answers with a command. It can
-run on another machine (``--role controller --host PLANT_IP``), or be replaced by real hardware that
+law + surge loop + allocation + anti-windup -- the same object as the offline runner) waits for a state,
+computes the thrusts and answers with a command. It can run on another machine
+(``--role controller --host PLANT_IP``), or be replaced by real hardware that
 speaks the protocol of `auv_mj.experiments.hil_protocol` (v2: session id, sequence numbers, CRC-32).
 
 Faults and what the plant does about them (all counted in ``metrics.json``, key ``hil``):
@@ -58,7 +59,8 @@ from auv_mj.loop.scenario import Scenario
 from auv_mj.physics.plants import MujocoPlant
 
 __all__ = ["HILError", "HILConfig", "StatusThresholds", "ControlLaw", "bind", "run_plant", "run_controller",
-           "assess", "start_controller_process", "LOG_COLUMNS", "LOG_UNITS", "DEFAULT_PLANT_PORT", "DEFAULT_CONTROLLER_PORT"]
+           "assess", "start_controller_process", "LOG_COLUMNS", "LOG_UNITS", "DEFAULT_PLANT_PORT",
+           "DEFAULT_CONTROLLER_PORT"]
 
 DEFAULT_PLANT_PORT = 47810
 DEFAULT_CONTROLLER_PORT = 47811

@@ -38,7 +38,7 @@ def plant_check(results: Sequence, executor="local", max_runs: int = 64) -> dict
     sample = list(first.values())[:max_runs]
     again = run_many([r.scenario for r in sample], plant="mujoco", record=False, executor=executor)
     rows, worst = [], 0.0
-    for a, m in zip(sample, again):
+    for a, m in zip(sample, again, strict=False):
         row = {"scenario": a.scenario.name, "controller": a.scenario.controller.name, "seed": a.scenario.seed,
                "status": {"analytic": a.status, "mujoco": m.status}}
         if a.status == m.status == "ok":

@@ -152,7 +152,7 @@ def robust_scenarios(cfg: StudyConfig, gains: dict, extra: list[str]):
 
 def _samples(study_name: str, pairs, results) -> list[stx.Sample]:
     out = []
-    for (label, s), r in zip(pairs, results):
+    for (label, s), r in zip(pairs, results, strict=False):
         failed = r.status != "ok" or r.metrics["saturation_fraction"] > stx.SATURATION_FAILURE
         out.append(stx.Sample(study_name, label, s.controller.name, s.seed, r.metrics, failed))
     return out
@@ -207,7 +207,7 @@ def ranking_report(stats: list[dict], paper: dict) -> tuple[str, list[dict]]:
 def _metric_diffs(a_results, b_results) -> dict:
     """Largest absolute and relative differences of the error metrics between two sets of runs."""
     worst_abs, worst_rel = 0.0, 0.0
-    for a, b in zip(a_results, b_results):
+    for a, b in zip(a_results, b_results, strict=False):
         if a.status != "ok" or b.status != "ok":
             continue
         for m in ("rmse_x", "rmse_y", "iae_x", "iae_y", "rmse_x_after", "rmse_y_after"):
@@ -269,7 +269,8 @@ def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_p
         fine_pairs = paper_scenarios(cfg, gains, extra, dt=0.01, seeds=(0,))
         fine = study.run_many([s for _, s in fine_pairs], plant="mujoco", executor=executor,
                               desc="reproduce: dt = 0.01 s re-run of (a), seed 0")
-        coarse = {(label, s.controller.name): r for (label, s), r in zip(paper_pairs, paper_res) if s.seed == 0}
+        coarse = {(label, s.controller.name): r
+                  for (label, s), r in zip(paper_pairs, paper_res, strict=False) if s.seed == 0}
         checks["step_dt_vs_0.01"] = _metric_diffs([coarse[label, s.controller.name] for label, s in fine_pairs],
                                                   fine)
     check_wall = time.perf_counter() - t1

@@ -48,7 +48,8 @@ BOOTSTRAP_RESAMPLES = 2000
 #: metric name -> (metrics.json path, unit)
 METRICS = {
     "rmse_y": (("rmse", "y_e"), "m"), "rmse_x": (("rmse", "x_e"), "m"),
-    "rmse_y_after": (("after_transient", "rmse", "y_e"), "m"), "rmse_x_after": (("after_transient", "rmse", "x_e"), "m"),
+    "rmse_y_after": (("after_transient", "rmse", "y_e"), "m"),
+    "rmse_x_after": (("after_transient", "rmse", "x_e"), "m"),
     "iae_y": (("iae", "y_e"), "m s"), "iae_x": (("iae", "x_e"), "m s"),
     "ise_y": (("ise", "y_e"), "m^2 s"), "ise_x": (("ise", "x_e"), "m^2 s"),
     "reaching_time": (("reaching_time",), "s"), "control_tv": (("control_tv",), "N m"),
@@ -159,9 +160,10 @@ def compare(values: dict[str, dict[int, float]]) -> list[dict]:
         rows.append({"a": a, "b": b, "n": int(ok.sum()),
                      "median_diff": float(np.median(d[ok])) if ok.any() else math.nan,
                      "p": wilcoxon_p(x, y)})
-    for r, ph in zip(rows, holm([r["p"] for r in rows]) if rows else []):
+    for r, ph in zip(rows, holm([r["p"] for r in rows]) if rows else [], strict=False):
         r["p_holm"] = float(ph)
-        r["verdict"] = "tied" if not ph < ALPHA or r["median_diff"] == 0 else (r["a"] if r["median_diff"] < 0 else r["b"])
+        tied = not ph < ALPHA or r["median_diff"] == 0
+        r["verdict"] = "tied" if tied else (r["a"] if r["median_diff"] < 0 else r["b"])
     return rows
 
 
@@ -170,7 +172,7 @@ def ranking(medians: dict[str, float], comparisons: list[dict]) -> str:
     tied = {frozenset((c["a"], c["b"])) for c in comparisons if c["verdict"] == "tied"}
     order = sorted(medians, key=lambda c: (medians[c], c))
     text = order[0] if order else ""
-    for prev, cur in zip(order, order[1:]):
+    for prev, cur in zip(order, order[1:], strict=False):
         text += (" ~ " if frozenset((prev, cur)) in tied else " < ") + cur
     return text
 

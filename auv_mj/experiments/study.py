@@ -93,7 +93,7 @@ def run_many(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
 
     def job_done(j, results):
         if on_result is not None:
-            for i, r in zip(index[j], results):
+            for i, r in zip(index[j], results, strict=False):
                 on_result(i, r)
 
     with running(executor) as pool:
@@ -102,8 +102,8 @@ def run_many(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
                                 nthread=0 if serial else 1, decimate=decimate)
         parts = map_ordered(run_job, jobs, pool, desc=desc, on_result=job_done)
     out: list[RunResult | None] = [None] * len(scenarios)
-    for ids, results in zip(index, parts):
-        for i, r in zip(ids, results):
+    for ids, results in zip(index, parts, strict=False):
+        for i, r in zip(ids, results, strict=False):
             out[i] = r
     return out
 
@@ -128,11 +128,11 @@ def run_into_folders(scenarios: Sequence[Scenario], folders: Sequence[Path], pla
 
     scenarios = list(scenarios)
     rec = [bool(x) for x in np.broadcast_to(np.asarray(record, dtype=bool), (len(scenarios),))]
-    wlog = rec if write_log is None else [bool(a and b) for a, b in zip(rec, write_log)]
-    keys = [artifacts.run_key(s, plant, w, decimate) for s, w in zip(scenarios, wlog)]
+    wlog = rec if write_log is None else [bool(a and b) for a, b in zip(rec, write_log, strict=False)]
+    keys = [artifacts.run_key(s, plant, w, decimate) for s, w in zip(scenarios, wlog, strict=False)]
     results: list[RunResult | None] = [None] * len(scenarios)
     if resume:
-        for i, (s, folder) in enumerate(zip(scenarios, folders)):
+        for i, (s, folder) in enumerate(zip(scenarios, folders, strict=False)):
             results[i] = artifacts.load_run(folder, s, plant, keys[i])
     todo = [i for i, r in enumerate(results) if r is None]
 

@@ -317,7 +317,7 @@ def distance_from_legs(path, closed: bool, ds: float = 0.25) -> float:
     ring = np.vstack([P, P[:1]]) if closed else P
     xy = path.sample(ds=ds)
     best = np.full(len(xy), np.inf)
-    for a, b in zip(ring[:-1], ring[1:]):
+    for a, b in zip(ring[:-1], ring[1:], strict=False):
         ab = b - a
         t = np.clip(((xy - a) @ ab) / (ab @ ab), 0.0, 1.0)
         best = np.minimum(best, np.hypot(*(xy - (a + t[:, None] * ab)).T))

@@ -487,7 +487,8 @@ class Path(abc.ABC):
         n = _TABLE_MIN_INTERVALS
         while True:
             counts = np.maximum(1, np.ceil(n * spans / spans.sum()).astype(int))
-            pieces = [np.linspace(b0, b1, c + 1)[:-1] for b0, b1, c in zip(breaks[:-1], breaks[1:], counts)]
+            pieces = [np.linspace(b0, b1, c + 1)[:-1]
+                      for b0, b1, c in zip(breaks[:-1], breaks[1:], counts, strict=False)]
             grid = np.concatenate(pieces + [breaks[-1:]])
             d1 = self._derivatives(grid)[1]
             speed = np.hypot(d1[:, 0], d1[:, 1])
@@ -1211,7 +1212,7 @@ def load_waypoints_csv(path) -> np.ndarray:
         )
     ix, iy = header.index("x"), header.index("y")
     out = []
-    for (n, _), row in zip(numbered[1:], rows[1:]):
+    for (n, _), row in zip(numbered[1:], rows[1:], strict=False):
         if len(row) <= max(ix, iy):
             raise ConfigError(f"line {n}: expected at least {max(ix, iy) + 1} columns (got {len(row)})", source=src)
         xy = []

@@ -14,8 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auv_mj.io import outputs
-from auv_mj.io import recording
+from auv_mj.io import outputs, recording
 from auv_mj.loop.simulation import LOG_COLUMNS, RunResult
 
 __all__ = ["write_run", "load_run", "run_key", "run_recording", "run_recording_id", "write_combined",

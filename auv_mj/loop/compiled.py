@@ -42,7 +42,6 @@ import glob
 import math
 import os
 from collections import namedtuple
-
 from concurrent.futures import ThreadPoolExecutor
 
 import mujoco
@@ -60,11 +59,11 @@ from auv_mj.loop.disturbances import BLOCK
 from auv_mj.loop.leg_metrics import LEG_ACCUMULATOR, LEG_TABLE, leg_accumulate_one
 from auv_mj.loop.metrics import ACCUMULATOR, LAST_OUT, LAST_OUT_XY, accumulate
 from auv_mj.loop.trajectory import LOG, record_row
-from controllers import registry
-from controllers.base import LAW_INPUT
 from auv_mj.physics import hydro
 from auv_mj.physics import model as mjmodel
 from auv_mj.physics.dynamics import PARAMS, rk4_step
+from controllers import registry
+from controllers.base import LAW_INPUT
 
 __all__ = ["run", "PlantArrays", "Environment", "LoopSettings", "RunState", "ANALYTIC", "MUJOCO", "REASONS"]
 
@@ -314,7 +313,7 @@ class _MujocoRuns:
             self.models = [base] * n
         self.datas = [mujoco.MjData(m) for m in self.models]
         lag = params[0].thruster_tau > 0
-        for d, m, s in zip(self.datas, self.models, state0):
+        for d, m, s in zip(self.datas, self.models, state0, strict=False):
             mujoco.mj_resetData(m, d)
             c, sn = math.cos(s[2]), math.sin(s[2])
             d.qpos[0:3] = s[0:3]
@@ -410,7 +409,8 @@ def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0:
         k1 = min(k0 + chunk, K)
         delta, gm, noise = dist.block_draws() if random else (np.zeros((0, n)), np.zeros((0, n, 2)),
                                                                np.zeros((0, n, 6)))
-        env = Environment(np.ascontiguousarray(dist.bias, dtype=float), np.ascontiguousarray(dist.frequency, dtype=float),
+        env = Environment(np.ascontiguousarray(dist.bias, dtype=float),
+                          np.ascontiguousarray(dist.frequency, dtype=float),
                           np.ascontiguousarray(dist.current0, dtype=float),
                           np.ascontiguousarray(dist.current_sigma, dtype=float),
                           np.ascontiguousarray(dist.current_a, dtype=float),

@@ -207,7 +207,7 @@ class Draws:
         p = self.true_params
         return {"parameter_factors": {k: float(v) for k, v in self.factors.items()},
                 "true_parameters": {k: float(getattr(p, k)) for k in COEFFICIENTS},
-                "thrust_effectiveness": {t: float(g) for t, g in zip(THRUSTERS, self.thrust_gain)},
+                "thrust_effectiveness": {t: float(g) for t, g in zip(THRUSTERS, self.thrust_gain, strict=False)},
                 "current": [float(c) for c in self.current],
                 "current_speed": float(np.hypot(*self.current)),
                 "fault": None if self.fault_thruster < 0 else {
@@ -239,7 +239,7 @@ def draw(config: DisturbanceConfig, seed: int, nominal: VehicleParams, duration:
         factors, gain = values[:k], (values[k:] if c.uncertainty_thrust else np.ones(2))
     true = nominal
     if not np.all(factors == 1.0):
-        scale = dict(zip(COEFFICIENTS, factors))
+        scale = dict(zip(COEFFICIENTS, factors, strict=False))
         true = dataclasses.replace(nominal, name=f"{nominal.name}*uncertain",
                                    **{n: getattr(nominal, n) * f for n, f in scale.items()})
         _check_true(true)
@@ -254,7 +254,7 @@ def draw(config: DisturbanceConfig, seed: int, nominal: VehicleParams, duration:
         thruster = int(g.integers(0, 2))
         t0, t1 = c.fault_window
         fault = (thruster, float(g.uniform(t0, t1) * duration), float(g.uniform(0.0, c.fault_fraction)))
-    return Draws(dict(zip(COEFFICIENTS, factors)), true, gain, current, *fault)
+    return Draws(dict(zip(COEFFICIENTS, factors, strict=False)), true, gain, current, *fault)
 
 
 def _check_true(p: VehicleParams) -> None:

@@ -39,11 +39,11 @@ from pathlib import Path
 from typing import Any
 
 from auv_mj import config as cfg
-from auv_mj.loop import allocation
 from auv_mj.config import check_range
-from auv_mj.loop.disturbances import DisturbanceConfig
 from auv_mj.errors import ConfigError
 from auv_mj.guidance.laws import GuidanceConfig
+from auv_mj.loop import allocation
+from auv_mj.loop.disturbances import DisturbanceConfig
 from auv_mj.loop.metrics import MetricsConfig
 from auv_mj.physics.model import INTEGRATORS
 

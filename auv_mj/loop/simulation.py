@@ -38,13 +38,13 @@ from numba import njit
 
 from auv_mj.guidance.laws import STATE as GUIDANCE_STATE
 from auv_mj.guidance.path_table import path_frame
+from auv_mj.loop import compiled
 from auv_mj.loop.autopilot import OUTPUT, Autopilot
-from auv_mj.loop.trajectory import LOG, record_row
 from auv_mj.loop.disturbances import Disturbances, draw
 from auv_mj.loop.leg_metrics import LegMetricsAccumulator, leg_table
 from auv_mj.loop.metrics import MetricsAccumulator
 from auv_mj.loop.scenario import Scenario, batch_key
-from auv_mj.loop import compiled
+from auv_mj.loop.trajectory import LOG, record_row
 from auv_mj.physics.plants import PLANTS, make_plant
 
 __all__ = ["RunResult", "simulate", "LOG", "LOG_COLUMNS", "MAX_SPEED", "MAX_YAW_RATE", "ENGINES"]

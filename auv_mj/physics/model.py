@@ -64,7 +64,7 @@ def build_spec(params: VehicleParams) -> mujoco.MjSpec:
     geom.size = list(params.semi_axes)
     spec.option.density = FLUID_DENSITY
     spec.option.viscosity = 0.0
-    for name, side in zip(THRUSTERS, (+1.0, -1.0)):
+    for name, side in zip(THRUSTERS, (+1.0, -1.0), strict=False):
         pos = [params.thruster_x, side * params.lever_arm, 0.0]
         spec.site(name).pos = pos
         spec.geom(name).pos = pos

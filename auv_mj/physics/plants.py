@@ -18,12 +18,11 @@ from collections.abc import Sequence
 
 import mujoco
 import numpy as np
-from numba import njit
 from mujoco import batch as mj_batch
+from numba import njit
 from scipy.integrate import solve_ivp
 
-from auv_mj.physics import dynamics
-from auv_mj.physics import hydro
+from auv_mj.physics import dynamics, hydro
 from auv_mj.physics import model as mjmodel
 from auv_mj.physics.vehicle import VehicleParams
 

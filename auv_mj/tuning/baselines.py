@@ -13,7 +13,8 @@ iteration, iteration 1 being the initial population, so ``N * L`` in all.
 from __future__ import annotations
 
 import math
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from scipy.optimize import OptimizeResult

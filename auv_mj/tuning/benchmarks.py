@@ -24,8 +24,8 @@ The Rosenbrock domain is deliberately not centred on its minimiser (and has
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 

@@ -43,8 +43,9 @@ import sys
 import threading
 import time
 import traceback
+from collections.abc import Callable, Iterable
 from concurrent.futures import BrokenExecutor, Executor, ProcessPoolExecutor, as_completed
-from typing import Any, Callable, Iterable
+from typing import Any
 
 from ..errors import ConfigError
 from ._core import check_int
@@ -208,7 +209,7 @@ class Pool:
         except Exception as exc:
             raise WorkerError(0, 1, f"the function could not be run in a worker process ({_one_line(exc)})") from exc
         results: list = [_MISSING] * len(items)
-        for attempt in range(retries + 1):
+        for _attempt in range(retries + 1):
             todo = [i for i, r in enumerate(results) if r is _MISSING]
             try:
                 _collect({self._procs.submit(fn, items[i]): i for i in todo}, results, bar)

@@ -163,7 +163,7 @@ class TuningProblem:
         out = []
         for x in np.atleast_2d(X):
             gains, surge = {}, {}
-            for p, v in zip(self.params, x):
+            for p, v in zip(self.params, x, strict=False):
                 group, _, key = p.rpartition(".")
                 (surge if group == "surge" else gains)[key] = float(v)
             for name in self.scenarios:
@@ -200,7 +200,7 @@ class TuningProblem:
         base = dict(load_scenario(self.scenarios[0], [f"controller.name={self.controller}", *self.overrides])
                     .controller.gains)
         surge = {}
-        for p, v in zip(self.params, x):
+        for p, v in zip(self.params, x, strict=False):
             group, _, key = p.rpartition(".")
             (surge if group == "surge" else base)[key] = float(v)
         controllers.get_law(self.controller).validate_gains(base)

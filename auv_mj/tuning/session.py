@@ -17,16 +17,15 @@ Outputs: ``best.toml`` (the tuned gains in scenario-file form, plus the command)
 from __future__ import annotations
 
 import dataclasses
-import math
-
 import json
+import math
 import time
 from pathlib import Path
 
 import numpy as np
 
-from auv_mj.io import outputs
 from auv_mj.errors import ConfigError
+from auv_mj.io import outputs
 from auv_mj.tuning.baselines import load_optimizer, make_optimizer
 from auv_mj.tuning.executors import running
 from auv_mj.tuning.problem import TuningProblem
@@ -111,7 +110,7 @@ def _load_checkpoint(out: Path, problem: TuningProblem, meta: dict):
         opt = load_optimizer(doc["optimizer"])
     except ConfigError as exc:
         raise bad(f"damaged optimizer state ({exc})") from None
-    except Exception as exc:  # noqa: BLE001 - any malformed state is damage, not a crash
+    except Exception as exc:
         raise bad(f"damaged optimizer state ({type(exc).__name__}: {exc})") from None
     if (opt.METHOD, opt.population, opt.iterations) != (meta["method"], meta["population"], meta["iterations"]):
         raise bad(f"damaged: optimizer state is {opt.METHOD}, population {opt.population}, iterations "
@@ -199,7 +198,8 @@ def _finish(out: Path, problem: TuningProblem, opt, meta: dict, walls: list[floa
     if check is not None:
         header += (f"\nfound on the analytic plant; on MuJoCo the same gains cost J = {check['cost']:.6g} "
                    f"({100 * check['relative_difference']:+.3g} %)")
-    tuning = {"cost": opt.best_cost, "nfev": opt.nfev, "x": dict(zip(problem.params, map(float, opt.best_x))),
+    tuning = {"cost": opt.best_cost, "nfev": opt.nfev,
+              "x": dict(zip(problem.params, map(float, opt.best_x), strict=False)),
               "command": command, **meta}
     if check is not None:
         tuning["plant_check"] = check
