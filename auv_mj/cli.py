@@ -265,7 +265,7 @@ def _controllers_arg(text: str | None) -> list[str]:
 
 
 def _check_executor(text: str) -> str:
-    from auv_mj.tuning.executors import parse_executor
+    from auv_mj.batch.executors import parse_executor
 
     try:
         parse_executor(text)
@@ -275,7 +275,8 @@ def _check_executor(text: str) -> str:
 
 
 def cmd_compare(args) -> int:
-    from auv_mj.experiments import study, tuned
+    from auv_mj.batch import runs
+    from auv_mj.experiments import tables, tuned
     from auv_mj.io import artifacts, outputs
 
     folder = _output_folder(args, resumable=True)
@@ -298,25 +299,25 @@ def cmd_compare(args) -> int:
                 scenarios.append(_load_labelled(name, labelled))
     record = [args.record == "all" or (args.record == "first" and i % args.seeds == 0)
               for i in range(len(scenarios))]
-    from auv_mj.tuning.executors import running
+    from auv_mj.batch.executors import running
 
     with folder.open("compare") as out, running(args.executor) as pool:   # one worker pool for the command
         folders = [out / "runs" / s.name / s.controller.name / f"seed{s.seed}" for s in scenarios]
-        results, reused = study.run_into_folders(scenarios, folders, plant=args.plant, record=record,
+        results, reused = runs.run_into_folders(scenarios, folders, plant=args.plant, record=record,
                                                  executor=pool, desc="compare", resume=args.resume)
         from auv_mj.experiments import figures, statistics
 
-        rows = study.summarize(results)
+        rows = tables.summarize(results)
         samples = [statistics.Sample("compare", r.scenario.name, r.scenario.controller.name, r.scenario.seed,
                                      r.metrics, r.status != "ok"
                                      or r.metrics["saturation_fraction"] > statistics.SATURATION_FAILURE)
                    for r in results]
         stats, comparisons, rankings = statistics.summarize(samples)
         statistics.write_stats(stats, comparisons, out)
-        md = study.format_markdown(rows, f"auv-mj compare ({args.plant}, {args.seeds} seed(s), mean ± std)")
+        md = tables.format_markdown(rows, f"auv-mj compare ({args.plant}, {args.seeds} seed(s), mean ± std)")
         md += "\n### Median [95 % CI] over seeds, paired tests\n\n" + statistics.stats_markdown(
             stats, rankings, "compare", ("rmse_y", "rmse_x", "rmse_y_after", "reaching_time", "control_tv"))
-        study.write_table(rows, out, markdown=md)
+        tables.write_table(rows, out, markdown=md)
         figures.write_study_figures(out, [("compare", [(r.scenario.name, r.scenario) for r in results], results)],
                                     pool)
         combined = artifacts.write_combined(results, out)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import tomllib
 import types
 import typing
@@ -18,7 +19,8 @@ from typing import Any
 
 from auv_mj.errors import ConfigError
 
-__all__ = ["build", "apply_overrides", "parse_override", "to_dict", "check_range", "read_toml", "named_file"]
+__all__ = ["build", "apply_overrides", "parse_override", "to_dict", "check_range", "read_toml", "named_file",
+           "check_int", "check_real"]
 
 
 def read_toml(path) -> dict:
@@ -197,3 +199,20 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
             node = nxt
         node[parts[-1]] = value
     return out
+
+def check_int(value: Any, name: str, minimum: int) -> int:
+    """Return `value` as an int, or raise ConfigError if it is not an integer >= `minimum`."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
+        raise ConfigError(f"{name} must be an integer >= {minimum} (got {value!r})")
+    return int(value)
+
+
+def check_real(value: Any, name: str, low: float, high: float, *, low_open: bool = False) -> float:
+    """Return `value` as a float in ``[low, high]`` (``(low, high]`` if `low_open`)."""
+    ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+    if ok:
+        ok = (value > low if low_open else value >= low) and value <= high
+    if not ok:
+        rng = f"{'(' if low_open else '['}{low}, {high}]"
+        raise ConfigError(f"{name} must be a number in {rng} (got {value!r})")
+    return float(value)

@@ -1,4 +1,4 @@
-"""Tests of auv_mj.tuning.executors: specs, one pool per command, workers that die with their parent,
+"""Tests of auv_mj.batch.executors: specs, one pool per command, workers that die with their parent,
 retries and errors, Dask."""
 
 from __future__ import annotations
@@ -16,11 +16,8 @@ import numpy as np
 import pytest
 from procs import alive
 
-from auv_mj.errors import ConfigError
-from auv_mj.tuning import executors as exmod
-from auv_mj.tuning import minimize
-from auv_mj.tuning.benchmarks import ackley, rastrigin
-from auv_mj.tuning.executors import (
+from auv_mj.batch import executors as exmod
+from auv_mj.batch.executors import (
     EvaluationError,
     Pool,
     WorkerError,
@@ -28,6 +25,9 @@ from auv_mj.tuning.executors import (
     map_ordered,
     parse_executor,
 )
+from auv_mj.errors import ConfigError
+from auv_mj.tuning import minimize
+from auv_mj.tuning.benchmarks import ackley, rastrigin
 
 HAVE_DASK = importlib.util.find_spec("distributed") is not None
 
@@ -149,7 +149,7 @@ def _wait_dead(pid: int, timeout: float) -> float:
 def test_local_workers_die_with_a_killed_parent():
     """kill -9 of the process that owns a pool whose workers are busy: no worker survives."""
     code = ("import sys, time\n"
-            "from auv_mj.tuning.executors import parse_executor\n"
+            "from auv_mj.batch.executors import parse_executor\n"
             "pool = parse_executor('local:2').__enter__()\n"
             "futures = [pool._procs.submit(time.sleep, 60) for _ in range(2)]\n"
             "print(*pool.worker_pids, flush=True)\n"

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from auv_mj import cli
-from auv_mj.experiments import study
+from auv_mj.batch import runs
+from auv_mj.experiments import tables
 from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import simulate
 
@@ -49,8 +50,8 @@ def test_compare_writes_table_figures_and_runs(tmp_path):
 def test_run_many_gives_the_same_numbers_on_every_executor():
     scenarios = [load_scenario(n, ["duration=40", "disturbance.preset=paper", f"seed={k}", f"controller.name={c}"])
                  for n in ("circle", "paper-ellipse") for c in ("smc", "tsmc") for k in range(3)]
-    serial = study.run_many(scenarios, executor="serial")
-    local = study.run_many(scenarios, executor="local:2")
+    serial = runs.run_many(scenarios, executor="serial")
+    local = runs.run_many(scenarios, executor="local:2")
     single = [simulate([s], record=False)[0] for s in scenarios[:3]]
     for a, b in zip(serial, local, strict=False):
         assert a.scenario == b.scenario and a.metrics == b.metrics
@@ -61,7 +62,7 @@ def test_run_many_gives_the_same_numbers_on_every_executor():
 def test_summary_counts_diverged_runs():
     ok = load_scenario("paper-ellipse", ["duration=400"])
     bad = load_scenario("paper-ellipse", ["duration=400", "controller.gains.k_p=0", "controller.gains.k_d=0", "seed=1"])
-    rows = study.summarize(simulate([ok, bad], record=False))
+    rows = tables.summarize(simulate([ok, bad], record=False))
     assert rows[0]["seeds"] == 2 and rows[0]["diverged"] == 1
     assert np.isfinite(rows[0]["ise_y"])
 

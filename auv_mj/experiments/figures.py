@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from auv_mj.batch.executors import map_ordered, running
 from auv_mj.io import outputs
 
 __all__ = ["COLORS", "color", "write_study_figures", "draw_scenario"]
@@ -49,10 +50,8 @@ def write_study_figures(out: Path, parts, executor="serial") -> list[Path]:
     """Draw the figures of every scenario into ``out/figures``; returns the files.
 
     `parts` is a list of (study name, [(label, scenario)], results); `executor` a spec or a running
-    pool (`auv_mj.tuning.executors.running`): the scenarios are drawn in parallel.
+    pool (`auv_mj.batch.executors.running`): the scenarios are drawn in parallel.
     """
-    from auv_mj.tuning.executors import map_ordered, running
-
     jobs = [j for name, pairs, results in parts for j in _jobs(name, pairs, results)]
     with running(executor) as pool:
         parts = map_ordered(draw_scenario, jobs, pool, desc=None)

@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from auv_mj.batch.runs import run_many
+
 __all__ = ["plant_check", "format_check", "METRICS"]
 
 #: the metrics compared (paths into the metrics dict)
@@ -28,8 +30,6 @@ def _get(m: dict, path: tuple[str, ...]) -> float:
 def plant_check(results: Sequence, executor="local", max_runs: int = 64) -> dict:
     """Re-run on MuJoCo the seed-0 run (the first seed present) of each scenario x controller of the
     analytic `results`, at most `max_runs` of them; returns per-run and worst relative differences."""
-    from auv_mj.experiments.study import run_many
-
     first: dict[tuple[str, str], object] = {}
     for r in results:
         key = (r.scenario.name, r.scenario.controller.name)

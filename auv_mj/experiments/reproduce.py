@@ -33,9 +33,11 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from auv_mj.batch import runs
+from auv_mj.batch.executors import running
 from auv_mj.config import read_toml
 from auv_mj.experiments import statistics as stx
-from auv_mj.experiments import study, tuned
+from auv_mj.experiments import tables, tuned
 from auv_mj.io import artifacts, outputs
 from auv_mj.loop.scenario import load_scenario
 
@@ -228,7 +230,6 @@ def run_study(out: Path, cfg: StudyConfig = FULL, executor="local", gains_file: 
     Each run is written into its folder (`_folder`) as soon as it finishes; with `resume`, runs
     whose folders are complete for the same configuration are read back, not rerun.
     """
-    from auv_mj.tuning.executors import running
 
     out = Path(out)
     extra = list(extra or [])
@@ -244,11 +245,11 @@ def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_p
     from auv_mj.experiments import figures as figs
 
     t0 = time.perf_counter()
-    paper_res, reused_a = study.run_into_folders(
+    paper_res, reused_a = runs.run_into_folders(
         [s for _, s in paper_pairs], [_folder(out, "paper", lab, s.controller.name, s.seed) for lab, s in paper_pairs],
         plant=cfg.plant, executor=executor, record=[s.seed == 0 for _, s in paper_pairs],
         desc="reproduce (a) paper", resume=resume)
-    robust_res, reused_b = study.run_into_folders(
+    robust_res, reused_b = runs.run_into_folders(
         [s for _, s in robust_pairs],
         [_folder(out, "robust", lab, s.controller.name, s.seed) for lab, s in robust_pairs],
         plant=cfg.plant, executor=executor, record=[s.seed < cfg.record_seeds for _, s in robust_pairs],
@@ -262,12 +263,12 @@ def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_p
     checks = {"plant": cfg.plant, "dt": cfg.dt}
     t1 = time.perf_counter()
     if cfg.check_plant and cfg.plant != "mujoco":
-        mj = study.run_many([s for _, s in paper_pairs], plant="mujoco", executor=executor,
+        mj = runs.run_many([s for _, s in paper_pairs], plant="mujoco", executor=executor,
                             desc="reproduce: MuJoCo re-run of (a)")
         checks["mujoco_vs_" + cfg.plant] = _metric_diffs(paper_res, mj)
     if cfg.check_step and cfg.dt != 0.01:
         fine_pairs = paper_scenarios(cfg, gains, extra, dt=0.01, seeds=(0,))
-        fine = study.run_many([s for _, s in fine_pairs], plant="mujoco", executor=executor,
+        fine = runs.run_many([s for _, s in fine_pairs], plant="mujoco", executor=executor,
                               desc="reproduce: dt = 0.01 s re-run of (a), seed 0")
         coarse = {(label, s.controller.name): r
                   for (label, s), r in zip(paper_pairs, paper_res, strict=False) if s.seed == 0}
@@ -288,7 +289,7 @@ def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_p
     md = _report(cfg, gains_file, stats, rankings, md_rank, checks, sim_wall, steps, updates,
                  len(paper_res) + len(robust_res))
     rows = [{k: r[k] for k in stx.STATS_COLUMNS} for r in stats]
-    study.write_table(rows, out, markdown=md)
+    tables.write_table(rows, out, markdown=md)
     outputs.write_json(out / "ranking.json", agreement)
     outputs.write_json(out / "checks.json", checks)
     write_wall = time.perf_counter() - t2 - stats_wall

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from ..config import check_int
 from ..errors import ConfigError
 
 __all__ = ["AskTellOptimizer", "STATE_VERSION", "validate_bounds"]
@@ -78,22 +79,6 @@ def validate_bounds(bounds: Any, name: str = "bounds") -> tuple[np.ndarray, np.n
     return arr[:, 0].copy(), arr[:, 1].copy()
 
 
-def check_int(value: Any, name: str, minimum: int) -> int:
-    """Return `value` as an int, or raise ConfigError if it is not an integer >= `minimum`."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise ConfigError(f"{name} must be an integer >= {minimum} (got {value!r})")
-    return int(value)
-
-
-def check_real(value: Any, name: str, low: float, high: float, *, low_open: bool = False) -> float:
-    """Return `value` as a float in ``[low, high]`` (``(low, high]`` if `low_open`)."""
-    ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
-    if ok:
-        ok = (value > low if low_open else value >= low) and value <= high
-    if not ok:
-        rng = f"{'(' if low_open else '['}{low}, {high}]"
-        raise ConfigError(f"{name} must be a number in {rng} (got {value!r})")
-    return float(value)
 
 
 def make_rng(seed: Any) -> np.random.Generator:

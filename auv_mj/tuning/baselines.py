@@ -19,9 +19,10 @@ from typing import Any
 import numpy as np
 from scipy.optimize import OptimizeResult
 
+from ..batch.executors import map_ordered
+from ..config import check_real
 from ..errors import ConfigError
-from ._core import AskTellOptimizer, check_real, dec_array, enc_array
-from .executors import map_ordered
+from ._core import AskTellOptimizer, dec_array, enc_array
 from .ssa import SalpSwarm
 
 __all__ = [
@@ -348,7 +349,7 @@ def minimize(fun: Callable, bounds, method: str = "ssa", population: int = 30, i
         See `fun`.
     executor : concurrent.futures.Executor, optional
         Evaluate the rows through it (ignored when `vectorized`), via
-        :func:`~auv_mj.tuning.executors.map_ordered`: `fun` must then be picklable
+        :func:`~auv_mj.batch.executors.map_ordered`: `fun` must then be picklable
         for process or Dask executors. None evaluates in-process.
     callback : callable, optional
         ``callback(optimizer)`` after each iteration; returning True (or raising
@@ -373,9 +374,9 @@ def minimize(fun: Callable, bounds, method: str = "ssa", population: int = 30, i
     ------
     ConfigError
         Bad method, option or parameter value.
-    auv_mj.tuning.executors.EvaluationError
+    auv_mj.batch.executors.EvaluationError
         `fun` raised for some row (non-vectorized path).
-    auv_mj.tuning.executors.WorkerError
+    auv_mj.batch.executors.WorkerError
         A worker kept dying.
 
     Examples

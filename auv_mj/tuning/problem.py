@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from auv_mj.batch.runs import run_many
 from auv_mj.errors import ConfigError
 from auv_mj.loop.scenario import Scenario, load_scenario
 
@@ -186,9 +187,7 @@ class TuningProblem:
         """Costs (N,) of the population X (N, d): one batched evaluation of all its runs.
 
         `executor` is a spec or, to keep the workers across iterations, a running
-        `auv_mj.tuning.executors.Pool`."""
-        from auv_mj.experiments.study import run_many
-
+        `auv_mj.batch.executors.Pool`."""
         X = np.atleast_2d(X)
         results = run_many(self.candidate_scenarios(X), plant=self.plant, record=False, executor=executor)
         return self.costs(results, len(X))

@@ -1,14 +1,14 @@
-"""Many runs: fan-out over batches and executors, comparison tables and figures.
+"""Many runs: fan-out over batches and executors.
 
 `run_many` groups scenarios into batches that can be stepped together (same `batch_key`), splits
-them into jobs, and evaluates the jobs through an executor (``local`` processes by default,
-``serial``, or Dask); each job steps its runs in one MuJoCo Batch. Results come back in input order.
-A command that calls it repeatedly (tuning, a study of several parts) opens one pool and passes it.
+them into jobs (`make_jobs`), and evaluates the jobs through an executor (``local`` processes by
+default, ``serial``, or Dask; `auv_mj.batch.executors`); each job steps its runs in one MuJoCo
+Batch. Results come back in input order. A command that calls it repeatedly (tuning, a study of
+several parts) opens one pool and passes it. `run_into_folders` writes each run into its own
+folder as it finishes and reads complete ones back on resume.
 
-`summarize` turns the results into rows (scenario x controller, mean and standard deviation over
-seeds) and `write_table` writes ``table.md`` and ``table.csv``; the statistics with confidence
-intervals and paired tests are `auv_mj.experiments.statistics`, the figures
-`auv_mj.experiments.figures`.
+The tables over many runs are `auv_mj.experiments.tables`, the statistics
+`auv_mj.experiments.statistics`, the figures `auv_mj.experiments.figures`.
 """
 
 from __future__ import annotations
@@ -21,17 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from auv_mj.io import outputs
+from auv_mj.batch.executors import Pool, available_cores, map_ordered, running
 from auv_mj.loop.scenario import Scenario, batch_key
 from auv_mj.loop.simulation import RunResult, simulate
-from auv_mj.tuning.executors import Pool, available_cores, map_ordered, running
 
-__all__ = ["Job", "run_job", "run_many", "summarize", "write_table", "METRIC_COLUMNS", "format_markdown"]
-
-#: table columns: (column name, metrics key, error) -- mean and std over seeds of each
-METRIC_COLUMNS = (("ise_x", "ise", "x_e"), ("ise_y", "ise", "y_e"), ("iae_x", "iae", "x_e"),
-                  ("iae_y", "iae", "y_e"), ("rmse_x", "rmse", "x_e"), ("rmse_y", "rmse", "y_e"))
-
+__all__ = ["Job", "run_job", "make_jobs", "run_many", "run_into_folders"]
 
 @dataclass(frozen=True)
 class Job:
@@ -83,7 +77,7 @@ def run_many(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
              executor: str | Pool = "local", desc: str | None = None, on_result=None,
              decimate: int = 1) -> list[RunResult]:
     """Simulate all `scenarios` through `executor`: a spec (a pool is started for this call) or a
-    running `auv_mj.tuning.executors.Pool`, which a command opens once and reuses for every call.
+    running `auv_mj.batch.executors.Pool`, which a command opens once and reuses for every call.
 
     `on_result(i, result)`, if given, is called as each run's job finishes (``i``: input index).
     Logs of recorded runs keep every `decimate`-th control update (thinned in the worker).
@@ -148,70 +142,3 @@ def run_into_folders(scenarios: Sequence[Scenario], folders: Sequence[Path], pla
         run_many([scenarios[i] for i in todo], plant=plant, record=[rec[i] for i in todo], executor=executor,
                  desc=desc, on_result=write, decimate=decimate)
     return results, len(scenarios) - len(todo)
-
-
-# -- tables ---------------------------------------------------------------------------------------
-
-def summarize(results: Sequence[RunResult]) -> list[dict]:
-    """One row per (scenario, controller): mean and std over seeds of every metric column.
-
-    Diverged runs are counted; the statistics use the runs that finished (all diverged -> inf).
-    """
-    groups: dict[tuple[str, str], list[RunResult]] = defaultdict(list)
-    for r in results:
-        groups[r.scenario.name, r.scenario.controller.name].append(r)
-    rows = []
-    for (scenario, controller), runs in groups.items():
-        ok = [r for r in runs if r.status == "ok"]
-        row = {"scenario": scenario, "controller": controller, "seeds": len(runs), "diverged": len(runs) - len(ok)}
-        for col, key, err in METRIC_COLUMNS:
-            vals = np.array([r.metrics[key][err] for r in ok])
-            row[col] = float(vals.mean()) if vals.size else math.inf
-            row[col + "_std"] = float(vals.std(ddof=1)) if vals.size > 1 else 0.0
-        for col, err in (("rmse_x_after", "x_e"), ("rmse_y_after", "y_e")):
-            vals = np.array([r.metrics["after_transient"]["rmse"][err] for r in ok])
-            row[col] = float(vals.mean()) if vals.size else math.inf
-            row[col + "_std"] = float(vals.std(ddof=1)) if vals.size > 1 else 0.0
-        row["transient_s"] = runs[0].scenario.metrics.transient
-        for col, key in (("control_tv", "control_tv"), ("saturation", "saturation_fraction")):
-            vals = np.array([r.metrics[key] for r in ok])
-            row[col] = float(vals.mean()) if vals.size else math.inf
-            row[col + "_std"] = float(vals.std(ddof=1)) if vals.size > 1 else 0.0
-        rows.append(row)
-    return rows
-
-
-def _pm(mean: float, std: float) -> str:
-    if not math.isfinite(mean):
-        return "diverged"
-    return f"{mean:.4g} ± {std:.2g}"
-
-
-def format_markdown(rows: Sequence[dict], title: str = "") -> str:
-    tr = rows[0]["transient_s"] if rows else 0.0
-    head = ["scenario", "controller", "ISE x_e [m²s]", "ISE y_e [m²s]", "IAE x_e [m s]", "IAE y_e [m s]",
-            "RMSE x_e [m]", "RMSE y_e [m]", f"RMSE y_e, t ≥ {tr:g} s [m]", "control TV [N m]", "saturation",
-            "seeds", "diverged"]
-    lines = [f"### {title}", ""] if title else []
-    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for r in rows:
-        cells = [r["scenario"], r["controller"]] + [_pm(r[c], r[c + "_std"]) for c, _, _ in METRIC_COLUMNS]
-        cells += [_pm(r["rmse_y_after"], r["rmse_y_after_std"]), _pm(r["control_tv"], r["control_tv_std"]),
-                  f"{100 * r['saturation']:.2g} %",
-                  str(r["seeds"]), str(r["diverged"])]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
-
-
-def write_table(rows: Sequence[dict], out: Path, title: str = "", markdown: str | None = None) -> None:
-    """``table.md`` (mean ± std, or the given `markdown`) and ``table.csv`` (one column per statistic)."""
-    out = Path(out)
-    md = format_markdown(rows, title) if markdown is None else markdown
-    outputs.atomic_write_bytes(out / "table.md", md.encode())
-    keys = list(rows[0]) if rows else []
-    lines = [",".join(keys)] + [",".join(_csv_cell(r[k]) for k in keys) for r in rows]
-    outputs.atomic_write_bytes(out / "table.csv", ("\n".join(lines) + "\n").encode())
-
-
-def _csv_cell(v) -> str:
-    return f"{v:.10g}" if isinstance(v, float) else str(v)

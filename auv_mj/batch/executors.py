@@ -47,8 +47,8 @@ from collections.abc import Callable, Iterable
 from concurrent.futures import BrokenExecutor, Executor, ProcessPoolExecutor, as_completed
 from typing import Any
 
+from ..config import check_int
 from ..errors import ConfigError
-from ._core import check_int
 
 __all__ = ["EvaluationError", "WorkerError", "Pool", "available_cores", "map_ordered", "parse_executor", "running"]
 
