@@ -211,7 +211,7 @@ def memory_benchmark(runs: int = 1000, durations: tuple[float, ...] = (30.0, 60.
 def _tuning_iterations(problem, population: int, iterations: int) -> tuple[list[float], list[float]]:
     """Wall time and parent resident memory of `iterations` salp-swarm iterations of `problem`."""
     from auv_mj.batch.executors import parse_executor
-    from auv_mj.tuning.baselines import make_optimizer
+    from auv_mj.tuning.optimizers import make_optimizer
 
     opt = make_optimizer("ssa", problem.bounds, population=population, iterations=max(iterations, 2), seed=0)
     walls, rss = [], []

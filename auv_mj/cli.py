@@ -409,7 +409,7 @@ def cmd_tune(args) -> int:
 
         check_resumable(Path(args.out), problem, args.optimizer, args.population, args.iterations, args.seed)
     else:
-        from auv_mj.tuning.baselines import make_optimizer
+        from auv_mj.tuning.optimizers import make_optimizer
 
         try:  # validates population, iterations and seed now
             make_optimizer(args.optimizer, problem.bounds, population=args.population, iterations=args.iterations,

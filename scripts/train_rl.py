@@ -7,7 +7,7 @@ randomised vehicle every episode) through `auv_mj.envs.sb3.VecEnvAdapter`, with 
 normalised by SB3's ``VecNormalize``. Evaluation runs on the **MuJoCo** environment
 ``auv_mj/PathFollowing-v0`` (so the policy is also tested on the other plant) over the same seeds for
 every policy: the trained agent, the project's autopilot with the PD and the STA-SOSMC heading laws
-(shipped tuned gains, `auv_mj.envs.baselines.AutopilotPolicy`), and uniformly random actions.
+(shipped tuned gains, `auv_mj.envs.scripted_policies.AutopilotPolicy`), and uniformly random actions.
 
 Writes ``OUT/policy.zip`` (the PPO model), ``OUT/vecnormalize.pkl`` (observation statistics),
 ``OUT/result.json`` (returns per policy: per seed, mean, std; settings; wall times) and prints a
@@ -56,8 +56,8 @@ def main(argv=None) -> int:
     import gymnasium
 
     import auv_mj  # noqa: F401  (registers auv_mj/PathFollowing-v0)
-    from auv_mj.envs.baselines import AutopilotPolicy, evaluate
     from auv_mj.envs.sb3 import make_vec_env
+    from auv_mj.envs.scripted_policies import AutopilotPolicy, evaluate
 
     torch.set_num_threads(1)          # small networks: threads cost more than they give
     out = Path(args.out)

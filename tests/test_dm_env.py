@@ -12,8 +12,8 @@ from absl.testing import absltest
 from dm_env import StepType, test_utils
 
 from auv_mj.envs import dmc as dm_env
-from auv_mj.envs.baselines import AutopilotPolicy
 from auv_mj.envs.randomization import NOMINAL, UNCERTAIN, Randomization
+from auv_mj.envs.scripted_policies import AutopilotPolicy
 from auv_mj.envs.task import FAILED, FINISHED, TaskConfig
 from auv_mj.guidance import paths
 from auv_mj.physics import plants

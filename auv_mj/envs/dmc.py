@@ -195,7 +195,7 @@ class AutopilotPolicy:
     The autopilot (`auv_mj.loop.autopilot`, the one of ``auv-mj run``) measures the true body state
     from ``env.physics`` and restarts at every first time step of an episode; the thrusts it commands
     (``last.thrust``, [N]) are returned as the action in [-1, 1]. For the Gymnasium environments see
-    `auv_mj.envs.baselines.AutopilotPolicy`.
+    `auv_mj.envs.scripted_policies.AutopilotPolicy`.
     """
 
     def __init__(self, env: control.Environment, scenario):

@@ -53,11 +53,11 @@ leg list (`waypoint_update`; the legs come with the path table, `path_table.WAYP
 `Guidance` is the guidance alone for n runs (tests, tools).
 
 Trajectory tracking (``mode = "trajectory-tracking"``, docs/model.md §2.5,
-`auv_mj.guidance.trajectory`; `tracking_update`): the target is a reference point that moves in
+`auv_mj.guidance.tracking_reference`; `tracking_update`): the target is a reference point that moves in
 time. Before each update the caller writes the reference of that update into the run's `STATE`
 (``s`` = s_r, ``ref_speed`` = U_r, ``ref_accel`` = dU_r/dt; `set_reference`); the kernel then takes
 the frame of the reference's motion, uses s_dot = U_r in the error dynamics and r_d, does not
-advance s, and asks the surge loop for u_d = `trajectory.tracking_speed` (the along-track error is
+advance s, and asks the surge loop for u_d = `tracking_reference.tracking_speed` (the along-track error is
 closed by the speed) with u_d_dot = dU_r/dt.
 """
 
@@ -71,7 +71,7 @@ from numba import njit
 
 from auv_mj.errors import ConfigError
 from auv_mj.guidance.path_table import COLUMNS, WAYPOINT_LEG, PathTable, lookup_at, path_frame
-from auv_mj.guidance.trajectory import MODES, TIME_LAWS, reference_timing, tracking_frame, tracking_speed
+from auv_mj.guidance.tracking_reference import MODES, TIME_LAWS, reference_timing, tracking_frame, tracking_speed
 from auv_mj.layout import Layout
 from auv_mj.physics.dynamics import P, param_vector
 from auv_mj.physics.vehicle import VehicleParams
@@ -170,9 +170,9 @@ class GuidanceConfig:
     mode : {"path-following", "trajectory-tracking"}
         Path following: the virtual target above, constant u_d = speed. Trajectory tracking: the
         reference point moves in time by `time_law` and the surge loop closes the along-track
-        error (`auv_mj.guidance.trajectory`, docs/model.md §2.5).
+        error (`auv_mj.guidance.tracking_reference`, docs/model.md §2.5).
     time_law : {"speed", "parameter", "sine"}
-        Trajectory tracking: how the reference point moves (`auv_mj.guidance.trajectory`).
+        Trajectory tracking: how the reference point moves (`auv_mj.guidance.tracking_reference`).
     speed_ramp : float
         ``speed`` law: ramp time of the reference speed from 0 [s] (0 = none).
     omega : float
@@ -247,7 +247,7 @@ class GuidanceConfig:
 
     def timing(self, path, period: float, updates: int) -> np.ndarray | None:
         """Trajectory tracking: the reference (s_r, U_r, dU_r/dt) at each of `updates` control
-        updates (`auv_mj.guidance.trajectory.reference_timing`); None in path following."""
+        updates (`auv_mj.guidance.tracking_reference.reference_timing`); None in path following."""
         return reference_timing(path, self, period, updates) if self.tracking else None
 
 

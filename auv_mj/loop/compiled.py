@@ -58,7 +58,7 @@ from auv_mj.loop.autopilot import OUTPUT, update_run
 from auv_mj.loop.disturbances import BLOCK
 from auv_mj.loop.leg_metrics import LEG_ACCUMULATOR, LEG_TABLE, leg_accumulate_one
 from auv_mj.loop.metrics import ACCUMULATOR, LAST_OUT, LAST_OUT_XY, accumulate
-from auv_mj.loop.trajectory import LOG, record_row
+from auv_mj.loop.run_log import LOG, record_row
 from auv_mj.physics import hydro
 from auv_mj.physics import model as mjmodel
 from auv_mj.physics.dynamics import PARAMS, rk4_step

@@ -43,8 +43,8 @@ from auv_mj.loop.autopilot import OUTPUT, Autopilot
 from auv_mj.loop.disturbances import Disturbances, draw
 from auv_mj.loop.leg_metrics import LegMetricsAccumulator, leg_table
 from auv_mj.loop.metrics import MetricsAccumulator
+from auv_mj.loop.run_log import LOG, record_row
 from auv_mj.loop.scenario import Scenario, batch_key
-from auv_mj.loop.trajectory import LOG, record_row
 from auv_mj.physics.plants import PLANTS, make_plant
 
 __all__ = ["RunResult", "simulate", "LOG", "LOG_COLUMNS", "MAX_SPEED", "MAX_YAW_RATE", "ENGINES"]

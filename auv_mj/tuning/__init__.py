@@ -9,8 +9,8 @@
 The worker pools they evaluate through are `auv_mj.batch.executors`.
 """
 
-from ._core import AskTellOptimizer
-from .baselines import (
+from .ask_tell import AskTellOptimizer
+from .optimizers import (
     OPTIMIZERS,
     DifferentialEvolution,
     RandomSearch,

@@ -27,7 +27,7 @@ import numpy as np
 from auv_mj.batch.executors import running
 from auv_mj.errors import ConfigError
 from auv_mj.io import outputs
-from auv_mj.tuning.baselines import load_optimizer, make_optimizer
+from auv_mj.tuning.optimizers import load_optimizer, make_optimizer
 from auv_mj.tuning.problem import TuningProblem
 
 __all__ = ["tune", "CHECKPOINT"]

@@ -55,7 +55,7 @@ import math
 import numpy as np
 
 from ..errors import ConfigError
-from ._core import AskTellOptimizer, dec_array, enc_array
+from .ask_tell import AskTellOptimizer, dec_array, enc_array
 
 __all__ = ["SalpSwarm", "ssa_c1"]
 

@@ -22,7 +22,7 @@ from scipy.optimize import OptimizeResult
 from ..batch.executors import map_ordered
 from ..config import check_real
 from ..errors import ConfigError
-from ._core import AskTellOptimizer, dec_array, enc_array
+from .ask_tell import AskTellOptimizer, dec_array, enc_array
 from .ssa import SalpSwarm
 
 __all__ = [
