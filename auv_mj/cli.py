@@ -154,7 +154,7 @@ def _load_labelled(scenario: str, labelled: list[tuple[str, str | None]]):
 
 def _gains_table(gains: str | None) -> dict:
     """The gains of ``--gains`` ('tuned', 'defaults' or a file); errors name the option."""
-    from auv_mj.experiments import tuned
+    from auv_mj.data import tuned
 
     if not gains:
         return {}
@@ -168,7 +168,7 @@ def _gains_table(gains: str | None) -> dict:
 
 def _scenario_from_args(args, extra: list[str] | None = None):
     """Load SCENARIO with the CLI's shortcuts applied as overrides (--set wins over shortcuts)."""
-    from auv_mj.experiments import tuned
+    from auv_mj.data import tuned
 
     labelled: list[tuple[str, str | None]] = [(o, None) for o in (extra or [])]
     if getattr(args, "controller", None):
@@ -276,7 +276,8 @@ def _check_executor(text: str) -> str:
 
 def cmd_compare(args) -> int:
     from auv_mj.batch import runs
-    from auv_mj.experiments import tables, tuned
+    from auv_mj.data import tuned
+    from auv_mj.experiments import tables
     from auv_mj.io import artifacts, outputs
 
     folder = _output_folder(args, resumable=True)

@@ -128,7 +128,7 @@ def test_view_rejects_a_missing_file(tmp_path):
 
 
 def test_gains_shortcuts(tmp_path):
-    from auv_mj.experiments import tuned
+    from auv_mj.data import tuned
 
     defaults = tuned.load_gains("defaults")
     assert set(defaults) == {"pd", "smc", "tsmc", "sta-sosmc"} and defaults["pd"]["k_p"] == 60.0

@@ -18,7 +18,8 @@ import pytest
 from hil_proxy import LOOPBACK, Fault, UDPProxy
 
 from auv_mj import cli
-from auv_mj.experiments import hil, tuned
+from auv_mj.data import tuned
+from auv_mj.experiments import hil
 from auv_mj.experiments import hil_protocol as proto
 from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import simulate

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
+from auv_mj.data import tuned
 from auv_mj.errors import ConfigError
-from auv_mj.experiments import tuned
 from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import simulate
 

@@ -36,8 +36,9 @@ from pathlib import Path
 from auv_mj.batch import runs
 from auv_mj.batch.executors import running
 from auv_mj.config import read_toml
+from auv_mj.data import tuned
 from auv_mj.experiments import statistics as stx
-from auv_mj.experiments import tables, tuned
+from auv_mj.experiments import tables
 from auv_mj.io import artifacts, outputs
 from auv_mj.loop.scenario import load_scenario
 

@@ -21,7 +21,7 @@ from auv_mj.errors import ConfigError
 
 __all__ = ["TUNED_GAINS_FILE", "load_gains", "gain_overrides"]
 
-TUNED_GAINS_FILE = Path(__file__).parent.parent / "data" / "tuned_gains.toml"
+TUNED_GAINS_FILE = Path(__file__).parent / "tuned_gains.toml"
 
 
 def load_gains(path: str | Path | None = None) -> dict[str, dict[str, float]]:
