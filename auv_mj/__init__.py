@@ -1,8 +1,9 @@
 """auv-mj: a MuJoCo-backed simulator and control laboratory for underactuated AUVs following planar paths.
 
-The control laws live in the top-level package ``controllers`` shipped beside this one. A folder or
-module named ``controllers`` earlier on ``sys.path`` (typically in the working directory of a notebook
-or of ``python -m``) would hide it; importing auv_mj then fails at once with one line naming it.
+The control laws are the subpackage ``auv_mj.controllers``, whose sources are the top-level
+``controllers/`` folder of the repository (mapped by ``pyproject.toml``, as ``mjcf/`` is mapped to
+``auv_mj.mjcf``): a wheel holds it as ``site-packages/auv_mj/controllers``, an editable install maps
+the name to the source folder.
 
 Importing the package registers the Gymnasium environment ``auv_mj/PathFollowing-v0`` (lazily, without
 importing Gymnasium: see `auv_mj._registration`).
@@ -40,7 +41,9 @@ def _numba_cache() -> None:
 
     here = Path(__file__).resolve().parent
     base = Path(_os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "auv-mj" / "numba"
-    target = base / _source_digest(here, here.parent / "controllers")
+    # the controllers' sources: inside the package in a wheel, beside it in a checkout (editable install)
+    controllers = here / "controllers" if (here / "controllers").is_dir() else here.parent / "controllers"
+    target = base / _source_digest(here, controllers)
     try:
         target.mkdir(parents=True, exist_ok=True)
         others = sorted((d for d in base.iterdir() if d != target), key=lambda d: d.stat().st_mtime)
@@ -56,42 +59,6 @@ def _numba_cache() -> None:
 _numba_cache()
 
 
-def _controllers_shadowed() -> str | None:
-    """The one-line message if ``import controllers`` would not find auv-mj's own package, else None."""
-    import importlib.util
-    from pathlib import Path
-
-    expected = Path(__file__).resolve().parent.parent / "controllers"
-    module = _sys.modules.get("controllers")
-    try:
-        spec = module.__spec__ if module is not None else importlib.util.find_spec("controllers")
-    except (ImportError, ValueError):
-        spec = None
-    if spec is None:
-        return None   # not importable at all: the import itself reports it
-    found = [Path(p) for p in (spec.submodule_search_locations or [])] or [Path(spec.origin or "?")]
-    if any(p.resolve() == expected for p in found if p.exists()):
-        return None
-    where = found[0]
-    kind = "folder" if where.is_dir() else "module"
-    return (f"the {kind} {where} hides auv-mj's `controllers` package (its directory comes first on "
-            f"sys.path); rename it or start Python in another directory")
-
-
-def _check_controllers() -> None:
-    message = _controllers_shadowed()
-    if message is None:
-        return
-    # `python -m auv_mj.cli` (argv[0] is still "-m" while its package is imported) or the console script
-    argv0 = (getattr(_sys, "argv", None) or [""])[0]
-    if argv0 == "-m" or argv0.endswith(("auv-mj", "auv-mj.exe")):
-        print(f"auv-mj: error: {message}", file=_sys.stderr)
-        raise SystemExit(2)
-    raise ImportError(message, name="controllers")
-
-
-_check_controllers()
-
-from auv_mj import _registration  # noqa: E402
+from auv_mj import _registration  # noqa: E402  (after the cache is set)
 
 _registration.install()

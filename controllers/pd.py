@@ -12,9 +12,8 @@ from __future__ import annotations
 
 import math
 
+from auv_mj.controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout
 from numba import njit
-
-from controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout
 
 __all__ = ["PD"]
 

@@ -13,14 +13,14 @@ of its kernels that calls that law's kernel directly (`dispatch_for`).
 
 from __future__ import annotations
 
+from auv_mj.controllers.base import HeadingLaw
+from auv_mj.controllers.pd import PD, pd_kernel
+from auv_mj.controllers.smc import SMC, smc_kernel
+from auv_mj.controllers.sta_sosmc import STASOSMC, sta_kernel
+from auv_mj.controllers.tsmc import TSMC, tsmc_kernel
 from numba import njit
 
 from auv_mj.errors import ConfigError
-from controllers.base import HeadingLaw
-from controllers.pd import PD, pd_kernel
-from controllers.smc import SMC, smc_kernel
-from controllers.sta_sosmc import STASOSMC, sta_kernel
-from controllers.tsmc import TSMC, tsmc_kernel
 
 __all__ = ["BUILTIN", "CONTROLLERS", "register", "unregister", "get_law", "law_id", "law_output", "dispatch_for",
            "describe"]

@@ -14,9 +14,8 @@ pure sign law (ideal sliding, with the chattering that sampling causes).
 
 from __future__ import annotations
 
+from auv_mj.controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout, switching
 from numba import njit
-
-from controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout, switching
 
 __all__ = ["SMC"]
 

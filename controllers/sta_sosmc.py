@@ -37,10 +37,10 @@ from __future__ import annotations
 
 import math
 
+from auv_mj.controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout
 from numba import njit
 
 from auv_mj.layout import Layout
-from controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout
 
 __all__ = ["STASOSMC", "super_twisting"]
 

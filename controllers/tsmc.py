@@ -17,9 +17,8 @@ from __future__ import annotations
 
 import math
 
+from auv_mj.controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout, switching
 from numba import njit
-
-from controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout, switching
 
 __all__ = ["TSMC"]
 

@@ -6,9 +6,10 @@ import threading
 
 import numpy as np
 import pytest
+from auv_mj.controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout
 from numba import njit
 
-import controllers
+from auv_mj import controllers
 from auv_mj.envs import DM_CONTROL_MISSING
 from auv_mj.experiments import hil
 from auv_mj.guidance.laws import Guidance, GuidanceConfig
@@ -17,7 +18,6 @@ from auv_mj.loop.autopilot import OUTPUT, Autopilot
 from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import simulate
 from auv_mj.physics.vehicle import load_vehicle
-from controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout
 
 try:
     from auv_mj.envs import dmc

@@ -2,8 +2,10 @@
 
 import numpy as np
 import pytest
+from auv_mj.controllers.base import SurgeConfig
+from auv_mj.controllers.sta_sosmc import super_twisting
 
-import controllers
+from auv_mj import controllers
 from auv_mj.guidance import laws as guidance
 from auv_mj.guidance.paths import make_path
 from auv_mj.loop.autopilot import Autopilot
@@ -11,8 +13,6 @@ from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import simulate
 from auv_mj.physics import plants
 from auv_mj.physics.vehicle import load_vehicle
-from controllers.base import SurgeConfig
-from controllers.sta_sosmc import super_twisting
 
 P = load_vehicle()
 NAMES = ["pd", "smc", "tsmc", "sta-sosmc"]

@@ -15,6 +15,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PROBE = ("import auv_mj, auv_mj.assets as a; p = a.mjcf_path('flatfish.xml'); "
          "assert p.is_file(), p; print(auv_mj.__file__); print(p)")
+# where the control laws come from, and whether a generic top-level `controllers` is importable at all
+PROBE_CONTROLLERS = ("import importlib.util, auv_mj.controllers as c; print(c.__file__); "
+                     "print(importlib.util.find_spec('controllers') is None)")
 
 
 def _fresh_venv(path: Path) -> Path:
@@ -26,6 +29,13 @@ def _probe(python: Path) -> tuple[Path, Path]:
     out = subprocess.run([str(python), "-c", PROBE], cwd="/", capture_output=True, text=True, check=True)
     pkg, xml = out.stdout.split()
     return Path(pkg), Path(xml)
+
+
+def _probe_controllers(python: Path) -> tuple[Path, bool]:
+    out = subprocess.run([str(python), "-c", PROBE_CONTROLLERS], cwd="/", capture_output=True, text=True,
+                         check=True)
+    init, no_top_level = out.stdout.split()
+    return Path(init), no_top_level == "True"
 
 
 def _build(hook: str, out: Path) -> Path:
@@ -48,15 +58,31 @@ def test_install_mode_finds_mjcf(tmp_path, mode):
     subprocess.run([str(python), "-m", "pip", "install", "-q", "--no-deps", str(wheel)], check=True,
                    capture_output=True)
     pkg, xml = _probe(python)
+    controllers_init, no_top_level = _probe_controllers(python)
+    assert no_top_level   # `import controllers` finds nothing: the laws are auv_mj.controllers only
     if mode == "wheel":
         assert str(pkg).startswith(str(tmp_path / "venv")), pkg  # the installed copy, not the source
         assert xml.parent == pkg.parent / "mjcf"
+        assert controllers_init == pkg.parent / "controllers" / "__init__.py"
+        import zipfile
+
+        tops = {n.split("/", 1)[0] for n in zipfile.ZipFile(wheel).namelist()}
+        assert {t for t in tops if not t.endswith(".dist-info")} == {"auv_mj"}, tops
+        site = next((tmp_path / "venv" / "lib").glob("python*/site-packages"))
+        assert not (site / "controllers").exists() and not (site / "mjcf").exists()
     else:
         assert pkg == ROOT / "auv_mj" / "__init__.py"
         assert xml == ROOT / "mjcf" / "flatfish.xml"
+        assert controllers_init == ROOT / "controllers" / "__init__.py"
 
 
-# -- packaging: sdist, dependency markers, missing dm-control, shadowing `controllers` ------------------
+def test_test_suite_imports_the_laws_from_the_source_folder():
+    from auv_mj import controllers
+
+    assert Path(controllers.__file__) == ROOT / "controllers" / "__init__.py"
+
+
+# -- packaging: sdist, dependency markers, missing dm-control, a user's `controllers` folder ----------------
 
 def test_sdist_carries_docs_scripts_license_and_mjcf(tmp_path):
     import tarfile
@@ -130,30 +156,26 @@ def test_dm_control_tests_skip_without_dm_control(tmp_path):
 
 
 @pytest.mark.parametrize("layout", ["namespace folder", "package", "module"])
-def test_a_controllers_folder_in_the_working_directory_gives_one_line(tmp_path, layout):
+def test_a_controllers_folder_in_the_working_directory_changes_nothing(tmp_path, layout):
+    """The laws are auv_mj.controllers, so a user's own `controllers` (folder, package or module) in the
+    working directory neither hides them nor is hidden by them."""
     if layout == "module":
-        (tmp_path / "controllers.py").write_text("")
-        shadow = tmp_path / "controllers.py"
+        (tmp_path / "controllers.py").write_text("MINE = 1\n")
     else:
         shadow = tmp_path / "controllers"
         shadow.mkdir()
         if layout == "package":
-            (shadow / "__init__.py").write_text("")
+            (shadow / "__init__.py").write_text("MINE = 1\n")
     res = subprocess.run([sys.executable, "-m", "auv_mj.cli", "list", "controllers"], capture_output=True,
                          text=True, cwd=tmp_path)
-    lines = res.stderr.strip().splitlines()
-    assert res.returncode == 2 and len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
-    assert str(shadow) in lines[0] and "controllers" in lines[0]
-    # a notebook or script: ImportError naming it, raised when auv_mj is imported
-    res = subprocess.run([sys.executable, "-c", "import auv_mj.loop.simulation"], capture_output=True, text=True,
-                         cwd=tmp_path)
-    assert res.returncode == 1 and res.stderr.strip().splitlines()[-1] == f"ImportError: {lines[0][15:]}"
-
-
-def test_own_controllers_folder_is_not_reported():
-    res = subprocess.run([sys.executable, "-m", "auv_mj.cli", "list", "controllers"], capture_output=True,
-                         text=True, cwd=ROOT)
     assert res.returncode == 0 and "sta-sosmc" in res.stdout, res.stderr
+    probe = ("import auv_mj.loop.simulation, auv_mj.controllers as c, controllers as mine; "
+             "print(c.__file__); print(getattr(mine, 'MINE', 'namespace'))")
+    res = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    ours, mine = res.stdout.split()
+    assert Path(ours) == ROOT / "controllers" / "__init__.py"
+    assert mine == ("namespace" if layout == "namespace folder" else "1")
 
 
 # -- a full install (with dependencies, from the package index) in fresh venvs of other Pythons -----------

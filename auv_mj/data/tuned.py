@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from auv_mj import controllers
 from auv_mj.config import read_toml
 from auv_mj.errors import ConfigError
 
@@ -30,8 +31,6 @@ def load_gains(path: str | Path | None = None) -> dict[str, dict[str, float]]:
     ``"defaults"`` means every controller's documented default (hand-tuned) gains.
     """
     if str(path) == "defaults":
-        import controllers
-
         return {name: law.defaults() for name, law in controllers.CONTROLLERS.items()}
     path = Path(path) if path is not None else TUNED_GAINS_FILE
     data = read_toml(path)
@@ -45,8 +44,6 @@ def load_gains(path: str | Path | None = None) -> dict[str, dict[str, float]]:
         key = "controller.name"
     else:
         key = None
-    import controllers
-
     out = {}
     for name, table in data.items():
         if name in ("status", "command", "notes"):

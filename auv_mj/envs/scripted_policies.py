@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from auv_mj.controllers import SurgeConfig, registry
 from auv_mj.data.tuned import load_gains
 from auv_mj.envs.task import PathTask, thrust_to_action
 from auv_mj.guidance.laws import GuidanceConfig
 from auv_mj.loop.autopilot import Autopilot
-from controllers import SurgeConfig, registry
 
 __all__ = ["AutopilotPolicy", "evaluate"]
 

@@ -35,6 +35,9 @@ from collections.abc import Sequence
 import numpy as np
 from numba import njit
 
+from auv_mj.controllers import registry
+from auv_mj.controllers.base import LAW_INPUT, SURGE_GAINS, SurgeConfig, law_inputs, surge_force
+from auv_mj.controllers.registry import law_output
 from auv_mj.guidance import laws
 from auv_mj.guidance.path_table import PathTable
 from auv_mj.layout import Layout
@@ -42,9 +45,6 @@ from auv_mj.loop import allocation
 from auv_mj.loop.allocation import allocate_one
 from auv_mj.physics.dynamics import P, param_vector
 from auv_mj.physics.vehicle import VehicleParams
-from controllers import registry
-from controllers.base import LAW_INPUT, SURGE_GAINS, SurgeConfig, law_inputs, surge_force
-from controllers.registry import law_output
 
 __all__ = ["Autopilot", "AutopilotOutput", "AutopilotConfig", "AutopilotState", "COMMAND", "OUTPUT", "MEMORY",
            "autopilot_update", "update_run"]

@@ -50,6 +50,8 @@ from llvmlite import ir
 from numba import carray, njit, types
 from numba.extending import intrinsic
 
+from auv_mj.controllers import registry
+from auv_mj.controllers.base import LAW_INPUT
 from auv_mj.guidance.laws import STATE as GUIDANCE_STATE
 from auv_mj.guidance.laws import set_reference_one
 from auv_mj.guidance.path_table import path_frame
@@ -62,8 +64,6 @@ from auv_mj.loop.run_log import LOG, record_row
 from auv_mj.physics import hydro
 from auv_mj.physics import model as mjmodel
 from auv_mj.physics.dynamics import PARAMS, rk4_step
-from controllers import registry
-from controllers.base import LAW_INPUT
 
 __all__ = ["run", "PlantArrays", "Environment", "LoopSettings", "RunState", "ANALYTIC", "MUJOCO", "REASONS"]
 

@@ -39,7 +39,9 @@ from pathlib import Path
 from typing import Any
 
 from auv_mj import config as cfg
+from auv_mj import controllers
 from auv_mj.config import check_range
+from auv_mj.controllers.base import SurgeConfig
 from auv_mj.errors import ConfigError
 from auv_mj.guidance.laws import GuidanceConfig
 from auv_mj.loop import allocation
@@ -63,9 +65,6 @@ class ControllerConfig:
     allocation: str = "yaw-priority"
 
     def __post_init__(self):
-        import controllers
-        from controllers.base import SurgeConfig
-
         law = controllers.get_law(self.name)
         object.__setattr__(self, "gains", law.validate_gains(self.gains))
         surge = self.surge

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from auv_mj import controllers
 from auv_mj.batch.runs import run_many
 from auv_mj.errors import ConfigError
 from auv_mj.loop.scenario import Scenario, load_scenario
@@ -123,8 +124,6 @@ class TuningProblem:
     bounds: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self):
-        import controllers
-
         controllers.get_law(self.controller)
         params = self.params or DEFAULT_PARAMS[self.controller]
         object.__setattr__(self, "params", tuple(params))
@@ -194,8 +193,6 @@ class TuningProblem:
 
     def gains(self, x) -> dict[str, float]:
         """The full gain set of the controller with decision vector x applied."""
-        import controllers
-
         base = dict(load_scenario(self.scenarios[0], [f"controller.name={self.controller}", *self.overrides])
                     .controller.gains)
         surge = {}
