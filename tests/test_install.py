@@ -16,8 +16,9 @@ ROOT = Path(__file__).resolve().parents[1]
 PROBE = ("import auv_mj, auv_mj.assets as a; p = a.mjcf_path('flatfish.xml'); "
          "assert p.is_file(), p; print(auv_mj.__file__); print(p)")
 # where the control laws come from, and whether a generic top-level `controllers` is importable at all
-PROBE_CONTROLLERS = ("import importlib.util, auv_mj.controllers as c; print(c.__file__); "
-                     "print(importlib.util.find_spec('controllers') is None)")
+# (located, not imported: these venvs have no dependencies, and the laws import Numba)
+PROBE_CONTROLLERS = ("import importlib.util as u; print(u.find_spec('auv_mj.controllers').origin); "
+                     "print(u.find_spec('controllers') is None)")
 
 
 def _fresh_venv(path: Path) -> Path:

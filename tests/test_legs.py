@@ -15,6 +15,7 @@ from auv_mj.errors import ConfigError, ConfigWarning
 from auv_mj.guidance import paths
 from auv_mj.guidance.legs import WaypointLegs, lawnmower_waypoints, racetrack_waypoints, turn_geometry
 from auv_mj.guidance.path_table import PathTable
+from auv_mj.guidance.waypoint_paths import WaypointSpline
 from auv_mj.loop.scenario import load_scenario
 
 #: legs meeting at interior angles of 150, 120, 90, 60 and 30 degrees, left and right
@@ -182,7 +183,7 @@ def test_spline_shape_warns_when_it_leaves_the_legs():
         paths.make_path("waypoints", points=[[0, 0], [50, 1], [100, 0]], shape="spline")   # gentle: no warning
     msgs = [str(w.message) for w in caught if issubclass(w.category, ConfigWarning)]
     assert len(msgs) == 1 and "strays up to 18.6 m from the legs" in msgs[0]
-    assert isinstance(sp, paths.WaypointSpline)
+    assert isinstance(sp, WaypointSpline)
     with pytest.raises(ConfigError, match='turn_radius: applies to shape = "legs" only'):
         paths.make_path("waypoints", points=pts, shape="spline", turn_radius=5.0)
     with pytest.raises(ConfigError, match="shape: must be one of legs, spline"):

@@ -10,22 +10,12 @@ from scipy.integrate import quad
 from scipy.special import ellipeinc
 
 from auv_mj.errors import ConfigError
+from auv_mj.guidance.analytic_paths import Circle, Ellipse, Line, Sinusoid
+from auv_mj.guidance.clothoid_paths import BulbTurn
 from auv_mj.guidance.legs import WaypointLegs
-from auv_mj.guidance.paths import (
-    PATHS,
-    TWISTED_WAYPOINTS,
-    BulbTurn,
-    Circle,
-    Ellipse,
-    Line,
-    Path,
-    PathPoint,
-    Sinusoid,
-    WaypointSpline,
-    load_waypoints_csv,
-    make_path,
-    path_from_config,
-)
+from auv_mj.guidance.path_base import Path, PathPoint
+from auv_mj.guidance.paths import PATHS, TWISTED_WAYPOINTS, make_path, path_from_config
+from auv_mj.guidance.waypoint_paths import WaypointSpline, load_waypoints_csv
 
 EPS = np.finfo(float).eps
 FIELDS = ("x", "y", "psi", "kappa", "dkappa", "speed")

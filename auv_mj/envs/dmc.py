@@ -223,7 +223,7 @@ def load(path="paper-ellipse", vehicle: str = "flatfish-185", speed: float = 1.0
 
     Parameters
     ----------
-    path : str or auv_mj.guidance.paths.Path
+    path : str or auv_mj.guidance.path_base.Path
         A built-in path name (``auv-mj list``) or a path object.
     vehicle : str
         Vehicle name or file (nominal model).

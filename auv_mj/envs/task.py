@@ -148,7 +148,7 @@ class PathTask:
 
     Parameters
     ----------
-    path : auv_mj.guidance.paths.Path or PathTable
+    path : auv_mj.guidance.path_base.Path or PathTable
     config : TaskConfig
     nominal : VehicleParams
         The nominal vehicle (thrust limits of the action map; the guidance's nominal model).

@@ -275,7 +275,7 @@ class Guidance:
 
     Parameters
     ----------
-    path : auv_mj.guidance.paths.Path or PathTable
+    path : auv_mj.guidance.path_base.Path or PathTable
     config : GuidanceConfig
     nominal : VehicleParams
         The controller's nominal model, for the sideslip rate beta_dot.

@@ -29,7 +29,7 @@ circular turns (L = 0, p = k = 0) it is R (1/sin(θ/2) − 1) and T = R tan(|φ|
 between two corners when their tangent lengths together do not exceed the leg between them
 (for an open path the first and last legs have no turn at their outer end).
 
-The path is an intrinsic curve (θ = s, unit speed): a :class:`~auv_mj.guidance.paths.ClothoidPath`
+The path is an intrinsic curve (θ = s, unit speed): a :class:`~auv_mj.guidance.clothoid_paths.ClothoidPath`
 with closed-form positions, heading, curvature and dc_c/ds. An open path starts at the first
 waypoint heading along the first leg and ends at the last waypoint; a closed one (``closed = true``,
 the last leg returning to the first waypoint) starts where the turn at the first waypoint ends
@@ -45,7 +45,9 @@ import numpy as np
 from scipy.special import fresnel
 
 from auv_mj.errors import ConfigError
-from auv_mj.guidance.paths import ClothoidPath, _real, waypoint_array
+from auv_mj.guidance.clothoid_paths import ClothoidPath
+from auv_mj.guidance.path_base import _real
+from auv_mj.guidance.waypoint_paths import waypoint_array
 
 __all__ = ["WaypointLegs", "TurnGeometry", "turn_geometry", "lawnmower_waypoints", "racetrack_waypoints",
            "DEFAULT_TURN_RADIUS", "LEG_COLUMNS", "validate_leg_points", "distance_from_legs"]

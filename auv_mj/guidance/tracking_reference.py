@@ -61,7 +61,7 @@ def reference_timing(path, config, period: float, K: int) -> np.ndarray:
 
     Parameters
     ----------
-    path : auv_mj.guidance.paths.Path
+    path : auv_mj.guidance.path_base.Path
     config : GuidanceConfig
         Its time law: `time_law`, `speed`, `speed_ramp`, `omega`, `amplitude`.
     period : float

@@ -167,7 +167,7 @@ class Autopilot:
 
     Parameters
     ----------
-    path : auv_mj.guidance.paths.Path or PathTable
+    path : auv_mj.guidance.path_base.Path or PathTable
     guidance : GuidanceConfig
     controller : str
         A registered heading law (`controllers.registry`).

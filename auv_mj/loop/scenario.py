@@ -43,6 +43,7 @@ from auv_mj import controllers
 from auv_mj.config import check_range
 from auv_mj.controllers.base import SurgeConfig
 from auv_mj.errors import ConfigError
+from auv_mj.guidance import paths
 from auv_mj.guidance.laws import GuidanceConfig
 from auv_mj.loop import allocation
 from auv_mj.loop.disturbances import DisturbanceConfig
@@ -190,8 +191,6 @@ def _freeze(obj):
 @functools.lru_cache(maxsize=32)
 def resolve_path(path_spec: str, base_dir: str = ""):
     """Build (and cache) the Path object of a scenario's ``path`` entry."""
-    from auv_mj.guidance import paths
-
     if path_spec.startswith("{"):
         return paths.path_from_config(json.loads(path_spec), base_dir or None)
     return paths.make_path(path_spec)
