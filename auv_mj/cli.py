@@ -93,7 +93,7 @@ def _output_folder(args, resumable: bool = False):
 # -- commands -------------------------------------------------------------------------------------
 
 def cmd_maneuver(args) -> int:
-    from auv_mj.io import artifacts, outputs, recording
+    from auv_mj.io import artifacts, atomic_files, recording
     from auv_mj.physics import maneuvers, plants
     from auv_mj.physics.vehicle import load_vehicle
 
@@ -117,8 +117,8 @@ def cmd_maneuver(args) -> int:
     with folder.open(f"{args.name}-{args.plant}") as out:
         plant = plants.make_plant(args.plant, params, dt=args.dt)
         result = maneuvers.run_maneuver(args.name, plant, duration=duration, inputs=inputs)
-        outputs.write_csv(out / "trajectory.csv", result.columns)
-        outputs.write_json(out / "summary.json", result.summary)
+        atomic_files.write_csv(out / "trajectory.csv", result.columns)
+        atomic_files.write_json(out / "summary.json", result.summary)
         c = result.columns
         rid = recording.recording_id("maneuver", {"maneuver": args.name, "vehicle": artifacts.vehicle_config(params),
                                                   "plant": args.plant, "dt": args.dt, "duration": duration})
@@ -278,7 +278,7 @@ def cmd_compare(args) -> int:
     from auv_mj.batch import runs
     from auv_mj.data import tuned
     from auv_mj.experiments import tables
-    from auv_mj.io import artifacts, outputs
+    from auv_mj.io import artifacts, atomic_files
 
     folder = _output_folder(args, resumable=True)
     if args.seeds < 1 or args.seeds > 10_000:
@@ -327,7 +327,7 @@ def cmd_compare(args) -> int:
             from auv_mj.experiments.plant_check import plant_check
 
             check = plant_check(results, pool)
-            outputs.write_json(out / "plant_check.json", check)
+            atomic_files.write_json(out / "plant_check.json", check)
     print(md)
     if check is not None:
         from auv_mj.experiments.plant_check import format_check
@@ -445,7 +445,7 @@ def cmd_hil(args) -> int:
     import subprocess
 
     from auv_mj.experiments import hil, hil_protocol
-    from auv_mj.io import artifacts, outputs, recording
+    from auv_mj.io import artifacts, atomic_files, recording
 
     folder = _output_folder(args) if args.role != "controller" else None
     if not 0 < args.realtime_factor <= 1000:
@@ -509,8 +509,8 @@ def cmd_hil(args) -> int:
                 except subprocess.TimeoutExpired:
                     child.kill()
                     child.communicate()
-        outputs.write_csv(out / "trajectory.csv", res["columns"])
-        outputs.write_json(out / "metrics.json", {
+        atomic_files.write_csv(out / "trajectory.csv", res["columns"])
+        atomic_files.write_json(out / "metrics.json", {
             "scenario": scenario.name, "controller": scenario.controller.name, "plant": "mujoco-hil",
             "seed": scenario.seed, "status": res["status"], "reason": "; ".join(res["reasons"]),
             "reasons": res["reasons"], "duration": scenario.duration, "dt": scenario.dt, **res["metrics"],
@@ -634,7 +634,7 @@ def cmd_view(args) -> int:
 
 def _warn_incomplete(files) -> None:
     """One warning line per file that lies in an output folder still marked INCOMPLETE."""
-    from auv_mj.io.outputs import INCOMPLETE
+    from auv_mj.io.manifests import INCOMPLETE
 
     for f in files:
         for folder in list(Path(f).resolve().parents)[:4]:
@@ -645,19 +645,19 @@ def _warn_incomplete(files) -> None:
 
 
 def cmd_verify(args) -> int:
-    from auv_mj.io import outputs
+    from auv_mj.io import manifests
 
     for f in args.folders:
         if not Path(f).is_dir():
             raise ConfigError("not a folder", source=f)
     bad = 0
     for f in args.folders:
-        problems = outputs.verify(f, hashes=not args.quick)
+        problems = manifests.verify(f, hashes=not args.quick)
         if problems:
             bad += 1
             print(f"auv-mj verify: {f}: {'; '.join(problems)}", file=sys.stderr)
         else:
-            doc = outputs.read_manifest(f)
+            doc = manifests.read_manifest(f)
             print(f"{f}: complete ({len(doc['files'])} files, written by '{doc.get('command', '?')}' "
                   f"in {doc.get('wall_s', float('nan')):.1f} s)")
     return 1 if bad else 0
@@ -675,7 +675,7 @@ def cmd_bench(args) -> int:
                           f"(allowed: {', '.join(bench.SECTIONS)})")
     report = bench.run_benchmarks(quick=args.quick, sections=sections)
     if args.json:
-        from auv_mj.io.outputs import to_jsonable
+        from auv_mj.io.atomic_files import to_jsonable
         print(json.dumps(to_jsonable(report), indent=2))
     else:
         print(bench.format_report(report))

@@ -21,7 +21,8 @@ from pathlib import Path
 import pytest
 
 from auv_mj import cli
-from auv_mj.io.outputs import LOCK, OutputFolder
+from auv_mj.io.folder_lock import LOCK
+from auv_mj.io.outputs import OutputFolder
 from auv_mj.physics.vehicle import VEHICLE_DIR
 from auv_mj.tuning import session
 

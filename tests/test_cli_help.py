@@ -85,7 +85,7 @@ def test_values_that_start_with_a_minus_are_option_values(tmp_path, capsys):
     out = tmp_path / "m"
     assert cli.main(["maneuver", "turning-circle", "--moment", "-4e1", "--plant", "analytic", "--duration", "5",
                      "--out", str(out)]) == 0
-    from auv_mj.io.outputs import read_csv
+    from auv_mj.io.atomic_files import read_csv
 
     assert read_csv(out / "trajectory.csv")["r"][-1] < 0          # a starboard (clockwise) turn
     out = tmp_path / "r"

@@ -9,7 +9,7 @@ import pytest
 
 from auv_mj import cli
 from auv_mj.io import recording
-from auv_mj.io.outputs import read_csv
+from auv_mj.io.atomic_files import read_csv
 
 COLUMNS = ["t", "x", "y", "psi", "u", "v", "r", "thrust_port", "thrust_stbd"]
 

@@ -10,7 +10,7 @@ import pytest
 
 from auv_mj import cli
 from auv_mj.io import recording
-from auv_mj.io.outputs import read_csv
+from auv_mj.io.atomic_files import read_csv
 from auv_mj.loop.scenario import builtin_scenarios, load_scenario
 
 BASE = ["t", "x", "y", "psi", "u", "v", "r", "thrust_port", "thrust_stbd"]

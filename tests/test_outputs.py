@@ -12,8 +12,10 @@ import time
 import pytest
 
 from auv_mj import cli
-from auv_mj.io import outputs
-from auv_mj.io.outputs import INCOMPLETE, LOCK, MANIFEST, OutputFolder
+from auv_mj.io import atomic_files, manifests
+from auv_mj.io.folder_lock import LOCK
+from auv_mj.io.manifests import INCOMPLETE, MANIFEST
+from auv_mj.io.outputs import OutputFolder
 
 FAST = ["--duration", "5", "--plant", "analytic"]
 
@@ -76,7 +78,7 @@ def test_existing_folder_is_refused_and_overwrite_replaces_it(tmp_path, capsys):
     assert cli.main(["run", "circle", *FAST, "--seed", "2", "--overwrite", "--out", str(out)]) == 0
     assert not (out / "stale.txt").exists()                      # nothing of the old run is mixed in
     assert json.loads((out / "metrics.json").read_text())["seed"] == 2
-    assert outputs.verify(out) == []
+    assert manifests.verify(out) == []
 
 
 def test_default_folders_are_unique_and_rejected_commands_create_none(tmp_path, monkeypatch):
@@ -84,7 +86,7 @@ def test_default_folders_are_unique_and_rejected_commands_create_none(tmp_path, 
     assert cli.main(["run", "circle", *FAST]) == 0
     assert cli.main(["run", "circle", *FAST]) == 0
     folders = sorted((tmp_path / "runs").iterdir())
-    assert len(folders) == 2 and all(outputs.verify(f) == [] for f in folders)
+    assert len(folders) == 2 and all(manifests.verify(f) == [] for f in folders)
     assert cli.main(["run", "circle", *FAST, "--controller", "nope"]) == 2
     assert cli.main(["run", "circle", "--duration", "0.01", "--out", str(tmp_path / "a" / "b")]) == 2
     assert sorted((tmp_path / "runs").iterdir()) == folders and not (tmp_path / "a").exists()
@@ -95,12 +97,12 @@ def test_a_failure_inside_the_folder_leaves_it_marked_incomplete(tmp_path):
     folder = OutputFolder(out, command=["auv-mj", "test"])
     with pytest.raises(RuntimeError):
         with folder.open() as path:
-            outputs.write_json(path / "part.json", {"a": 1})
+            atomic_files.write_json(path / "part.json", {"a": 1})
             raise RuntimeError("crash half-way")
     marker = json.loads((out / INCOMPLETE).read_text())
     assert marker["status"] == "failed (RuntimeError)" and marker["pid"] == os.getpid()
     assert not (out / MANIFEST).exists() and not (out / LOCK).exists()
-    assert outputs.verify(out)[0].startswith("incomplete")
+    assert manifests.verify(out)[0].startswith("incomplete")
     # nothing written: the folders it made are removed again
     empty = tmp_path / "x" / "y"
     with pytest.raises(KeyboardInterrupt):
@@ -128,7 +130,7 @@ def test_a_second_writer_is_refused_and_a_killed_writer_leaves_an_incomplete_fol
     assert "incomplete: left unfinished by 'auv-mj run paper-ellipse" in capsys.readouterr().err
     # the dead writer's lock is gone with it: the folder can be replaced
     assert cli.main(["run", "circle", *FAST, "--overwrite", "--out", str(out)]) == 0
-    assert outputs.verify(out) == []
+    assert manifests.verify(out) == []
 
 
 def test_a_killed_study_resumes_skipping_complete_runs(tmp_path, capsys):
@@ -157,7 +159,7 @@ def test_a_killed_study_resumes_skipping_complete_runs(tmp_path, capsys):
     for f in ("metrics.json", "trajectory.csv"):
         for run in (ref / "runs").rglob(f):
             assert (out / run.relative_to(ref)).read_bytes() == run.read_bytes()
-    assert outputs.verify(out) == []
+    assert manifests.verify(out) == []
     # a run whose configuration differs is not reused: another horizon reruns everything
     assert cli.main([*args[:-4], "--duration", "20", "--executor", "serial", "--resume", "--out", str(out)]) == 0
     assert "resumed: 0 of 4 runs" in capsys.readouterr().out
@@ -204,7 +206,7 @@ def test_a_killed_reproduce_quick_resumes_to_the_uninterrupted_tables(tmp_path, 
     assert f"resumed: {kept} of " in capsys.readouterr().out
     for f in ("table.csv", "stats.csv", "comparisons.csv", "ranking.json"):
         assert (out / f).read_bytes() == (ref / f).read_bytes(), f
-    assert outputs.verify(out) == []
+    assert manifests.verify(out) == []
 
 
 def test_forked_workers_do_not_keep_a_killed_commands_lock(tmp_path):
@@ -224,7 +226,7 @@ def test_forked_workers_do_not_keep_a_killed_commands_lock(tmp_path):
         assert (out / LOCK).exists() and (out / INCOMPLETE).exists()
         folder = OutputFolder(out, overwrite=True)            # not "another auv-mj command is writing"
         with folder.open() as path:
-            outputs.write_json(path / "x.json", {})
-        assert outputs.verify(out) == []
+            atomic_files.write_json(path / "x.json", {})
+        assert manifests.verify(out) == []
     finally:
         os.kill(worker, signal.SIGKILL)

@@ -13,7 +13,7 @@ import pytest
 from procs import alive
 
 from auv_mj import cli
-from auv_mj.io.outputs import read_csv
+from auv_mj.io.atomic_files import read_csv
 from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import simulate
 from auv_mj.tuning.problem import CostWeights, TuningProblem, penalty, run_cost

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from auv_mj.batch.executors import map_ordered, running
-from auv_mj.io import outputs
+from auv_mj.io import atomic_files
 
 __all__ = ["COLORS", "color", "write_study_figures", "draw_scenario"]
 
@@ -59,7 +59,7 @@ def write_study_figures(out: Path, parts, executor="serial") -> list[Path]:
     figdir = Path(out) / "figures"
     for files in parts:
         for name, data in files.items():
-            written.append(outputs.atomic_write_bytes(figdir / name, data))
+            written.append(atomic_files.atomic_write_bytes(figdir / name, data))
     return written
 
 

@@ -39,7 +39,7 @@ from auv_mj.config import read_toml
 from auv_mj.data import tuned
 from auv_mj.experiments import statistics as stx
 from auv_mj.experiments import tables
-from auv_mj.io import artifacts, outputs
+from auv_mj.io import artifacts, atomic_files
 from auv_mj.loop.scenario import load_scenario
 
 __all__ = ["StudyConfig", "FULL", "QUICK", "SMOKE", "run_study", "PAPER_TABLES_FILE", "load_paper_tables",
@@ -291,8 +291,8 @@ def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_p
                  len(paper_res) + len(robust_res))
     rows = [{k: r[k] for k in stx.STATS_COLUMNS} for r in stats]
     tables.write_table(rows, out, markdown=md)
-    outputs.write_json(out / "ranking.json", agreement)
-    outputs.write_json(out / "checks.json", checks)
+    atomic_files.write_json(out / "ranking.json", agreement)
+    atomic_files.write_json(out / "checks.json", checks)
     write_wall = time.perf_counter() - t2 - stats_wall
     t3 = time.perf_counter()
     written = []
@@ -301,10 +301,10 @@ def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_p
                                                  ("robust", robust_pairs, robust_res)], executor)
     figures_wall = time.perf_counter() - t3
     total = time.perf_counter() - t_start
-    outputs.write_json(out / "timing.json", {"simulation_s": sim_wall, "checks_s": check_wall, "stats_s": stats_wall,
-                                             "writing_s": write_wall, "figures_s": figures_wall, "total_s": total,
-                                             "physics_steps": steps, "steps_per_s": steps / sim_wall,
-                                             "control_updates": updates, "runs": len(all_pairs)})
+    atomic_files.write_json(out / "timing.json", {
+        "simulation_s": sim_wall, "checks_s": check_wall, "stats_s": stats_wall, "writing_s": write_wall,
+        "figures_s": figures_wall, "total_s": total, "physics_steps": steps, "steps_per_s": steps / sim_wall,
+        "control_updates": updates, "runs": len(all_pairs)})
     return {"stats": stats, "comparisons": comparisons, "rankings": rankings, "agreement": agreement,
             "checks": checks, "wall_s": sim_wall, "total_s": total, "markdown": md, "steps_per_s": steps / sim_wall,
             "runs": len(all_pairs), "diverged": sum(r.status != "ok" for r in paper_res + robust_res),

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auv_mj.io import outputs
+from auv_mj.io import atomic_files
 
 __all__ = ["STATS_COLUMNS", "COMPARISON_COLUMNS", "METRICS", "Sample", "describe", "bootstrap_median_ci",
            "wilcoxon_p", "holm", "compare", "ranking", "summarize", "write_stats", "stats_markdown",
@@ -221,7 +221,7 @@ def write_stats(stats: list[dict], comparisons: list[dict], out: Path) -> None:
     for name, cols, rows in (("stats.csv", STATS_COLUMNS, stats), ("comparisons.csv", COMPARISON_COLUMNS,
                                                                      comparisons)):
         lines = [",".join(cols)] + [",".join(_cell(r[c]) for c in cols) for r in rows]
-        outputs.atomic_write_bytes(Path(out) / name, ("\n".join(lines) + "\n").encode())
+        atomic_files.atomic_write_bytes(Path(out) / name, ("\n".join(lines) + "\n").encode())
 
 
 def fmt_ci(r: dict) -> str:

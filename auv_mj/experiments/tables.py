@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auv_mj.io import outputs
+from auv_mj.io import atomic_files
 from auv_mj.loop.simulation import RunResult
 
 __all__ = ["summarize", "write_table", "METRIC_COLUMNS", "format_markdown"]
@@ -80,10 +80,10 @@ def write_table(rows: Sequence[dict], out: Path, title: str = "", markdown: str 
     """``table.md`` (mean ± std, or the given `markdown`) and ``table.csv`` (one column per statistic)."""
     out = Path(out)
     md = format_markdown(rows, title) if markdown is None else markdown
-    outputs.atomic_write_bytes(out / "table.md", md.encode())
+    atomic_files.atomic_write_bytes(out / "table.md", md.encode())
     keys = list(rows[0]) if rows else []
     lines = [",".join(keys)] + [",".join(_csv_cell(r[k]) for k in keys) for r in rows]
-    outputs.atomic_write_bytes(out / "table.csv", ("\n".join(lines) + "\n").encode())
+    atomic_files.atomic_write_bytes(out / "table.csv", ("\n".join(lines) + "\n").encode())
 
 
 def _csv_cell(v) -> str:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auv_mj.io import outputs, recording
+from auv_mj.io import atomic_files, manifests, recording
 from auv_mj.loop.simulation import LOG_COLUMNS, RunResult
 
 __all__ = ["write_run", "load_run", "run_key", "run_recording", "run_recording_id", "write_combined",
@@ -92,8 +92,8 @@ _IDENTITY = ("scenario", "controller", "plant", "seed", "status", "diverged_at",
 
 def run_key(scenario, plant: str, record: bool, decimate: int = 1) -> str:
     """The identity of a run's results: resolved configuration, plant, what is logged, auv-mj version."""
-    return outputs.content_key({"config": scenario.to_dict(), "plant": plant, "record": bool(record),
-                                "decimate": int(decimate), "auv_mj": outputs.versions()["auv-mj"]})
+    return manifests.content_key({"config": scenario.to_dict(), "plant": plant, "record": bool(record),
+                                "decimate": int(decimate), "auv_mj": manifests.versions()["auv-mj"]})
 
 
 def load_run(folder: Path, scenario, plant: str, key: str) -> RunResult | None:
@@ -101,11 +101,11 @@ def load_run(folder: Path, scenario, plant: str, key: str) -> RunResult | None:
     import json
 
     folder = Path(folder)
-    if outputs.complete_manifest(folder, key) is None:
+    if manifests.complete_manifest(folder, key) is None:
         return None
     try:
         doc = json.loads((folder / "metrics.json").read_text(encoding="utf-8"))
-        log = outputs.read_csv(folder / "trajectory.csv") if (folder / "trajectory.csv").is_file() else None
+        log = atomic_files.read_csv(folder / "trajectory.csv") if (folder / "trajectory.csv").is_file() else None
     except (OSError, ValueError):
         return None
     metrics = {k: v for k, v in doc.items() if k not in _IDENTITY}
@@ -121,15 +121,15 @@ def write_run(result: RunResult, out: Path, *, recording_id: str | None = None, 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if key is not None:
-        (out / outputs.MANIFEST).unlink(missing_ok=True)
+        (out / manifests.MANIFEST).unlink(missing_ok=True)
     if result.log is not None:
-        outputs.write_csv(out / "trajectory.csv", {k: result.log[k] for k in TRAJECTORY_COLUMNS})
-    outputs.write_json(out / "metrics.json", result.metrics_document())
+        atomic_files.write_csv(out / "trajectory.csv", {k: result.log[k] for k in TRAJECTORY_COLUMNS})
+    atomic_files.write_json(out / "metrics.json", result.metrics_document())
     if rrd and result.log is not None:
         run_recording(result, recording_id, decimate).save(out / "run.rrd")
     if key is not None:
         s = result.scenario
-        outputs.write_manifest(out, key=key, scenario=s.name, controller=s.controller.name, seed=s.seed,
+        manifests.write_manifest(out, key=key, scenario=s.name, controller=s.controller.name, seed=s.seed,
                                plant=result.plant)
     return out
 

@@ -1,8 +1,7 @@
 """Output folders and the files in them: validated, locked, written atomically, closed by a manifest.
 
-Every file auv-mj writes goes through this module. A file is written under a temporary name in its
-folder and renamed into place (``os.replace`` is atomic on one filesystem), so a reader never sees
-half a file.
+Every file auv-mj writes is written atomically (`auv_mj.io.atomic_files`: under a temporary name in
+its folder, then renamed into place), so a reader never sees half a file.
 
 An output folder (``--out``) is handled by `OutputFolder`:
 
@@ -10,7 +9,7 @@ An output folder (``--out``) is handled by `OutputFolder`:
    virtual filesystem (``/proc``, ``/sys``, ``/dev``), its first existing ancestor writable; an
    existing non-empty folder is refused unless ``--overwrite`` (which empties it, only if it is an
    auv-mj folder) or ``--resume`` (which continues it). Nothing is created while validating.
-2. **locked** for the whole command (`OutputFolder.open`): an exclusive ``fcntl.flock`` on
+2. **locked** for the whole command (`OutputFolder.open`, `auv_mj.io.folder_lock`): an exclusive ``fcntl.flock`` on
    ``.auv-mj.lock`` in the folder; a second writer is refused with one line naming the holder's pid.
    Forked workers drop their copy of the lock (``os.register_at_fork``), so a killed command's
    folder is free as soon as the command itself is gone.
@@ -19,7 +18,7 @@ An output folder (``--out``) is handled by `OutputFolder`:
 4. **closed** by ``manifest.json``, written last: every file with its size and SHA-256, the command
    line, the versions of auv-mj and its main dependencies, the wall time and ``"status": "complete"``.
    Then ``INCOMPLETE`` and the lock file are removed. `verify` checks a folder against its manifest
-   (``auv-mj verify FOLDER``).
+   (``auv-mj verify FOLDER``; `auv_mj.io.manifests`).
 
 A command rejected before it starts (bad input) leaves nothing behind: folders created by `open`
 are removed again when nothing but the marker was written.
@@ -33,278 +32,30 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
-import errno
-import hashlib
-import io
-import json
-import math
 import os
 import shutil
 import sys
-import tempfile
 import time
-from collections.abc import Mapping
 from pathlib import Path
 
-import numpy as np
-import tomli_w
-
 from auv_mj.errors import ConfigError
+from auv_mj.io import folder_lock
+from auv_mj.io.atomic_files import write_json
+from auv_mj.io.folder_lock import LOCK
+from auv_mj.io.manifests import INCOMPLETE, MANIFEST, versions, write_manifest
 
-__all__ = ["OutputFolder", "atomic_write_bytes", "write_csv", "read_csv", "write_json", "write_toml",
-           "to_jsonable", "write_manifest", "read_manifest", "complete_manifest", "verify", "versions",
-           "content_key", "MANIFEST", "INCOMPLETE", "LOCK"]
+__all__ = ["OutputFolder", "output_dir", "RUNS_DIR", "VIRTUAL_ROOTS"]
 
 RUNS_DIR = "runs"
-MANIFEST = "manifest.json"
-INCOMPLETE = "INCOMPLETE"
-LOCK = ".auv-mj.lock"
-MANIFEST_VERSION = 1
 #: file systems that hold no results (the kernel's views); refused as --out
 VIRTUAL_ROOTS = ("/proc", "/sys", "/dev")
-_BOOKKEEPING = {MANIFEST, INCOMPLETE, LOCK}
-_UMASK = os.umask(0)
-os.umask(_UMASK)
-#: lock files this process holds open (`OutputFolder.open`)
-_HELD_LOCKS: set[int] = set()
 
-
-def _release_inherited_locks() -> None:
-    """In a forked child (a worker of the process pool): drop the copies of the parent's lock fds, so
-    that the lock ends with the command that took it, not with its last worker."""
-    for fd in list(_HELD_LOCKS):
-        with contextlib.suppress(OSError):
-            os.close(fd)
-    _HELD_LOCKS.clear()
-
-
-os.register_at_fork(after_in_child=_release_inherited_locks)
-
-
-# -- atomic files ---------------------------------------------------------------------------------
-
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
-    """Write `data` to `path` via a temporary file in the same folder and a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp creates 0600; give the file the usual permissions
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def write_csv(path: str | os.PathLike, columns: Mapping[str, np.ndarray], fmt: str = "%.10g") -> Path:
-    """Write equal-length columns with a header row."""
-    names = list(columns)
-    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
-    buf = io.BytesIO()
-    np.savetxt(buf, data, fmt=fmt, delimiter=",", header=",".join(names), comments="")
-    return atomic_write_bytes(path, buf.getvalue())
-
-
-def read_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """Read a file written by `write_csv` back into columns."""
-    with open(path, encoding="utf-8") as fh:
-        names = fh.readline().strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return {n: data[:, i] for i, n in enumerate(names)}
-
-
-def to_jsonable(obj):
-    """Numpy scalars/arrays, paths and dataclass-like values to JSON types (inf stays a float)."""
-    if isinstance(obj, Mapping):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [to_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
-
-
-def write_json(path: str | os.PathLike, obj) -> Path:
-    """Write JSON (indent 2). Non-finite floats are written as ``Infinity``/``NaN``, which Python's
-    json module (and most scientific tools) read back; a diverged run's metrics are infinite."""
-    text = json.dumps(to_jsonable(obj), indent=2, allow_nan=True)
-    return atomic_write_bytes(path, (text + "\n").encode())
-
-
-def _toml_clean(obj):
-    if isinstance(obj, Mapping):
-        return {str(k): _toml_clean(v) for k, v in obj.items() if v is not None}
-    if isinstance(obj, (list, tuple)):
-        return [_toml_clean(v) for v in obj]
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return str(obj)
-    return obj
-
-
-def write_toml(path: str | os.PathLike, obj: Mapping, header: str = "") -> Path:
-    text = tomli_w.dumps(_toml_clean(to_jsonable(obj)))
-    if header:
-        text = "".join(f"# {line}\n" if line else "#\n" for line in header.splitlines()) + "\n" + text
-    return atomic_write_bytes(path, text.encode())
-
-
-# -- manifests ------------------------------------------------------------------------------------
-
-def versions() -> dict[str, str]:
-    """Versions of auv-mj, Python and the libraries that shape the results."""
-    from importlib import metadata
-
-    out = {"python": sys.version.split()[0]}
-    for dist in ("auv-mj", "mujoco", "numpy", "numba", "scipy", "rerun-sdk"):
-        try:
-            out[dist] = metadata.version(dist)
-        except metadata.PackageNotFoundError:  # pragma: no cover - an uninstalled checkout
-            out[dist] = "unknown"
-    return out
-
-
-def content_key(obj) -> str:
-    """SHA-256 of `obj` as canonical JSON: the identity of a configuration (e.g. one run's)."""
-    text = json.dumps(to_jsonable(obj), sort_keys=True, separators=(",", ":"), allow_nan=True)
-    return hashlib.sha256(text.encode()).hexdigest()
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
-def _listed_files(folder: Path) -> list[Path]:
-    """Files of the folder's results: everything but the bookkeeping files and temporary files."""
-    files = []
-    for p in sorted(folder.rglob("*")):
-        rel = p.relative_to(folder)
-        if not p.is_file() or (len(rel.parts) == 1 and rel.name in _BOOKKEEPING):
-            continue
-        if p.name.startswith(".") and p.name.endswith(".tmp"):  # a writer's temporary file
-            continue
-        files.append(p)
-    return files
-
-
-def write_manifest(folder: str | os.PathLike, **fields) -> Path:
-    """Write ``manifest.json`` into `folder`, listing every file below it (size, SHA-256).
-
-    `fields` are stored as well (e.g. ``key`` of a run, ``command``); ``status`` is ``complete``.
-    """
-    folder = Path(folder)
-    files = [{"path": p.relative_to(folder).as_posix(), "size": p.stat().st_size, "sha256": _sha256(p)}
-             for p in _listed_files(folder)]
-    doc = {"manifest_version": MANIFEST_VERSION, "status": "complete", **fields, "files": files}
-    return write_json(folder / MANIFEST, doc)
-
-
-def read_manifest(folder: str | os.PathLike) -> dict | None:
-    """The folder's manifest, or None when it has none (or an unreadable one)."""
-    try:
-        doc = json.loads((Path(folder) / MANIFEST).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    return doc if isinstance(doc, dict) else None
-
-
-def verify(folder: str | os.PathLike, *, hashes: bool = True) -> list[str]:
-    """What is wrong with a folder against its manifest (empty list: complete and unchanged)."""
-    folder = Path(folder)
-    problems = []
-    if (folder / INCOMPLETE).exists():
-        try:
-            info = json.loads((folder / INCOMPLETE).read_text(encoding="utf-8"))
-            what = f"by '{info.get('command', '?')}' (pid {info.get('pid', '?')}, started {info.get('started', '?')})"
-        except (OSError, ValueError, AttributeError):
-            what = "by an earlier command"
-        problems.append(f"incomplete: left unfinished {what}")
-    doc = read_manifest(folder)
-    if doc is None:
-        if not problems:
-            problems.append(f"no {MANIFEST} (not a finished auv-mj folder)")
-        return problems
-    if doc.get("status") != "complete" or not isinstance(doc.get("files"), list):
-        return problems + [f"{MANIFEST} does not mark the folder complete"]
-    listed = set()
-    for entry in doc["files"]:
-        try:
-            rel, size, digest = entry["path"], entry["size"], entry["sha256"]
-        except (KeyError, TypeError):
-            return problems + [f"{MANIFEST} is damaged"]
-        listed.add(rel)
-        p = folder / rel
-        if not p.is_file():
-            problems.append(f"{rel} is missing")
-        elif p.stat().st_size != size:
-            problems.append(f"{rel} has {p.stat().st_size} bytes (manifest: {size})")
-        elif hashes and _sha256(p) != digest:
-            problems.append(f"{rel} was modified (SHA-256 differs from the manifest)")
-    extra = [p.relative_to(folder).as_posix() for p in _listed_files(folder)]
-    extra = [r for r in extra if r not in listed]
-    if extra:
-        problems.append(f"{len(extra)} file(s) not in the manifest, e.g. {extra[0]}")
-    return problems
-
-
-def complete_manifest(folder: str | os.PathLike, key: str) -> dict | None:
-    """The manifest of a sub-folder whose results are complete for configuration `key`, else None.
-
-    Complete means: a manifest with this key, and every listed file present with its size (hashes
-    are not recomputed here: a resumed study trusts sizes, `verify` checks contents).
-    """
-    folder = Path(folder)
-    doc = read_manifest(folder)
-    if doc is None or doc.get("key") != key or doc.get("status") != "complete":
-        return None
-    if (folder / INCOMPLETE).exists():
-        return None
-    try:
-        for entry in doc["files"]:
-            if (folder / entry["path"]).stat().st_size != entry["size"]:
-                return None
-    except (OSError, KeyError, TypeError):
-        return None
-    return doc
-
-
-# -- output folders -------------------------------------------------------------------------------
 
 def _is_virtual(path: Path) -> str | None:
     real = os.path.realpath(path)
     for root in VIRTUAL_ROOTS:
         if real == root or real.startswith(root + "/"):
             return root
-    return None
-
-
-def _lock_holder(lock: Path) -> str | None:
-    """The pid text of another process holding `lock`, or None when it is free (probe only)."""
-    import fcntl
-
-    try:
-        fd = os.open(lock, os.O_RDONLY)
-    except OSError:
-        return None
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-    except OSError:
-        try:
-            return os.read(fd, 64).decode(errors="replace").strip() or "?"
-        finally:
-            os.close(fd)
-    fcntl.flock(fd, fcntl.LOCK_UN)
-    os.close(fd)
     return None
 
 
@@ -370,7 +121,7 @@ class OutputFolder:
                 self._fail("exists and is not a folder (it is a file)")
             if not os.access(path, os.W_OK | os.X_OK):
                 self._fail("the folder is not writable")
-            holder = _lock_holder(path / LOCK)
+            holder = folder_lock.holder(path / LOCK)
             if holder is not None:
                 self._fail(f"another auv-mj command (pid {holder}) is writing into this folder")
             contents = [p.name for p in path.iterdir() if p.name != LOCK]
@@ -470,38 +221,12 @@ class OutputFolder:
         return True
 
     def _lock(self, path: Path) -> None:
-        import fcntl
-
-        lock = path / LOCK
-        for _ in range(3):
-            try:
-                fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666 & ~_UMASK)
-            except OSError as exc:
+        try:
+            self._fd = folder_lock.acquire(path)
+        except folder_lock.LockRefused as exc:
+            if exc.unwritable:
                 self._cleanup_created()
-                self._fail(f"cannot write into the folder ({exc.strerror or exc})", path)
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError as exc:
-                try:
-                    holder = os.read(fd, 64).decode(errors="replace").strip() or "?"
-                finally:
-                    os.close(fd)
-                if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-                    self._fail(f"another auv-mj command (pid {holder}) is writing into this folder", path)
-                self._fail(f"cannot lock the folder ({exc.strerror or exc})", path)
-            # the holder before us may have removed the file it locked: lock the file that is there
-            try:
-                same = os.fstat(fd).st_ino == os.stat(lock).st_ino
-            except FileNotFoundError:
-                same = False
-            if same:
-                os.ftruncate(fd, 0)
-                os.write(fd, f"{os.getpid()}\n".encode())
-                self._fd = fd
-                _HELD_LOCKS.add(fd)
-                return
-            os.close(fd)
-        self._fail("another auv-mj command is writing into this folder", path)
+            self._fail(exc.reason, path)
 
     def _prepare(self, path: Path) -> None:
         contents = [p for p in path.iterdir() if p.name != LOCK]
@@ -544,10 +269,7 @@ class OutputFolder:
     def _unlock(self, path: Path) -> None:
         if self._fd is None:
             return
-        with contextlib.suppress(OSError):
-            (path / LOCK).unlink()  # while still holding it (see _lock)
-        _HELD_LOCKS.discard(self._fd)
-        os.close(self._fd)
+        folder_lock.release(path, self._fd)
         self._fd = None
 
     def _remove_if_empty(self, path: Path) -> None:
@@ -588,3 +310,4 @@ def output_dir(out: str | os.PathLike | None, label: str) -> Path:
         path = Path(out)
     path.mkdir(parents=True, exist_ok=True)
     return path
+

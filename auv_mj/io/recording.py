@@ -45,7 +45,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from auv_mj.io.outputs import atomic_write_bytes, to_jsonable
+from auv_mj.io.atomic_files import atomic_write_bytes, to_jsonable
 
 __all__ = ["RunRecording", "ComparisonRecording", "ComparedRun", "APP_ID", "TIMELINE", "recording_id",
            "read_series", "series_name", "map_eye", "CONTROLLER_COLORS"]

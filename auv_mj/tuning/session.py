@@ -26,7 +26,7 @@ import numpy as np
 
 from auv_mj.batch.executors import running
 from auv_mj.errors import ConfigError
-from auv_mj.io import outputs
+from auv_mj.io import atomic_files, manifests
 from auv_mj.tuning.optimizers import load_optimizer, make_optimizer
 from auv_mj.tuning.problem import TuningProblem
 
@@ -42,13 +42,13 @@ SCHEMA = {"format": str, "version": int, "problem": dict, "problem_sha256": str,
 
 def _digest(doc: dict) -> str:
     """SHA-256 over everything in the checkpoint but the digest itself (detects damage and edits)."""
-    return outputs.content_key({k: v for k, v in doc.items() if k != "sha256"})
+    return manifests.content_key({k: v for k, v in doc.items() if k != "sha256"})
 
 
 def problem_hash(problem: TuningProblem, meta: dict) -> str:
     """The identity of a tuning: its description, the optimiser settings and the resolved scenarios
     (so an edited scenario file is a different problem even under the same name)."""
-    return outputs.content_key({"problem": problem.describe(), "meta": meta,
+    return manifests.content_key({"problem": problem.describe(), "meta": meta,
                                 "scenarios": [s.to_dict() for s in problem.base_scenarios()]})
 
 
@@ -57,7 +57,7 @@ def _write_checkpoint(out: Path, problem: TuningProblem, opt, meta: dict, walls:
     doc = {"format": FORMAT, "version": VERSION, "problem": problem.describe(), "problem_sha256": phash,
            "meta": meta, "optimizer": opt.state_dict(), "wall_s": walls}
     doc["sha256"] = _digest(doc)
-    outputs.atomic_write_bytes(out / CHECKPOINT, json.dumps(doc, allow_nan=False).encode())
+    atomic_files.atomic_write_bytes(out / CHECKPOINT, json.dumps(doc, allow_nan=False).encode())
 
 
 def _differences(theirs: dict, ours: dict) -> list[str]:
@@ -185,7 +185,7 @@ def _finish(out: Path, problem: TuningProblem, opt, meta: dict, walls: list[floa
     cols["n_finite"] = [h["n_finite"] for h in history]
     cols["nfev"] = [h["nfev"] for h in history]
     cols["wall_s"] = walls[: len(history)]
-    outputs.write_csv(out / "history.csv", cols)
+    atomic_files.write_csv(out / "history.csv", cols)
     controller = {"name": problem.controller, "gains": best["gains"]}
     if best["surge"]:
         controller["surge"] = best["surge"]
@@ -203,7 +203,7 @@ def _finish(out: Path, problem: TuningProblem, opt, meta: dict, walls: list[floa
               "command": command, **meta}
     if check is not None:
         tuning["plant_check"] = check
-    outputs.write_toml(out / "best.toml", {"controller": controller, "tuning": tuning}, header=header)
+    atomic_files.write_toml(out / "best.toml", {"controller": controller, "tuning": tuning}, header=header)
     _plot(out / "convergence.png", history, problem, meta)
     return {"best_x": opt.best_x, "best_cost": opt.best_cost, "nfev": opt.nfev, "gains": best,
             "history": history, "wall_s": float(np.sum(walls)), "plant_check": check}
@@ -232,4 +232,4 @@ def _plot(path: Path, history: list[dict], problem: TuningProblem, meta: dict) -
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     plt.close(fig)
-    outputs.atomic_write_bytes(path, buf.getvalue())
+    atomic_files.atomic_write_bytes(path, buf.getvalue())

@@ -1,0 +1,150 @@
+"""Manifests: ``manifest.json`` closes a finished folder (every file with its size and SHA-256, the
+command line, the versions of auv-mj and its main dependencies, ``"status": "complete"``);
+`verify` checks a folder against it (``auv-mj verify FOLDER``).
+
+Sub-folders (one per run of a study) carry their own manifest (`write_manifest`) with a ``key``
+that identifies the run's configuration, so an interrupted study can skip the runs whose results
+are complete (`complete_manifest`). ``INCOMPLETE`` marks a folder while it is written
+(`auv_mj.io.outputs`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sys
+from pathlib import Path
+
+from auv_mj.io.atomic_files import to_jsonable, write_json
+from auv_mj.io.folder_lock import LOCK
+
+__all__ = ["write_manifest", "read_manifest", "complete_manifest", "verify", "versions", "content_key",
+           "MANIFEST", "INCOMPLETE", "MANIFEST_VERSION"]
+
+MANIFEST = "manifest.json"
+INCOMPLETE = "INCOMPLETE"
+MANIFEST_VERSION = 1
+_BOOKKEEPING = {MANIFEST, INCOMPLETE, LOCK}
+
+
+def versions() -> dict[str, str]:
+    """Versions of auv-mj, Python and the libraries that shape the results."""
+    from importlib import metadata
+
+    out = {"python": sys.version.split()[0]}
+    for dist in ("auv-mj", "mujoco", "numpy", "numba", "scipy", "rerun-sdk"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:  # pragma: no cover - an uninstalled checkout
+            out[dist] = "unknown"
+    return out
+
+
+def content_key(obj) -> str:
+    """SHA-256 of `obj` as canonical JSON: the identity of a configuration (e.g. one run's)."""
+    text = json.dumps(to_jsonable(obj), sort_keys=True, separators=(",", ":"), allow_nan=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _listed_files(folder: Path) -> list[Path]:
+    """Files of the folder's results: everything but the bookkeeping files and temporary files."""
+    files = []
+    for p in sorted(folder.rglob("*")):
+        rel = p.relative_to(folder)
+        if not p.is_file() or (len(rel.parts) == 1 and rel.name in _BOOKKEEPING):
+            continue
+        if p.name.startswith(".") and p.name.endswith(".tmp"):  # a writer's temporary file
+            continue
+        files.append(p)
+    return files
+
+
+def write_manifest(folder: str | os.PathLike, **fields) -> Path:
+    """Write ``manifest.json`` into `folder`, listing every file below it (size, SHA-256).
+
+    `fields` are stored as well (e.g. ``key`` of a run, ``command``); ``status`` is ``complete``.
+    """
+    folder = Path(folder)
+    files = [{"path": p.relative_to(folder).as_posix(), "size": p.stat().st_size, "sha256": _sha256(p)}
+             for p in _listed_files(folder)]
+    doc = {"manifest_version": MANIFEST_VERSION, "status": "complete", **fields, "files": files}
+    return write_json(folder / MANIFEST, doc)
+
+
+def read_manifest(folder: str | os.PathLike) -> dict | None:
+    """The folder's manifest, or None when it has none (or an unreadable one)."""
+    try:
+        doc = json.loads((Path(folder) / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return doc if isinstance(doc, dict) else None
+
+
+def verify(folder: str | os.PathLike, *, hashes: bool = True) -> list[str]:
+    """What is wrong with a folder against its manifest (empty list: complete and unchanged)."""
+    folder = Path(folder)
+    problems = []
+    if (folder / INCOMPLETE).exists():
+        try:
+            info = json.loads((folder / INCOMPLETE).read_text(encoding="utf-8"))
+            what = f"by '{info.get('command', '?')}' (pid {info.get('pid', '?')}, started {info.get('started', '?')})"
+        except (OSError, ValueError, AttributeError):
+            what = "by an earlier command"
+        problems.append(f"incomplete: left unfinished {what}")
+    doc = read_manifest(folder)
+    if doc is None:
+        if not problems:
+            problems.append(f"no {MANIFEST} (not a finished auv-mj folder)")
+        return problems
+    if doc.get("status") != "complete" or not isinstance(doc.get("files"), list):
+        return problems + [f"{MANIFEST} does not mark the folder complete"]
+    listed = set()
+    for entry in doc["files"]:
+        try:
+            rel, size, digest = entry["path"], entry["size"], entry["sha256"]
+        except (KeyError, TypeError):
+            return problems + [f"{MANIFEST} is damaged"]
+        listed.add(rel)
+        p = folder / rel
+        if not p.is_file():
+            problems.append(f"{rel} is missing")
+        elif p.stat().st_size != size:
+            problems.append(f"{rel} has {p.stat().st_size} bytes (manifest: {size})")
+        elif hashes and _sha256(p) != digest:
+            problems.append(f"{rel} was modified (SHA-256 differs from the manifest)")
+    extra = [p.relative_to(folder).as_posix() for p in _listed_files(folder)]
+    extra = [r for r in extra if r not in listed]
+    if extra:
+        problems.append(f"{len(extra)} file(s) not in the manifest, e.g. {extra[0]}")
+    return problems
+
+
+def complete_manifest(folder: str | os.PathLike, key: str) -> dict | None:
+    """The manifest of a sub-folder whose results are complete for configuration `key`, else None.
+
+    Complete means: a manifest with this key, and every listed file present with its size (hashes
+    are not recomputed here: a resumed study trusts sizes, `verify` checks contents).
+    """
+    folder = Path(folder)
+    doc = read_manifest(folder)
+    if doc is None or doc.get("key") != key or doc.get("status") != "complete":
+        return None
+    if (folder / INCOMPLETE).exists():
+        return None
+    try:
+        for entry in doc["files"]:
+            if (folder / entry["path"]).stat().st_size != entry["size"]:
+                return None
+    except (OSError, KeyError, TypeError):
+        return None
+    return doc
+
