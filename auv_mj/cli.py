@@ -11,6 +11,7 @@ a ``manifest.json`` (`auv_mj.io.outputs.OutputFolder`).
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import sys
 from pathlib import Path
@@ -275,10 +276,8 @@ def _check_executor(text: str) -> str:
 
 
 def cmd_compare(args) -> int:
-    from auv_mj.batch import runs
     from auv_mj.data import tuned
-    from auv_mj.experiments import tables
-    from auv_mj.io import artifacts, atomic_files
+    from auv_mj.experiments import compare
 
     folder = _output_folder(args, resumable=True)
     if args.seeds < 1 or args.seeds > 10_000:
@@ -300,34 +299,11 @@ def cmd_compare(args) -> int:
                 scenarios.append(_load_labelled(name, labelled))
     record = [args.record == "all" or (args.record == "first" and i % args.seeds == 0)
               for i in range(len(scenarios))]
-    from auv_mj.batch.executors import running
-
-    with folder.open("compare") as out, running(args.executor) as pool:   # one worker pool for the command
-        folders = [out / "runs" / s.name / s.controller.name / f"seed{s.seed}" for s in scenarios]
-        results, reused = runs.run_into_folders(scenarios, folders, plant=args.plant, record=record,
-                                                 executor=pool, desc="compare", resume=args.resume)
-        from auv_mj.experiments import figures, statistics
-
-        rows = tables.summarize(results)
-        samples = [statistics.Sample("compare", r.scenario.name, r.scenario.controller.name, r.scenario.seed,
-                                     r.metrics, r.status != "ok"
-                                     or r.metrics["saturation_fraction"] > statistics.SATURATION_FAILURE)
-                   for r in results]
-        stats, comparisons, rankings = statistics.summarize(samples)
-        statistics.write_stats(stats, comparisons, out)
-        md = tables.format_markdown(rows, f"auv-mj compare ({args.plant}, {args.seeds} seed(s), mean ± std)")
-        md += "\n### Median [95 % CI] over seeds, paired tests\n\n" + statistics.stats_markdown(
-            stats, rankings, "compare", ("rmse_y", "rmse_x", "rmse_y_after", "reaching_time", "control_tv"))
-        tables.write_table(rows, out, markdown=md)
-        figures.write_study_figures(out, [("compare", [(r.scenario.name, r.scenario) for r in results], results)],
-                                    pool)
-        combined = artifacts.write_combined(results, out)
-        check = None
-        if args.plant == "analytic":   # the fast path: re-run a sample on MuJoCo and report the difference
-            from auv_mj.experiments.plant_check import plant_check
-
-            check = plant_check(results, pool)
-            atomic_files.write_json(out / "plant_check.json", check)
+    with folder.open("compare") as out:
+        res = compare.run_compare(scenarios, out, plant=args.plant, seeds=args.seeds, record=record,
+                                  executor=args.executor, resume=args.resume)
+    md, check, reused, results, combined = (res["markdown"], res["plant_check"], res["reused"], res["results"],
+                                            res["combined"])
     print(md)
     if check is not None:
         from auv_mj.experiments.plant_check import format_check
@@ -441,11 +417,22 @@ def cmd_tune(args) -> int:
     return 0
 
 
-def cmd_hil(args) -> int:
-    import subprocess
+def _controller_command(args, controller_port: int, bind_host: str, plant_port: int, session_id: int) -> list[str]:
+    """The command line of ``hil --role both``'s controller process: this command's options, on loopback."""
+    cmd = [sys.executable, "-m", "auv_mj.cli", "hil", args.scenario, "--role", "controller",
+           "--host", "127.0.0.1", "--plant-port", str(plant_port),
+           "--controller-port", str(controller_port), "--timeout", str(args.timeout),
+           "--session", f"{session_id:016x}", "--bind", bind_host]
+    for opt in ("controller", "seed", "duration", "gains"):
+        if getattr(args, opt, None) is not None:
+            cmd += [f"--{opt}={getattr(args, opt)}"]
+    for item in args.set:
+        cmd += [f"--set={item}"]
+    return cmd
 
-    from auv_mj.experiments import hil, hil_protocol
-    from auv_mj.io import artifacts, atomic_files, recording
+
+def cmd_hil(args) -> int:
+    from auv_mj.experiments import hil, hil_protocol, hil_session
 
     folder = _output_folder(args) if args.role != "controller" else None
     if not 0 < args.realtime_factor <= 1000:
@@ -481,57 +468,10 @@ def cmd_hil(args) -> int:
               f"{res['compute_ms_p50']:.3g} ms; states lost {st['lost']}, duplicated {st['duplicated']}, "
               f"reordered {st['reordered']}, rejected {sum(st['rejected'].values())}, foreign {st['foreign']}")
         return 0
+    controller_command = functools.partial(_controller_command, args, cfg.controller_port, bind_host) if both else None
     with folder.open(f"hil-{scenario.name}-{scenario.controller.name}") as out:
-        child = None
-        sock = hil.bind(cfg.bind_host, cfg.plant_port)
-        try:
-            if both:
-                import dataclasses
-
-                cfg = dataclasses.replace(cfg, session=cfg.session or hil_protocol.new_session())
-                cmd = [sys.executable, "-m", "auv_mj.cli", "hil", args.scenario, "--role", "controller",
-                       "--host", "127.0.0.1", "--plant-port", str(sock.getsockname()[1]),
-                       "--controller-port", str(cfg.controller_port), "--timeout", str(args.timeout),
-                       "--session", f"{cfg.session:016x}", "--bind", bind_host]
-                for opt in ("controller", "seed", "duration", "gains"):
-                    if getattr(args, opt, None) is not None:
-                        cmd += [f"--{opt}={getattr(args, opt)}"]
-                for item in args.set:
-                    cmd += [f"--set={item}"]
-                child, port = hil.start_controller_process(cmd, max(args.timeout, 120.0))
-                cfg = dataclasses.replace(cfg, controller_port=port)
-            res = hil.run_plant(scenario, cfg, sock=sock)
-        finally:
-            sock.close()
-            if child is not None:
-                try:
-                    child.communicate(timeout=10)
-                except subprocess.TimeoutExpired:
-                    child.kill()
-                    child.communicate()
-        atomic_files.write_csv(out / "trajectory.csv", res["columns"])
-        atomic_files.write_json(out / "metrics.json", {
-            "scenario": scenario.name, "controller": scenario.controller.name, "plant": "mujoco-hil",
-            "seed": scenario.seed, "status": res["status"], "reason": "; ".join(res["reasons"]),
-            "reasons": res["reasons"], "duration": scenario.duration, "dt": scenario.dt, **res["metrics"],
-            "hil": res["hil"], "config": scenario.to_dict()})
-        c = res["columns"]
-        params = scenario.vehicle_params()
-        rid = recording.recording_id("hil", {"scenario": scenario.to_dict(),
-                                             "vehicle": artifacts.vehicle_config(params),
-                                             "realtime_factor": args.realtime_factor, "timeout": args.timeout})
-        rec = recording.RunRecording(rid, f"HIL {scenario.name} / {scenario.controller.name} / seed {scenario.seed}")
-        rec.reference_path(scenario.make_path().sample(ds=1.0))
-        rec.vehicle(c["t"], c["x"], c["y"], c["psi"], params.semi_axes)
-        rec.thrusters(c["t"], c["thrust_port"], c["thrust_stbd"], params.lever_arm, params.thruster_x,
-                      params.thrust_max)
-        u = artifacts.LOG_UNITS
-        rec.series("path_errors", c["t"], {"x_e": c["x_e"], "y_e": c["y_e"]}, u)
-        rec.series("heading", c["t"], {"psi": c["psi"], "psi_d": c["psi_d"]}, u)
-        rec.series("thrust", c["t"], {"thrust_port": c["thrust_port"], "thrust_stbd": c["thrust_stbd"]}, u)
-        rec.series("latency", c["t"], {"command_age_ms": c["command_age_ms"]}, u)
-        rec.series("link", c["t"], {k: c[k] for k in ("stale", "fallback", "saturated")}, {**u, **hil.LOG_UNITS})
-        rec.save(out / "run.rrd")
+        res = hil_session.run_plant_session(scenario, cfg, out, controller_command=controller_command,
+                                            realtime_factor=args.realtime_factor, timeout=args.timeout)
     h, m = res["hil"], res["metrics"]
     print(f"HIL {scenario.name} / {scenario.controller.name}: {scenario.duration:g} s simulated in {h['wall_s']:.1f} s "
           f"(real-time factor {h['realtime_factor_achieved']:.3g}, asked {h['realtime_factor_requested']:g})")
