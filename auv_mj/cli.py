@@ -646,10 +646,17 @@ def _add_out(p, resumable: bool = False, what: str = "") -> None:
                        "keeping its complete results")
 
 
+def _controller_names(sep: str) -> str:
+    """The registered heading laws (`auv_mj.controllers.registry`), for the help texts."""
+    from auv_mj.controllers import registry
+
+    return registry.choices(sep)
+
+
 def _add_scenario_shortcuts(p, controller_required: bool = False) -> None:
     p.add_argument("--controller", default=None, required=controller_required,
-                   help="pd | smc | tsmc | sta-sosmc" + (" (required)" if controller_required else
-                                                          " (default: the scenario's)"))
+                   help=_controller_names(" | ") + (" (required)" if controller_required else
+                                                    " (default: the scenario's)"))
     p.add_argument("--seed", type=int, default=None, help="disturbance seed (default: the scenario's)")
     p.add_argument("--duration", type=_positive_float, default=None,
                    help="simulated time [s] (default: the scenario's)")
@@ -698,7 +705,7 @@ def _add_compare(sub):
                    "auv-mj compare circle sinusoid --controllers pd,sta-sosmc --seeds 3 --out runs/cmp")
     p.add_argument("scenarios", nargs="*", metavar="SCENARIO",
                    help="built-in names or .toml files (default: paper-ellipse sinusoid bulb-turn)")
-    p.add_argument("--controllers", default=None, help="comma-separated (default: pd,smc,tsmc,sta-sosmc)")
+    p.add_argument("--controllers", default=None, help=f"comma-separated (default: {_controller_names(',')})")
     p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per scenario and controller")
     p.add_argument("--plant", choices=PLANTS, default="mujoco", help="simulation model")
     p.add_argument("--executor", default="local", help=EXECUTOR_HELP)
@@ -744,7 +751,7 @@ def _add_tune(sub):
                    "auv-mj tune paper-ellipse --controller sta-sosmc --population 20 --iterations 30 "
                    "--out runs/t1 --resume")
     p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or a .toml file")
-    p.add_argument("--controller", required=True, help="pd | smc | tsmc | sta-sosmc (required)")
+    p.add_argument("--controller", required=True, help=_controller_names(" | ") + " (required)")
     p.add_argument("--optimizer", choices=["ssa", "de", "random"], default="ssa", help="search method")
     p.add_argument("--population", type=int, default=30, help="candidates per iteration")
     p.add_argument("--iterations", type=int, default=50, help="iterations of the optimiser")

@@ -1,17 +1,15 @@
-"""Heading controllers of auv-mj, one module each, behind `controllers.base.HeadingLaw`.
+"""Heading controllers of auv-mj (installed as ``auv_mj.controllers``), one module each, behind
+`auv_mj.controllers.base.HeadingLaw`.
 
 All share the guidance, the surge loop and the thrust allocation (the autopilot,
-`auv_mj.loop.autopilot`). The laws are listed in `controllers.registry`.
+`auv_mj.loop.autopilot`). The laws are listed in `auv_mj.controllers.registry` (`BUILTIN_LAWS`:
+one line per built-in law); a law defined elsewhere is added with `register`.
 """
 
 from __future__ import annotations
 
-from auv_mj.controllers.base import HeadingLaw, SurgeConfig
-from auv_mj.controllers.pd import PD
-from auv_mj.controllers.registry import CONTROLLERS, describe, get_law, register
-from auv_mj.controllers.smc import SMC
-from auv_mj.controllers.sta_sosmc import STASOSMC
-from auv_mj.controllers.tsmc import TSMC
+from auv_mj.controllers.base import Gain, HeadingLaw, SurgeConfig
+from auv_mj.controllers.registry import BUILTIN_NAMES, CONTROLLERS, describe, get_law, register, unregister
 
-__all__ = ["CONTROLLERS", "get_law", "register", "describe", "HeadingLaw", "SurgeConfig", "PD", "SMC", "TSMC",
-           "STASOSMC"]
+__all__ = ["BUILTIN_NAMES", "CONTROLLERS", "get_law", "register", "unregister", "describe", "Gain", "HeadingLaw",
+           "SurgeConfig"]

@@ -53,7 +53,7 @@ from auv_mj.guidance.laws import OUTPUT, wrap
 from auv_mj.layout import Layout
 from auv_mj.physics.dynamics import P
 
-__all__ = ["Gain", "HeadingLaw", "SurgeConfig", "LAW_INPUT", "SURGE_GAINS", "law_inputs", "surge_force",
+__all__ = ["Gain", "HeadingLaw", "SurgeConfig", "LAW_INPUT", "SURGE_GAINS", "SURGE_SEARCH", "law_inputs", "surge_force",
            "sig", "switching"]
 
 #: what every heading law's kernel receives (one row per run): heading error e = wrap(psi - psi_d)
@@ -62,18 +62,24 @@ __all__ = ["Gain", "HeadingLaw", "SurgeConfig", "LAW_INPUT", "SURGE_GAINS", "law
 LAW_INPUT = Layout("heading_law_input", ("e", "e_dot", "r_d_dot", "f_r", "m33"))
 #: gains of the shared surge loop, one row per run
 SURGE_GAINS = Layout("surge_gains", ("k_p", "k_i"))
+#: search ranges of the surge gains when tuned (``--params surge.k_p``): [1/s], [1/s^2]
+SURGE_SEARCH: dict[str, tuple[float, float]] = {"k_p": (0.1, 5.0), "k_i": (0.0, 1.0)}
 _I, _R, _SG = LAW_INPUT.index, OUTPUT.index, SURGE_GAINS.index
 
 
 @dataclass(frozen=True)
 class Gain:
-    """One gain or option: default value, unit, allowed range [lo, hi] and what it does."""
+    """One gain or option: default value, unit, allowed range [lo, hi] and what it does; for tuning
+    (`auv_mj.tuning.problem`), its search range (None: not tunable) and whether it is one of the
+    law's default decision variables (`tuned`: 0 = no, k >= 1 = the k-th of them)."""
 
     default: float
     unit: str
     lo: float
     hi: float
     doc: str
+    search: tuple[float, float] | None = None
+    tuned: int = 0
 
 
 def gain_layout(name: str, gains: Mapping[str, Gain], options: Mapping[str, Gain] = {}) -> Layout:
@@ -139,6 +145,17 @@ class HeadingLaw:
     def state_layout(cls) -> Layout:
         """The law's integrator states (at least one column, so that every law has a state row)."""
         return Layout(f"{cls.name}.states", cls.STATES or ("unused",))
+
+    @classmethod
+    def search_space(cls) -> dict[str, tuple[float, float]]:
+        """Search range of every tunable gain and option, in declaration order."""
+        return {k: g.search for k, g in {**cls.GAINS, **cls.OPTIONS}.items() if g.search is not None}
+
+    @classmethod
+    def default_params(cls) -> tuple[str, ...]:
+        """The default decision variables of tuning (gains declared with ``tuned = k``, by k)."""
+        tuned = sorted((g.tuned, k) for k, g in {**cls.GAINS, **cls.OPTIONS}.items() if g.tuned)
+        return tuple(k for _, k in tuned)
 
     @classmethod
     def defaults(cls) -> dict[str, float]:

@@ -12,14 +12,16 @@ from __future__ import annotations
 
 import math
 
-from auv_mj.controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout
 from numba import njit
+
+from auv_mj.controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout
 
 __all__ = ["PD"]
 
 GAINS = {
-    "k_p": Gain(60.0, "N m/rad", 0.0, 5000.0, "proportional gain on the heading error"),
-    "k_d": Gain(120.0, "N m s/rad", 0.0, 5000.0, "derivative gain on the heading-rate error"),
+    "k_p": Gain(60.0, "N m/rad", 0.0, 5000.0, "proportional gain on the heading error", search=(1.0, 500.0), tuned=1),
+    "k_d": Gain(120.0, "N m s/rad", 0.0, 5000.0, "derivative gain on the heading-rate error", search=(1.0, 1000.0),
+                tuned=2),
 }
 OPTIONS = {"feedforward": Gain(0.0, "", 0.0, 1.0, "1: add m33_hat (psi_d_ddot - f_r_hat)")}
 _G, _I = gain_layout("pd", GAINS, OPTIONS).index, LAW_INPUT.index

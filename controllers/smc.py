@@ -14,16 +14,18 @@ pure sign law (ideal sliding, with the chattering that sampling causes).
 
 from __future__ import annotations
 
-from auv_mj.controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout, switching
 from numba import njit
+
+from auv_mj.controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout, switching
 
 __all__ = ["SMC"]
 
 GAINS = {
-    "lam": Gain(0.8, "1/s", 0.0, 50.0, "surface slope lambda: s = e_dot + lambda e"),
-    "K": Gain(0.5, "rad/s^2", 0.0, 100.0, "switching (hitting) gain"),
+    "lam": Gain(0.8, "1/s", 0.0, 50.0, "surface slope lambda: s = e_dot + lambda e", search=(0.05, 3.0), tuned=1),
+    "K": Gain(0.5, "rad/s^2", 0.0, 100.0, "switching (hitting) gain", search=(0.01, 5.0), tuned=2),
 }
-OPTIONS = {"boundary_layer": Gain(0.05, "rad/s", 0.0, 10.0, "Phi of sat(s/Phi); 0 = pure sign")}
+OPTIONS = {"boundary_layer": Gain(0.05, "rad/s", 0.0, 10.0, "Phi of sat(s/Phi); 0 = pure sign",
+                                  search=(0.001, 1.0))}
 _G, _I = gain_layout("smc", GAINS, OPTIONS).index, LAW_INPUT.index
 
 

@@ -37,9 +37,9 @@ from __future__ import annotations
 
 import math
 
-from auv_mj.controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout
 from numba import njit
 
+from auv_mj.controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout
 from auv_mj.layout import Layout
 
 __all__ = ["STASOSMC", "super_twisting"]
@@ -64,11 +64,13 @@ def super_twisting(s, w, k1, k2):
 
 
 GAINS = {
-    "Lambda": Gain(0.8, "1/s", 0.0, 20.0, "surface slope: sigma = e_dot + 2 Lambda e + Lambda^2 int e"),
-    "K": Gain(2.0, "1/s", 0.0, 100.0, "linear (hitting) gain on sigma"),
-    "k1": Gain(0.1, "rad^0.5/s^1.5", 0.0, 100.0, "super-twisting root gain"),
-    "k2": Gain(0.02, "rad/s^3", 0.0, 100.0, "super-twisting integral gain"),
-    "Gamma": Gain(0.5, "1/s^2", 0.0, 100.0, "adaptation rate of the uncertainty estimate tau_hat"),
+    "Lambda": Gain(0.8, "1/s", 0.0, 20.0, "surface slope: sigma = e_dot + 2 Lambda e + Lambda^2 int e",
+                   search=(0.05, 3.0), tuned=2),
+    "K": Gain(2.0, "1/s", 0.0, 100.0, "linear (hitting) gain on sigma", search=(0.1, 20.0), tuned=1),
+    "k1": Gain(0.1, "rad^0.5/s^1.5", 0.0, 100.0, "super-twisting root gain", search=(0.0, 2.0)),
+    "k2": Gain(0.02, "rad/s^3", 0.0, 100.0, "super-twisting integral gain", search=(0.0, 1.0)),
+    "Gamma": Gain(0.5, "1/s^2", 0.0, 100.0, "adaptation rate of the uncertainty estimate tau_hat",
+                  search=(0.0, 5.0)),
 }
 OPTIONS = {
     "adaptive": Gain(0.0, "", 0.0, 1.0, "1: Shtessel-Taleb-Plestan adaptive k1, k2"),

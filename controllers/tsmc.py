@@ -17,18 +17,19 @@ from __future__ import annotations
 
 import math
 
-from auv_mj.controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout, switching
 from numba import njit
+
+from auv_mj.controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout, switching
 
 __all__ = ["TSMC"]
 
 GAINS = {
     "beta": Gain(1.0, "rad^(gamma-1)/s^gamma", 1e-3, 100.0,
-                 "terminal surface gain: s = e + sig(e_dot)^gamma / beta"),
-    "K": Gain(0.5, "rad/s^2", 0.0, 100.0, "switching (hitting) gain"),
+                 "terminal surface gain: s = e + sig(e_dot)^gamma / beta", search=(0.05, 10.0), tuned=1),
+    "K": Gain(0.5, "rad/s^2", 0.0, 100.0, "switching (hitting) gain", search=(0.01, 5.0), tuned=2),
 }
 OPTIONS = {
-    "boundary_layer": Gain(0.05, "rad", 0.0, 10.0, "Phi of sat(s/Phi); 0 = pure sign"),
+    "boundary_layer": Gain(0.05, "rad", 0.0, 10.0, "Phi of sat(s/Phi); 0 = pure sign", search=(0.001, 1.0)),
     "gamma": Gain(5.0 / 3.0, "", 1.01, 1.99, "p/q in (1, 2)"),
 }
 _G, _I = gain_layout("tsmc", GAINS, OPTIONS).index, LAW_INPUT.index

@@ -6,10 +6,10 @@ import threading
 
 import numpy as np
 import pytest
-from auv_mj.controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout
 from numba import njit
 
 from auv_mj import controllers
+from auv_mj.controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout
 from auv_mj.envs import DM_CONTROL_MISSING
 from auv_mj.experiments import hil
 from auv_mj.guidance.laws import Guidance, GuidanceConfig
@@ -196,6 +196,65 @@ def test_a_law_registered_from_outside_runs_in_the_closed_loop(pid_law):
     with_i = simulate([load_scenario("circle", base + ["controller.name=pid-test", "controller.gains.k_i=5"])])[0]
     assert np.abs(with_i.log["y"] - pd.log["y"]).max() > 1e-3
     assert "pid-test" in controllers.describe()
+
+
+# a controller is one file plus one registry line: everything else (tuning ranges, the CLI's help and
+# `list controllers`) derives from the law's declaration; here the "file" is this class
+TOY_GAINS = {"k_p": Gain(60.0, "N m/rad", 0.0, 5000.0, "P", search=(10.0, 200.0), tuned=2),
+             "k_d": Gain(120.0, "N m s/rad", 0.0, 5000.0, "D", search=(20.0, 400.0), tuned=1)}
+_TG = gain_layout("toy-pd", TOY_GAINS).index
+
+
+@njit(cache=False)
+def _toy_kernel(inp, g, st, rate):
+    return -g[_TG.k_p] * inp[_I.e] - g[_TG.k_d] * inp[_I.e_dot], math.nan
+
+
+class ToyPD(HeadingLaw):
+    name = "toy-pd"
+    title = "PD (toy, registered at run time)"
+    GAINS = TOY_GAINS
+    kernel = _toy_kernel
+
+
+def test_a_toy_law_registered_at_run_time_runs_tunes_and_is_listed(tmp_path, capsys):
+    import tomllib
+
+    from auv_mj import cli
+    from auv_mj.tuning.problem import TuningProblem, default_params, search_space
+
+    controllers.register(ToyPD)
+    try:
+        # runs: with the PD's default gains it is the built-in PD, to round-off
+        base = ["duration=20", "disturbance.preset=paper", "dt=0.05"]
+        toy = simulate([load_scenario("circle", base + ["controller.name=toy-pd"])])[0]
+        pd = simulate([load_scenario("circle", base + ["controller.name=pd"])])[0]
+        np.testing.assert_allclose(toy.log["y"], pd.log["y"], rtol=0, atol=1e-12)
+        # its tuning space is what it declares (decision variables in the declared order)
+        assert default_params("toy-pd") == ("k_d", "k_p")
+        assert search_space("toy-pd") == {"k_p": (10.0, 200.0), "k_d": (20.0, 400.0),
+                                          "surge.k_p": (0.1, 5.0), "surge.k_i": (0.0, 1.0)}
+        problem = TuningProblem(("circle",), "toy-pd", plant="analytic")
+        assert problem.params == ("k_d", "k_p") and problem.bounds == ((20.0, 400.0), (10.0, 200.0))
+        # tunes (a tiny budget, in-process: the law exists in this process only)
+        out = tmp_path / "tune"
+        assert cli.main(["tune", "circle", "--controller", "toy-pd", "--population", "4", "--iterations", "2",
+                         "--plant", "analytic", "--executor", "serial", "--set", "duration=20",
+                         "--out", str(out)]) == 0
+        best = tomllib.loads((out / "best.toml").read_text())["controller"]
+        assert best["name"] == "toy-pd"
+        assert 20.0 <= best["gains"]["k_d"] <= 400.0 and 10.0 <= best["gains"]["k_p"] <= 200.0
+        # is listed, and named in the CLI's help
+        capsys.readouterr()
+        assert cli.main(["list", "controllers"]) == 0
+        listed = capsys.readouterr().out
+        assert "toy-pd" in listed and "PD (toy, registered at run time): gains k_p, k_d" in listed
+        with pytest.raises(SystemExit):
+            cli.main(["run", "--help"])
+        assert "toy-pd" in capsys.readouterr().out
+    finally:
+        controllers.unregister(ToyPD.name)
+    assert "toy-pd" not in controllers.CONTROLLERS
 
 
 def test_registering_a_taken_name_fails(pid_law):

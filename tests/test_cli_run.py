@@ -128,12 +128,13 @@ def test_view_rejects_a_missing_file(tmp_path):
 
 
 def test_gains_shortcuts(tmp_path):
+    from auv_mj.controllers.registry import BUILTIN_NAMES
     from auv_mj.data import tuned
 
     defaults = tuned.load_gains("defaults")
-    assert set(defaults) == {"pd", "smc", "tsmc", "sta-sosmc"} and defaults["pd"]["k_p"] == 60.0
+    assert set(defaults) == set(BUILTIN_NAMES) and defaults["pd"]["k_p"] == 60.0
     shipped = tuned.load_gains()
-    assert set(shipped) == {"pd", "smc", "tsmc", "sta-sosmc"}
+    assert set(shipped) == set(BUILTIN_NAMES)
     assert cli.main(["run", "circle", "--controller", "smc", "--gains", "tuned", "--duration", "5",
                      "--out", str(tmp_path / "r")]) == 0
     used = json.loads((tmp_path / "r" / "metrics.json").read_text())["config"]["controller"]["gains"]

@@ -3,10 +3,11 @@
 import numpy as np
 import pytest
 
+from auv_mj.controllers.registry import BUILTIN_NAMES
 from auv_mj.loop.scenario import builtin_scenarios, load_scenario
 from auv_mj.loop.simulation import simulate
 
-CONTROLLERS = ("pd", "smc", "tsmc", "sta-sosmc")
+CONTROLLERS = BUILTIN_NAMES   # every built-in law (auv_mj.controllers.registry)
 DISTURBED = ["disturbance.preset=paper", "disturbance.current=[0.1, -0.05]", "disturbance.current_sigma=0.05",
              "disturbance.current_tau=30", "disturbance.noise.position=0.1", "disturbance.noise.heading=0.01",
              "disturbance.noise.yaw_rate=0.001"]

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-from auv_mj.controllers.base import SurgeConfig
-from auv_mj.controllers.sta_sosmc import super_twisting
 
 from auv_mj import controllers
+from auv_mj.controllers.base import SurgeConfig
+from auv_mj.controllers.sta_sosmc import super_twisting
 from auv_mj.guidance import laws as guidance
 from auv_mj.guidance.paths import make_path
 from auv_mj.loop.autopilot import Autopilot
@@ -15,7 +15,7 @@ from auv_mj.physics import plants
 from auv_mj.physics.vehicle import load_vehicle
 
 P = load_vehicle()
-NAMES = ["pd", "smc", "tsmc", "sta-sosmc"]
+NAMES = controllers.BUILTIN_NAMES   # every built-in law, from the registry
 
 
 # -- super-twisting alone ---------------------------------------------------------------------------

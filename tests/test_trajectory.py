@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from auv_mj.controllers.registry import BUILTIN_NAMES
 from auv_mj.data import tuned
 from auv_mj.errors import ConfigError
 from auv_mj.loop.scenario import load_scenario
@@ -12,7 +13,7 @@ GAINS = tuned.load_gains()
 TT = ["guidance.mode=trajectory-tracking", "dt=0.05"]
 
 
-@pytest.mark.parametrize("ctrl", ["pd", "smc", "tsmc", "sta-sosmc"])
+@pytest.mark.parametrize("ctrl", BUILTIN_NAMES)
 def test_errors_converge_to_zero_from_a_reaching_start_on_the_nominal_plant(ctrl):
     # a straight path: on a curved one PD (no integral action) keeps a steady offset of a few cm
     sc = load_scenario("paper-line", TT + ["duration=120", "start.cross_track=10", "start.heading_error_deg=45",
@@ -67,7 +68,7 @@ def test_parameter_time_law_gives_the_papers_ellipse_in_time():
 def test_x_e_depends_on_the_controller_in_tracking_but_not_in_path_following():
     rms = {}
     for mode in ("path-following", "trajectory-tracking"):
-        for ctrl in ("pd", "smc", "tsmc", "sta-sosmc"):
+        for ctrl in BUILTIN_NAMES:
             sc = load_scenario("paper-ellipse", ["dt=0.05", "duration=60", f"guidance.mode={mode}",
                                                  "start.cross_track=10", "start.heading_error_deg=45",
                                                  f"controller.name={ctrl}", *tuned.gain_overrides(ctrl, GAINS)])

@@ -30,22 +30,27 @@ import numpy as np
 
 from auv_mj import controllers
 from auv_mj.batch.runs import run_many
+from auv_mj.controllers.base import SURGE_SEARCH
 from auv_mj.errors import ConfigError
 from auv_mj.loop.scenario import Scenario, load_scenario
 
-__all__ = ["TUNABLE", "DEFAULT_PARAMS", "CostWeights", "TuningProblem", "run_cost", "SATURATED_THROUGHOUT"]
+__all__ = ["search_space", "default_params", "CostWeights", "TuningProblem", "run_cost", "SATURATED_THROUGHOUT"]
 
-#: tunable gains and their search bounds (documented ranges; docs/model.md §4.3 for STA)
-TUNABLE: dict[str, dict[str, tuple[float, float]]] = {
-    "pd": {"k_p": (1.0, 500.0), "k_d": (1.0, 1000.0)},                      # [N m/rad], [N m s/rad]
-    "smc": {"lam": (0.05, 3.0), "K": (0.01, 5.0), "boundary_layer": (0.001, 1.0)},
-    "tsmc": {"beta": (0.05, 10.0), "K": (0.01, 5.0), "boundary_layer": (0.001, 1.0)},
-    "sta-sosmc": {"K": (0.1, 20.0), "Lambda": (0.05, 3.0), "k1": (0.0, 2.0), "k2": (0.0, 1.0),
-                  "Gamma": (0.0, 5.0)},
-    "surge": {"k_p": (0.1, 5.0), "k_i": (0.0, 1.0)},
-}
-#: decision variables by default: the hitting gain and the surface slope (the paper tunes K, Lambda)
-DEFAULT_PARAMS = {"pd": ("k_p", "k_d"), "smc": ("lam", "K"), "tsmc": ("beta", "K"), "sta-sosmc": ("K", "Lambda")}
+
+def search_space(controller: str) -> dict[str, tuple[float, float]]:
+    """The tunable gains of `controller` and their search bounds, as its law declares them
+    (`auv_mj.controllers.base.Gain.search`; docs/model.md §4.3 for STA-SOSMC); the surge gains are
+    ``surge.<name>`` (`SURGE_SEARCH`)."""
+    law = controllers.get_law(controller)
+    return {**law.search_space(), **{f"surge.{k}": v for k, v in SURGE_SEARCH.items()}}
+
+
+def default_params(controller: str) -> tuple[str, ...]:
+    """The decision variables by default, as the law declares them (``Gain.tuned``; the paper tunes
+    the hitting gain and the surface slope, K and Lambda)."""
+    return controllers.get_law(controller).default_params()
+
+
 SATURATED_THROUGHOUT = 0.95
 PENALTY_SCALE = 10.0
 
@@ -111,7 +116,7 @@ class TuningProblem:
     overrides : tuple of str
         ``--set`` options applied to every scenario (e.g. the disturbance preset).
     bounds : tuple of (lo, hi), optional
-        Defaults from `TUNABLE`.
+        Defaults from `search_space`.
     """
 
     scenarios: tuple[str, ...]
@@ -124,18 +129,17 @@ class TuningProblem:
     bounds: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self):
-        controllers.get_law(self.controller)
-        params = self.params or DEFAULT_PARAMS[self.controller]
+        params = self.params or default_params(self.controller)
+        if not params:
+            raise ConfigError(f"--params: controller {self.controller} declares no default decision variables; "
+                              "name them")
         object.__setattr__(self, "params", tuple(params))
-        table = TUNABLE[self.controller]
+        space = search_space(self.controller)
         bounds = []
         for p in self.params:
-            group, _, name = p.rpartition(".")
-            space = TUNABLE["surge"] if group == "surge" else table
-            if (group not in ("", "surge")) or name not in space:
-                allowed = ", ".join(list(table) + [f"surge.{k}" for k in TUNABLE["surge"]])
-                raise ConfigError(f"--params: cannot tune '{p}' for {self.controller} (allowed: {allowed})")
-            bounds.append(space[name])
+            if p not in space:
+                raise ConfigError(f"--params: cannot tune '{p}' for {self.controller} (allowed: {', '.join(space)})")
+            bounds.append(space[p])
         if len(set(self.params)) != len(self.params):
             raise ConfigError("--params: a parameter is listed twice")
         if not self.bounds:
