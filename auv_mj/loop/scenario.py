@@ -39,7 +39,7 @@ from pathlib import Path
 from typing import Any
 
 from auv_mj import config as cfg
-from auv_mj import controllers
+import auv_mj.controllers as controllers
 from auv_mj.config import check_range
 from auv_mj.controllers.base import SurgeConfig
 from auv_mj.errors import ConfigError
