@@ -14,9 +14,10 @@ kernels index with the layout's named integer constants, which Numba folds at co
 and Python code packs and unpacks by name (`Layout.pack`, `Layout.unpack`, `Layout.view`), so no
 order has to be remembered anywhere else.
 
-Numba's cache keys a compiled function on its own source file: a kernel that reads a layout
-declared in another module keeps its cached indices until its own file changes. Append new fields
-at the end of a layout (existing indices stay valid), or clear ``__pycache__`` after reordering.
+A compiled kernel embeds the indices of the layouts it reads. Numba's own cache would check only
+the kernel's file, so auv-mj keys its cache directory by a digest of the whole source tree
+(``auv_mj/__init__.py``, `_numba_cache`): after a layout is edited, anywhere, every kernel is
+recompiled on the next run, and fields may be added or reordered freely.
 """
 
 from __future__ import annotations

@@ -1,10 +1,10 @@
 <!--
   auv-mj: flat-fish AUV with twin stern thrusters, planar (3-DOF) MuJoCo model.
 
-  This file is a TEMPLATE: auv_mj/model.py loads it with mujoco.MjSpec and writes every physical
+  This file is a TEMPLATE: auv_mj/physics/model.py loads it with mujoco.MjSpec and writes every physical
   number from a vehicle parameter file (auv_mj/vehicles/*.toml), so the values below are only the
   defaults of the 185 kg vehicle. Frames and signs: docs/conventions.md (world z up, body x forward,
-  y to port). Which hydrodynamic term comes from where: auv_mj/_hydro.c (header comment).
+  y to port). Which hydrodynamic term comes from where: auv_mj/physics/_hydro.c (header comment).
 
   Degrees of freedom: slide x and slide y along the world axes, then the yaw hinge about z (the
   slides precede the hinge, so they stay world-fixed). The hull's centre of mass is on the hinge
@@ -23,8 +23,8 @@
   <size nuserdata="3"/>
 
   <custom>
-    <!-- Parameters of the hydrodynamics callback; layout in auv_mj/_hydro.c. Must stay the first
-         numeric field. Filled by auv_mj/model.py. -->
+    <!-- Parameters of the hydrodynamics callback; layout in auv_mj/physics/_hydro.c. Must stay the first
+         numeric field. Filled by auv_mj/physics/model.py. -->
     <numeric name="auv_mj_hydro" size="11"/>
   </custom>
 
@@ -56,7 +56,7 @@
       <!-- rigid body: m, and I_z about the hinge (roll/pitch values are irrelevant in 3-DOF) -->
       <inertial pos="0 0 0" mass="185" diaginertia="10 40 50"/>
       <!-- the hull: visual shape AND the fluid-model ellipsoid. Its geometric virtual masses are
-           overwritten after compilation with -X_udot, -Y_vdot (auv_mj/model.py); fluidcoef = 0
+           overwritten after compilation with -X_udot, -Y_vdot (auv_mj/physics/model.py); fluidcoef = 0
            switches off MuJoCo's drag and lift, so the fluid model contributes only the
            velocity-dependent added-mass (Coriolis/Munk) terms. -->
       <geom name="hull" type="ellipsoid" size="1.0 0.4 0.15" material="hull" mass="0"
@@ -78,7 +78,7 @@
 
   <actuator>
     <!-- thrust along the site x axis (= body +x); ctrlrange = thrust limits = saturation [N].
-         auv_mj/model.py switches dyntype to filter (first-order lag) when a thruster time constant is
+         auv_mj/physics/model.py switches dyntype to filter (first-order lag) when a thruster time constant is
          given; plain filter, not filterexact, so that RK4 integrates the lag with the state. -->
     <general name="thruster_port" site="thruster_port" gear="1 0 0 0 0 0" ctrlrange="-150 150"/>
     <general name="thruster_stbd" site="thruster_stbd" gear="1 0 0 0 0 0" ctrlrange="-150 150"/>

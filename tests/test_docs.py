@@ -1,4 +1,6 @@
-"""Every ``docs/model.md §X.Y`` citation in the repository lands on a section of docs/model.md."""
+"""Every ``docs/model.md §X.Y`` citation in the repository lands on a section of docs/model.md, every
+file path cited in a comment, data file or document exists, and the shorthand section numbers
+(``model §N``, ``docs/architecture.md §N``, docs/model.md's own) resolve."""
 
 from __future__ import annotations
 
@@ -132,3 +134,98 @@ def test_files_named_by_the_design_documents_exist():
                         missing.append(f"{doc.name}: {name} in {rel}")
     assert len(_doc_paths(MODEL)) > 10
     assert not missing, missing
+
+
+# -- file paths and section numbers cited anywhere: comments, data files, docs -----------------------
+
+#: a repository path cited in a comment, docstring, data file or document, e.g. `auv_mj/loop/compiled.py`
+CITED_PATH = re.compile(r"(?<![\w./-])((?:auv_mj|controllers|mjcf|docs|tests|scripts)/[\w./-]*\w"
+                        r"\.(?:py|c|h|toml|xml|md|csv))\b")
+#: installed names of the folders mapped into the package (pyproject.toml package-dir)
+MAPPED = {"auv_mj/controllers/": "controllers/", "auv_mj/mjcf/": "mjcf/"}
+
+
+def _text_files():
+    for dirpath, dirnames, filenames in os.walk(ROOT):
+        dirnames[:] = [d for d in dirnames if d not in SKIP_DIRS | {"typings"} and not d.endswith(".egg-info")]
+        for name in filenames:
+            path = Path(dirpath) / name
+            if path == Path(__file__).resolve():   # this file quotes bad examples
+                continue
+            if path.suffix in SUFFIXES or name in ("run", "MANIFEST.in"):
+                yield path, path.read_text(encoding="utf-8", errors="replace")
+
+
+def _exists(rel: str) -> bool:
+    for installed, source in MAPPED.items():
+        if rel.startswith(installed):
+            rel = source + rel[len(installed):]
+    return (ROOT / rel).exists()
+
+
+def test_every_cited_file_path_exists():
+    found, stale = 0, []
+    for path, text in _text_files():
+        for m in CITED_PATH.finditer(text):
+            found += 1
+            if not _exists(m.group(1)):
+                stale.append(f"{path.relative_to(ROOT)}:{text.count(chr(10), 0, m.start()) + 1}: {m.group(1)}")
+    assert found > 100, "the path pattern no longer matches the repository's citations"
+    assert not stale, "cited files that do not exist:\n" + "\n".join(stale)
+
+
+def test_the_path_checker_rejects_a_stale_path():
+    text = "see auv_mj/model.py and auv_mj/physics/model.py, auv_mj/controllers/pd.py, auv_mj/PathFollowing-v0"
+    cited = [m.group(1) for m in CITED_PATH.finditer(text)]
+    assert cited == ["auv_mj/model.py", "auv_mj/physics/model.py", "auv_mj/controllers/pd.py"]
+    assert [_exists(c) for c in cited] == [False, True, True]
+
+
+def _headings(doc: Path) -> set[str]:
+    out = set()
+    for line in doc.read_text(encoding="utf-8").splitlines():
+        m = re.match(r"^#{2,4}\s+(\d+(?:\.\d+)*)\.?\s", line)
+        if m:
+            out.add(m.group(1))
+    return out
+
+
+#: `§N` written after one of these (same line, shortly before) cites another work, not a document here
+_EXTERNAL = re.compile(r"(?:\b(?:1[89]|20)\d\d[a-z]?|Li|paper|Fossen)\W{0,3}$")
+SECTION = re.compile(r"§\s?(\d+(?:\.\d+)?)")
+
+
+def _section_citations():
+    """(file, line, document, section) of the shorthand citations: ``model §N``, ``docs/<doc>.md §N``
+    (and what follows it on the line), every bare ``§N`` of docs/model.md, and the ``§N`` columns of
+    docs/architecture.md's tables, which cite docs/model.md."""
+    docs = {"model": MODEL, "architecture": ROOT / "docs" / "architecture.md", "hil": ROOT / "docs" / "hil.md"}
+    for path, text in _text_files():
+        for k, line in enumerate(text.splitlines(), 1):
+            for m in SECTION.finditer(line):
+                before = line[: m.start()]
+                if _EXTERNAL.search(before[-12:]):
+                    continue
+                named = re.findall(r"docs/(model|architecture|hil)\.md", before)
+                if named:
+                    doc = named[-1]
+                elif re.search(r"\bmodel\s+$", before):
+                    doc = "model"
+                elif path == MODEL or (path == docs["architecture"] and line.startswith("|")):
+                    doc = "model"
+                else:
+                    continue
+                yield path.relative_to(ROOT), k, doc, docs[doc], m.group(1)
+
+
+def test_every_section_number_resolves():
+    headings = {}
+    found, dangling = 0, []
+    for path, line, name, doc, sec in _section_citations():
+        found += 1
+        if doc not in headings:
+            headings[doc] = _headings(doc)
+        if sec not in headings[doc]:
+            dangling.append(f"{path}:{line}: {name} §{sec}")
+    assert found > 150, "the section pattern no longer matches the repository's citations"
+    assert not dangling, "section numbers the documents do not have:\n" + "\n".join(dangling)

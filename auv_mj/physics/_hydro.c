@@ -40,7 +40,7 @@
  *   data[10] hull body id
  *
  * The hull's three joints must be the model's dofs 0, 1, 2 (slide x, slide y, hinge z) and qpos 0-2;
- * auv_mj/model.py builds the model that way and checks it.
+ * auv_mj/physics/model.py builds the model that way and checks it.
  */
 #include <math.h>
 #include <stdint.h>
