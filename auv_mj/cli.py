@@ -74,7 +74,7 @@ def _positive_float(text: str) -> float:
 
 
 def _check_controller(name: str, option: str) -> str:
-    from auv_mj import controllers
+    import auv_mj.controllers as controllers
 
     try:
         controllers.get_law(name)
@@ -226,7 +226,7 @@ def _run_defaults_line(args, scenario) -> str:
     """The first line of ``auv-mj run``: which disturbance set and gains the run uses, against the
     study's (``auv-mj reproduce``: preset paper for Tables 1-2, robust for the robustness study,
     the shipped tuned gains)."""
-    from auv_mj import controllers
+    import auv_mj.controllers as controllers
 
     d = scenario.disturbance
     sets = [s for s in (getattr(args, "set", None) or []) if s.startswith("controller.gains.")]
@@ -253,7 +253,7 @@ def _print_legs(legs) -> None:
 
 
 def _controllers_arg(text: str | None) -> list[str]:
-    from auv_mj import controllers
+    import auv_mj.controllers as controllers
 
     names = [c.strip() for c in (text or ",".join(controllers.CONTROLLERS)).split(",") if c.strip()]
     for n in names:
@@ -520,7 +520,7 @@ def _optional_registry(what: str) -> dict[str, str]:
         from auv_mj.loop import scenario
         return scenario.describe_builtin()
     if what == "controllers":
-        from auv_mj import controllers
+        import auv_mj.controllers as controllers
         return controllers.describe()
     raise ConfigError(f"unknown list '{what}'")
 

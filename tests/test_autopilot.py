@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from auv_mj import controllers
+import auv_mj.controllers as controllers
 from auv_mj.controllers.base import LAW_INPUT, Gain, HeadingLaw, gain_layout
 from auv_mj.envs import DM_CONTROL_MISSING
 from auv_mj.experiments import hil

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from auv_mj import controllers
+import auv_mj.controllers as controllers
 from auv_mj.controllers.base import SurgeConfig
 from auv_mj.controllers.sta_sosmc import super_twisting
 from auv_mj.guidance import laws as guidance

@@ -229,3 +229,23 @@ def test_every_section_number_resolves():
             dangling.append(f"{path}:{line}: {name} §{sec}")
     assert found > 150, "the section pattern no longer matches the repository's citations"
     assert not dangling, "section numbers the documents do not have:\n" + "\n".join(dangling)
+
+
+def test_ci_runs_the_readme_test_command_lint_and_types_first():
+    """.ci/run holds no command of its own: it runs the README's, which lints and type-checks before
+    the tests."""
+    import subprocess
+
+    script = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    awk = re.search(r"cmd=\$\(awk '([^']*)' README\.md\)", script)
+    assert awk, "the .ci/run extraction changed"
+    cmd = subprocess.run(["awk", awk.group(1), str(ROOT / "README.md")], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    steps = [s.strip() for s in cmd.split("&&")]
+    assert steps[0].startswith("python3 -m venv") and 'pip install -e ".[dev]"' in steps[1]
+    assert steps[2:] == [".venv/bin/ruff check .", ".venv/bin/pyright", ".venv/bin/python -m pytest"]
+    assert "pytest" not in script.replace("the tests", "")
+    import tomllib
+
+    dev = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]["dev"]
+    assert {"ruff", "pyright", "pytest"} <= {re.split(r"[<>=;\[ ]", d)[0] for d in dev}

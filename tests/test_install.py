@@ -78,7 +78,7 @@ def test_install_mode_finds_mjcf(tmp_path, mode):
 
 
 def test_test_suite_imports_the_laws_from_the_source_folder():
-    from auv_mj import controllers
+    import auv_mj.controllers as controllers
 
     assert Path(controllers.__file__) == ROOT / "controllers" / "__init__.py"
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from auv_mj import controllers
+import auv_mj.controllers as controllers
 from auv_mj.guidance.legs import distance_from_legs
 from auv_mj.io import artifacts
 from auv_mj.loop.leg_metrics import leg_metrics_from_log

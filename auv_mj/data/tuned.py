@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from auv_mj import controllers
+import auv_mj.controllers as controllers
 from auv_mj.config import read_toml
 from auv_mj.errors import ConfigError
 

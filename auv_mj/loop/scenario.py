@@ -38,8 +38,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from auv_mj import config as cfg
 import auv_mj.controllers as controllers
+from auv_mj import config as cfg
 from auv_mj.config import check_range
 from auv_mj.controllers.base import SurgeConfig
 from auv_mj.errors import ConfigError

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from auv_mj import controllers
+import auv_mj.controllers as controllers
 from auv_mj.batch.runs import run_many
 from auv_mj.controllers.base import SURGE_SEARCH
 from auv_mj.errors import ConfigError
