@@ -204,7 +204,7 @@ def memory_benchmark(runs: int = 1000, durations: tuple[float, ...] = (30.0, 60.
     for d in durations:
         res = subprocess.run([sys.executable, "-c", code, str(runs), str(d)], capture_output=True, text=True,
                              check=True)
-        out[f"peak_rss_mb_{d:g}s"] = float(res.stdout.split()[-1])
+        out[f"peak_rss_mb_{d:g}s"] = float(res.stdout.split()[-1])  # pyright: ignore[reportArgumentType]
     return out
 
 
@@ -422,7 +422,7 @@ def run_benchmarks(quick: bool = False, sections: tuple[str, ...] = SECTIONS) ->
                                             duration=630.0 * scale)
     if "rl" in sections:
         report["rl"] = rl_benchmark(steps=200 if not quick else 20, single_steps=1000 if not quick else 100)
-    report["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    report["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # pyright: ignore[reportArgumentType]
     return report
 
 

@@ -290,7 +290,7 @@ def cmd_compare(args) -> int:
     for name in names:
         for ctrl in ctrls:
             for seed in range(args.seeds):
-                labelled = [(f"controller.name={ctrl}", "--controllers"),
+                labelled: list[tuple[str, str | None]] = [(f"controller.name={ctrl}", "--controllers"),
                             *((o, f"--gains {args.gains}") for o in tuned.gain_overrides(ctrl, gains)),
                             (f"seed={seed}", "--seeds")]
                 if args.duration is not None:
@@ -469,6 +469,7 @@ def cmd_hil(args) -> int:
               f"reordered {st['reordered']}, rejected {sum(st['rejected'].values())}, foreign {st['foreign']}")
         return 0
     controller_command = functools.partial(_controller_command, args, cfg.controller_port, bind_host) if both else None
+    assert folder is not None   # every role but the controller writes a folder
     with folder.open(f"hil-{scenario.name}-{scenario.controller.name}") as out:
         res = hil_session.run_plant_session(scenario, cfg, out, controller_command=controller_command,
                                             realtime_factor=args.realtime_factor, timeout=args.timeout)
@@ -598,8 +599,8 @@ def cmd_verify(args) -> int:
             print(f"auv-mj verify: {f}: {'; '.join(problems)}", file=sys.stderr)
         else:
             doc = manifests.read_manifest(f)
-            print(f"{f}: complete ({len(doc['files'])} files, written by '{doc.get('command', '?')}' "
-                  f"in {doc.get('wall_s', float('nan')):.1f} s)")
+            print(f"{f}: complete ({len(doc['files'])} files, written by '{doc.get('command', '?')}' "  # pyright: ignore[reportOptionalSubscript, reportOptionalMemberAccess]
+                  f"in {doc.get('wall_s', float('nan')):.1f} s)")  # pyright: ignore[reportOptionalMemberAccess]
     return 1 if bad else 0
 
 
@@ -883,7 +884,7 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
     if issubclass(category, ConfigWarning):
         print(f"auv-mj: warning: {' '.join(str(message).split())}", file=sys.stderr)
     else:
-        _python_showwarning(message, category, filename, lineno, file, line)
+        _python_showwarning(message, category, filename, lineno, file, line)  # pyright: ignore[reportOptionalCall]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -150,7 +150,7 @@ def build(cls, data: Mapping, *, source: str | None = None, prefix: str = ""):
         raise
 
 
-def to_dict(obj) -> dict:
+def to_dict(obj) -> Any:
     """A (nested) dataclass as plain data (tuples as lists), e.g. for ``metrics.json``."""
     if dataclasses.is_dataclass(obj):
         return {f.name: to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
@@ -211,7 +211,7 @@ def check_real(value: Any, name: str, low: float, high: float, *, low_open: bool
     """Return `value` as a float in ``[low, high]`` (``(low, high]`` if `low_open`)."""
     ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
     if ok:
-        ok = (value > low if low_open else value >= low) and value <= high
+        ok = (value > low if low_open else value >= low) and value <= high  # pyright: ignore[reportOperatorIssue]
     if not ok:
         rng = f"{'(' if low_open else '['}{low}, {high}]"
         raise ConfigError(f"{name} must be a number in {rng} (got {value!r})")

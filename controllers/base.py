@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numba import njit
@@ -135,7 +135,7 @@ class HeadingLaw:
     GAINS: ClassVar[dict[str, Gain]] = {}
     OPTIONS: ClassVar[dict[str, Gain]] = {}
     STATES: ClassVar[tuple[str, ...]] = ()
-    kernel: ClassVar = None
+    kernel: ClassVar[Any] = None
 
     @classmethod
     def gain_layout(cls) -> Layout:

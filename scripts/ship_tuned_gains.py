@@ -24,7 +24,7 @@ CONTROLLERS = ("pd", "smc", "tsmc", "sta-sosmc")
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0])
     ap.add_argument("--out", default="runs/shipped-tuning")
     ap.add_argument("--population", type=int, default=20)
     ap.add_argument("--iterations", type=int, default=30)

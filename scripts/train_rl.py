@@ -32,7 +32,7 @@ os.environ.setdefault("MUJOCO_GL", "disable")
 
 
 def parse_args(argv=None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+    p = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--path", default="circle", help="built-in path (auv-mj list)")
     p.add_argument("--steps", type=int, default=1_000_000, help="training steps (all vehicles together)")
@@ -78,7 +78,7 @@ def main(argv=None) -> int:
     venv.training = False
 
     env = gymnasium.make("auv_mj/PathFollowing-v0", path=args.path, time_limit=args.time_limit)
-    task = env.unwrapped.task.task
+    task = env.unwrapped.task.task  # pyright: ignore[reportAttributeAccessIssue]
     seeds = list(range(1000, 1000 + args.episodes))
     rng = np.random.default_rng(args.seed)
     policies = {

@@ -144,7 +144,7 @@ class Pool:
         try:
             if self.kind == "local":
                 self._start_processes()
-                self._stack.callback(lambda: self._procs.shutdown(wait=self._clean_exit, cancel_futures=True))
+                self._stack.callback(lambda: self._procs.shutdown(wait=self._clean_exit, cancel_futures=True))  # pyright: ignore[reportOptionalMemberAccess]
             elif self.kind != "serial":
                 self._start_dask()
         except BaseException:
@@ -160,7 +160,7 @@ class Pool:
     def _start_processes(self) -> None:
         """A process pool whose workers are all started now, from this thread."""
         self._procs = ProcessPoolExecutor(max_workers=self.workers, initializer=_exit_with_parent)
-        for f in [self._procs.submit(time.sleep, 0.05) for _ in range(self.workers)]:
+        for f in [self._procs.submit(time.sleep, 0.05) for _ in range(self.workers)]:  # pyright: ignore[reportArgumentType]
             f.result()
         self.worker_pids = tuple(self._procs._processes)
 
@@ -173,7 +173,7 @@ class Pool:
             try:
                 cluster = self._stack.enter_context(LocalCluster(
                     n_workers=self.workers, threads_per_worker=1, host="127.0.0.1", processes=True,
-                    dashboard_address=None))
+                    dashboard_address=None))  # pyright: ignore[reportArgumentType]
             except RuntimeError as exc:  # typically "Nanny failed to start."
                 raise RuntimeError(f"could not start a Dask LocalCluster ({exc}); its workers are spawned and "
                                    "re-import the main module, so a script needs an `if __name__ == "
@@ -190,7 +190,7 @@ class Pool:
     @property
     def scheduler_address(self) -> str | None:
         """The Dask scheduler's address while entered (Dask kinds), else None."""
-        return None if self.client is None else self.client.scheduler.address
+        return None if self.client is None else self.client.scheduler.address  # pyright: ignore[reportOptionalMemberAccess]
 
     def map(self, fn: Callable, items: list, retries: int, bar: _Progress | None = None) -> list:
         """``[fn(item) for item in items]`` on this engine (see `map_ordered`)."""
@@ -212,21 +212,21 @@ class Pool:
         for _attempt in range(retries + 1):
             todo = [i for i, r in enumerate(results) if r is _MISSING]
             try:
-                _collect({self._procs.submit(fn, items[i]): i for i in todo}, results, bar)
+                _collect({self._procs.submit(fn, items[i]): i for i in todo}, results, bar)  # pyright: ignore[reportOptionalMemberAccess]
                 return results
             except BrokenExecutor as exc:  # a worker died: rebuild the pool, resubmit what was lost
                 lost = exc
-                self._procs.shutdown(wait=False, cancel_futures=True)
+                self._procs.shutdown(wait=False, cancel_futures=True)  # pyright: ignore[reportOptionalMemberAccess]
                 self._start_processes()
                 self.restarts += 1
         todo = [i for i, r in enumerate(results) if r is _MISSING]
         raise WorkerError(todo[0], retries + 1, f"item {todo[0]}: a worker died {retries + 1} time(s), giving up "
-                          f"with retries={retries} (last: {_one_line(lost)})") from lost
+                          f"with retries={retries} (last: {_one_line(lost)})") from lost  # pyright: ignore[reportGeneralTypeIssues]
 
     def _map_dask(self, fn, items, retries, bar) -> list:
         from distributed import as_completed as dask_completed
 
-        futures = [self.client.submit(fn, item, pure=False, retries=retries) for item in items]
+        futures = [self.client.submit(fn, item, pure=False, retries=retries) for item in items]  # pyright: ignore[reportOptionalMemberAccess]
         index = {f.key: i for i, f in enumerate(futures)}
         results: list = [None] * len(items)
         for f in dask_completed(futures):
@@ -234,7 +234,7 @@ class Pool:
             try:
                 results[i] = f.result()
             except Exception as exc:
-                self.client.cancel(futures)
+                self.client.cancel(futures)  # pyright: ignore[reportOptionalMemberAccess]
                 if _is_infrastructure(exc):
                     raise WorkerError(i, retries + 1, f"item {i}: the Dask workers failed ({_one_line(exc)})") from exc
                 raise EvaluationError(i, exc, traceback.format_exc()) from exc

@@ -41,8 +41,7 @@ class Job:
 def run_job(job: Job) -> list[RunResult]:
     """Simulate one job (top-level so that executors can send it by reference); logs are thinned
     to every `decimate`-th update before they travel back."""
-    record = job.record if job.record else False
-    results = simulate(list(job.scenarios), plant=job.plant, record=list(record) if job.record else record,
+    results = simulate(list(job.scenarios), plant=job.plant, record=list(job.record) if job.record else False,
                        nthread=job.nthread)
     if job.decimate > 1:
         for r in results:
@@ -99,11 +98,11 @@ def run_many(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
     for ids, results in zip(index, parts, strict=False):
         for i, r in zip(ids, results, strict=False):
             out[i] = r
-    return out
+    return out  # type: ignore[return-value]  (every index was filled)
 
 
 def run_into_folders(scenarios: Sequence[Scenario], folders: Sequence[Path], plant: str = "mujoco",
-                     record: bool | Sequence[bool] = False, executor: str = "local", desc: str | None = None,
+                     record: bool | Sequence[bool] = False, executor: str | Pool = "local", desc: str | None = None,
                      resume: bool = False, decimate: int = 1,
                      write_log: Sequence[bool] | None = None) -> tuple[list[RunResult], int]:
     """`run_many` that writes each run into its folder as soon as it finishes (with the folder's own
@@ -141,4 +140,4 @@ def run_into_folders(scenarios: Sequence[Scenario], folders: Sequence[Path], pla
     if todo:
         run_many([scenarios[i] for i in todo], plant=plant, record=[rec[i] for i in todo], executor=executor,
                  desc=desc, on_result=write, decimate=decimate)
-    return results, len(scenarios) - len(todo)
+    return results, len(scenarios) - len(todo)  # type: ignore[return-value]  (read back or run)

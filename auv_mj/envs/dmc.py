@@ -150,9 +150,9 @@ class PathFollowing(base.Task):
         t = self.task
         args = (0, self._state, self._st, *t.kernel_args)
         if reset:
-            task_observe(*args, self._gout, self._obs)
+            task_observe(*args, self._gout, self._obs)  # pyright: ignore[reportCallIssue]
             return 0.0, RUNNING
-        return task_step(*args, t.config.control_period, self._gout, self._obs)
+        return task_step(*args, t.config.control_period, self._gout, self._obs)  # pyright: ignore[reportCallIssue]
 
     # -- what the agent gets ----------------------------------------------------------------
     def get_observation(self, physics):

@@ -27,7 +27,7 @@ class VecEnvAdapter(VecEnv):
             raise ValueError("VecEnvAdapter needs a vector environment with autoreset_mode=SAME_STEP")
         self.venv = venv
         single = venv.single_observation_space
-        obs_space = spaces.Box(single.low.astype(np.float32), single.high.astype(np.float32), dtype=np.float32)
+        obs_space = spaces.Box(single.low.astype(np.float32), single.high.astype(np.float32), dtype=np.float32)  # pyright: ignore[reportAttributeAccessIssue]
         super().__init__(venv.num_envs, obs_space, venv.single_action_space)
         self._actions = None
 

@@ -140,7 +140,7 @@ class PathFollowingVectorEnv(VectorEnv):
         self._steps[ids] = 0
         self.status[ids] = RUNNING
         self._needs_reset[ids] = False
-        _observe_many(np.asarray(ids, dtype=np.int64), self._x, self._st, *t.kernel_args, self._gout, self._obs)
+        _observe_many(np.asarray(ids, dtype=np.int64), self._x, self._st, *t.kernel_args, self._gout, self._obs)  # pyright: ignore[reportCallIssue]
 
     def step(self, actions):
         a = np.ascontiguousarray(actions, dtype=np.float64).reshape(self.num_envs, 2)
@@ -149,9 +149,9 @@ class PathFollowingVectorEnv(VectorEnv):
         args = (~restart, self._x, a, self._prm, self._lag, self._current, self._st, *t.kernel_args, cfg.dt,
                 cfg.substeps, cfg.control_period, self._gout, self._obs, self._reward, self.status)
         if self._pool is None:
-            _vector_step(0, self.num_envs, *args)
+            _vector_step(0, self.num_envs, *args)  # pyright: ignore[reportCallIssue]
         else:
-            for f in [self._pool.submit(_vector_step, lo, hi, *args) for lo, hi in self._chunks]:
+            for f in [self._pool.submit(_vector_step, lo, hi, *args) for lo, hi in self._chunks]:  # pyright: ignore[reportCallIssue]
                 f.result()
         self._steps += 1
         terminated = self.status != RUNNING

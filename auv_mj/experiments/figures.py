@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auv_mj.batch.executors import map_ordered, running
+from auv_mj.batch.executors import Pool, map_ordered, running
 from auv_mj.io import atomic_files
 
 __all__ = ["COLORS", "color", "write_study_figures", "draw_scenario"]
@@ -46,7 +46,7 @@ def _wrap(a):
     return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 
-def write_study_figures(out: Path, parts, executor="serial") -> list[Path]:
+def write_study_figures(out: Path, parts, executor: str | Pool = "serial") -> list[Path]:
     """Draw the figures of every scenario into ``out/figures``; returns the files.
 
     `parts` is a list of (study name, [(label, scenario)], results); `executor` a spec or a running

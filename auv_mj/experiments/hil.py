@@ -224,7 +224,7 @@ def run_controller(scenario: Scenario, cfg: HILConfig, *, sock: socket.socket | 
             try:
                 pkt = proto.decode(data, session)
             except proto.Rejected as exc:
-                counts[exc.reason] += 1
+                counts[exc.reason] += 1  # pyright: ignore[reportArgumentType]
                 continue
             if pkt.layout is proto.STOP:
                 if session is None:
@@ -286,7 +286,7 @@ class _CommandLink:
             try:
                 pkt = proto.decode(got[0], self.session)
             except proto.Rejected as exc:
-                self.counts[exc.reason] += 1
+                self.counts[exc.reason] += 1  # pyright: ignore[reportArgumentType]
                 continue
             if pkt.layout is not proto.COMMAND:
                 self.counts["header"] += 1
@@ -499,6 +499,7 @@ def start_controller_process(cmd: list[str], timeout: float) -> tuple[subprocess
     """Start ``auv-mj hil ... --role controller --controller-port 0`` and read the port it announces
     (its first stdout line, ``listening on UDP PORT``)."""
     child = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
+    assert child.stdout is not None
     ready, _, _ = select.select([child.stdout], [], [], timeout)
     line = child.stdout.readline() if ready else ""
     if not line.startswith("listening on UDP "):

@@ -12,8 +12,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
+from auv_mj.batch.executors import Pool
 from auv_mj.batch.runs import run_many
+from auv_mj.loop.simulation import RunResult
 
 __all__ = ["plant_check", "format_check", "METRICS"]
 
@@ -21,13 +24,13 @@ __all__ = ["plant_check", "format_check", "METRICS"]
 METRICS = (("ise", "y_e"), ("ise", "x_e"), ("rmse", "y_e"), ("control_tv",), ("saturation_fraction",))
 
 
-def _get(m: dict, path: tuple[str, ...]) -> float:
+def _get(m: Any, path: tuple[str, ...]) -> float:
     for k in path:
         m = m[k]
     return float(m)
 
 
-def plant_check(results: Sequence, executor="local", max_runs: int = 64) -> dict:
+def plant_check(results: Sequence[RunResult], executor: str | Pool = "local", max_runs: int = 64) -> dict:
     """Re-run on MuJoCo the seed-0 run (the first seed present) of each scenario x controller of the
     analytic `results`, at most `max_runs` of them; returns per-run and worst relative differences."""
     first: dict[tuple[str, str], object] = {}

@@ -187,7 +187,7 @@ def ranking_report(stats: list[dict], paper: dict) -> tuple[str, list[dict]]:
                 theirs = {k: published[k][j] for k in mine}
                 a = sorted(mine, key=lambda k: mine[k])
                 b = sorted(theirs, key=lambda k: theirs[k])
-                tau = kendalltau([a.index(k) for k in mine], [b.index(k) for k in mine]).statistic
+                tau = kendalltau([a.index(k) for k in mine], [b.index(k) for k in mine]).statistic  # pyright: ignore[reportAttributeAccessIssue]
                 agreement.append({"table": table, "scenario": name, "column": c, "ours": a, "paper": b,
                                   "same_order": a == b, "same_best": a[0] == b[0], "kendall_tau": float(tau)})
         lines.append("")

@@ -62,7 +62,7 @@ def metric_value(metrics: dict, name: str) -> float:
     node = metrics
     for k in METRICS[name][0]:
         node = node[k]
-    return float(node)
+    return float(node)  # pyright: ignore[reportArgumentType]  # the leaf of a metrics path
 
 
 @dataclass(frozen=True)
@@ -126,12 +126,12 @@ def wilcoxon_p(a: np.ndarray, b: np.ndarray) -> float:
     d = a[ok] - b[ok]
     if d.size == 0 or np.all(d == 0):
         return 1.0
-    return float(wilcoxon(d).pvalue)
+    return float(wilcoxon(d).pvalue)  # pyright: ignore[reportAttributeAccessIssue]
 
 
-def holm(p: Sequence[float]) -> np.ndarray:
+def holm(p: Sequence[float] | np.ndarray) -> np.ndarray:
     """Holm-Bonferroni adjusted p-values (step-down; monotone, capped at 1)."""
-    p = np.asarray(p, dtype=float)
+    p = np.asarray(p, dtype=float)  # pyright: ignore[reportAssignmentType]
     m = p.size
     order = np.argsort(p)
     adj = np.empty(m)

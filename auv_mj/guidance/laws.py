@@ -290,7 +290,7 @@ class Guidance:
         self.cfg, self.n, self.period = config, int(n), float(period)
         if config.tracking and (isinstance(path, PathTable) or updates is None):
             raise ValueError("trajectory tracking needs the Path and the number of updates")
-        self.timing = config.timing(path, period, updates) if config.tracking else None
+        self.timing = config.timing(path, period, updates) if config.tracking else None  # pyright: ignore[reportArgumentType]
         self._prm = config.vector()
         self._nominal = param_vector(nominal)
         self.reset()

@@ -211,7 +211,7 @@ class Path(abc.ABC):
 
     # ---- to implement ------------------------------------------------------ #
     @abc.abstractmethod
-    def _derivatives(self, theta: np.ndarray):
+    def _derivatives(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """p, p′, p″, p‴ at ``theta`` (float ndarray), each of shape ``theta.shape + (2,)``.
 
         For an open path ``theta`` lies in ``[theta_start, theta_end]``; for a
@@ -267,9 +267,9 @@ class Path(abc.ABC):
         w3 = z1.conjugate() * _complex(d3)
         speed = np.abs(z1)                        # ‖p′‖
         n2 = speed * speed
-        cross = w2.imag                           # x′y″ − y′x″
+        cross = np.imag(w2)                       # x′y″ − y′x″
         kappa = cross / (n2 * speed)
-        dkappa = (w3.imag * n2 - 3.0 * cross * w2.real) / (n2 * n2 * n2)
+        dkappa = (np.imag(w3) * n2 - 3.0 * cross * np.real(w2)) / (n2 * n2 * n2)
         psi = self._tangent_angle(tc, d1)
         return PathPoint(p[..., 0], p[..., 1], psi, kappa, dkappa, speed)
 

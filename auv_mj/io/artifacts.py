@@ -69,8 +69,8 @@ def run_recording(result: RunResult, recording_id: str | None = None, decimate: 
     path = s.make_path()
     rec.reference_path(path.sample(ds=1.0))
     if getattr(path, "turns", None) is not None:   # a survey path of legs: draw the plan too
-        turns = [path.evaluate(np.linspace(a, b, max(int((b - a) / 0.5), 2) + 1)).position for a, b in path.turn_s]
-        rec.survey(path.points, turns, path.closed)
+        turns = [path.evaluate(np.linspace(a, b, max(int((b - a) / 0.5), 2) + 1)).position for a, b in path.turn_s]  # pyright: ignore[reportAttributeAccessIssue]
+        rec.survey(path.points, turns, path.closed)  # pyright: ignore[reportAttributeAccessIssue]
     rec.vehicle(t, c["x"], c["y"], c["psi"], params.semi_axes)
     rec.thrusters(t, c["thrust_port"], c["thrust_stbd"], params.lever_arm, params.thruster_x, params.thrust_max)
     rec.target(t, c["x_t"], c["y_t"])
@@ -153,7 +153,7 @@ def combined_recording(results: Sequence[RunResult], decimate: int = 1) -> recor
     sl = slice(None, None, max(int(decimate), 1))
     runs, ids = [], []
     for r in first.values():
-        c = {k: v[sl] for k, v in r.log.items()}
+        c = {k: v[sl] for k, v in r.log.items()}  # pyright: ignore[reportOptionalMemberAccess]
         s = r.scenario
         runs.append(recording.ComparedRun(
             scenario=s.name, controller=s.controller.name, path_xy=s.make_path().sample(ds=1.0), t=c["t"],

@@ -90,7 +90,7 @@ def _toml_clean(obj):
 
 
 def write_toml(path: str | os.PathLike, obj: Mapping, header: str = "") -> Path:
-    text = tomli_w.dumps(_toml_clean(to_jsonable(obj)))
+    text = tomli_w.dumps(_toml_clean(to_jsonable(obj)))  # pyright: ignore[reportArgumentType]
     if header:
         text = "".join(f"# {line}\n" if line else "#\n" for line in header.splitlines()) + "\n" + text
     return atomic_write_bytes(path, text.encode())

@@ -111,7 +111,7 @@ class OutputFolder:
         raise ConfigError(message, source=f"{self.option} {path}")
 
     def _validate(self, path: Path) -> None:
-        if not self.given.strip():
+        if not self.given.strip():  # pyright: ignore[reportOptionalMemberAccess]
             self._fail("an empty folder name", "''")
         root = _is_virtual(path)
         if root:
@@ -287,6 +287,7 @@ class OutputFolder:
         if self._created is None:
             return
         p = self._target
+        assert p is not None   # set with _created
         while True:
             with contextlib.suppress(OSError):
                 p.rmdir()

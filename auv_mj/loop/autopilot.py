@@ -112,7 +112,7 @@ def _autopilot_batch(meas, cfg, st, out, guided):
 update_run = njit(cache=True)(_update_run)
 autopilot_update = njit(cache=True)(_autopilot_update)
 _batch_builtin = njit(cache=True)(_autopilot_batch)
-_KERNELS: dict[str, tuple] = {}
+_KERNELS: dict[str, dict] = {}
 
 
 def respecialise(pyfunc, **replace):
@@ -200,7 +200,7 @@ class Autopilot:
         if guidance.tracking and (isinstance(path, PathTable) or updates is None):
             raise ValueError("trajectory tracking needs the Path and the number of updates")
         #: trajectory tracking: (K, 3) reference s_r, U_r, dU_r/dt per update (laws.set_reference)
-        self.timing = guidance.timing(path, period, updates) if guidance.tracking else None
+        self.timing = guidance.timing(path, period, updates) if guidance.tracking else None  # pyright: ignore[reportArgumentType]
         self.nominal = nominal
         self.period = float(period)
         self.config = AutopilotConfig(

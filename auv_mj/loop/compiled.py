@@ -47,7 +47,7 @@ from concurrent.futures import ThreadPoolExecutor
 import mujoco
 import numpy as np
 from llvmlite import ir
-from numba import carray, njit, types
+from numba import carray, njit, types  # pyright: ignore[reportPrivateImportUsage]
 from numba.extending import intrinsic
 
 from auv_mj.controllers import registry
@@ -134,7 +134,7 @@ def mj_step_address() -> int:
     if not libs:
         raise RuntimeError("libmujoco not found next to the mujoco package")
     lib = ctypes.CDLL(libs[0])
-    return ctypes.cast(lib.mj_step, ctypes.c_void_p).value
+    return ctypes.cast(lib.mj_step, ctypes.c_void_p).value  # pyright: ignore[reportReturnType]
 
 
 # -- one run -----------------------------------------------------------------------------------------
@@ -146,7 +146,7 @@ def _read_state(plant, i, out):
         for j in range(6):
             out[j] = plant.x[i, j]
     else:
-        q = carray(_f64_ptr(plant.qpos[i]), (3,))
+        q = carray(_f64_ptr(plant.qpos[i]), (3,))  # pyright: ignore[reportCallIssue]
         qd = carray(_f64_ptr(plant.qvel[i]), (3,))
         c, s = math.cos(q[2]), math.sin(q[2])
         out[0], out[1], out[2] = q[0], q[1], q[2]
@@ -163,7 +163,7 @@ def _step_plant(plant, i, nsub, t_p, t_s, tau, cur, has_current):
         for _ in range(nsub):
             rk4_step(x, p, plant.lag, plant.dt, t_p, t_s, cur[0], cur[1], tau[0], tau[1], tau[2])
     else:
-        ctrl = carray(_f64_ptr(plant.ctrl[i]), (2,))
+        ctrl = carray(_f64_ptr(plant.ctrl[i]), (2,))  # pyright: ignore[reportCallIssue]
         ud = carray(_f64_ptr(plant.userdata[i]), (3,))
         ctrl[0], ctrl[1] = t_p, t_s
         ud[0], ud[1], ud[2] = tau[0], tau[1], tau[2]
@@ -420,9 +420,9 @@ def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0:
                           fault_fraction.astype(float), float(nominal.thrust_min), float(nominal.thrust_max),
                           thrust_change)
         if pool is None:
-            loop(ids[0], k0, k1, arrays, autopilot.config, autopilot.state, env, ls, rs, lg)
+            loop(ids[0], k0, k1, arrays, autopilot.config, autopilot.state, env, ls, rs, lg)  # pyright: ignore[reportCallIssue]
         else:
-            for f in [pool.submit(loop, part, k0, k1, arrays, autopilot.config, autopilot.state, env, ls, rs, lg)
+            for f in [pool.submit(loop, part, k0, k1, arrays, autopilot.config, autopilot.state, env, ls, rs, lg)  # pyright: ignore[reportArgumentType, reportCallIssue]
                       for part in ids]:
                 f.result()
         if progress is not None:

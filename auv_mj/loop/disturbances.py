@@ -229,6 +229,9 @@ def _factors(g: np.random.Generator, distribution: str, width: float, k: int) ->
 def draw(config: DisturbanceConfig, seed: int, nominal: VehicleParams, duration: float) -> Draws:
     """The once-per-run draws of `config` for `seed` (module docstring; duration [s] for the fault)."""
     c = config
+    # a resolved configuration (presets applied) has every draw's setting
+    assert (c.uncertainty is not None and c.uncertainty_distribution is not None and c.current_max is not None
+            and c.fault_fraction is not None)
     k = len(COEFFICIENTS)
     if c.uncertainty == 0:
         factors, gain = np.ones(k), np.ones(2)
@@ -282,7 +285,7 @@ class _Blocks:
     def __init__(self, generators: list[np.random.Generator], k: int, draw):
         self.gens, self.k, self.draw = generators, k, draw
         self.pos = BLOCK
-        self.buf = None
+        self.buf = np.empty((0, 0, 0))
 
     def block(self) -> np.ndarray:
         """The next `BLOCK` periods at once, (BLOCK, n, k) (the same draws `next` would hand out)."""

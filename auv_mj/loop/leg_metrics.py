@@ -146,7 +146,7 @@ def _summaries(acc, rows, T, n_wp, closed) -> list[dict]:
 def leg_metrics_from_log(path, s: np.ndarray, y_e: np.ndarray, period: float, leg: np.ndarray | None = None):
     """The per-leg metrics of one logged run (for checks): the same definitions, from arrays; `leg`
     the active leg per sample for a run with waypoint switching."""
-    rows, length, closed = leg_table(path, leg is not None)
+    rows, length, closed = leg_table(path, leg is not None)  # pyright: ignore[reportGeneralTypeIssues]
     acc = np.zeros((1, len(rows), LEG_ACCUMULATOR.size))
     legs = np.full(len(s), -1.0) if leg is None else np.asarray(leg, float)
     for k in range(len(s)):

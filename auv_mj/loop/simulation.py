@@ -138,7 +138,7 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
     acc = MetricsAccumulator(n, T, s0.metrics)
     switching = s0.guidance.switching != "off"
     table = leg_table(path, switching)
-    legs = None if table is None else LegMetricsAccumulator(n, T, table, path.points)   # survey paths only
+    legs = None if table is None else LegMetricsAccumulator(n, T, table, path.points)   # pyright: ignore[reportAttributeAccessIssue]  # survey paths only
     limit = s0.metrics.divergence_distance
     keep = np.broadcast_to(np.asarray(record, dtype=bool), (n,)).copy()
     slot = np.cumsum(keep) - 1                       # run -> row of the log array

@@ -20,7 +20,7 @@ _callback = None  # keeps the ctypes function object alive while MuJoCo holds it
 
 def _load():
     try:
-        from auv_mj.physics import _hydro
+        from auv_mj.physics import _hydro  # pyright: ignore[reportAttributeAccessIssue]
     except ImportError as exc:  # pragma: no cover - only without a compiled build
         raise ImportError(
             "auv_mj.physics._hydro (the native hydrodynamics callback) is not built: install auv-mj with "

@@ -117,6 +117,7 @@ class ManeuverInputs:
                               f"(thrust limits [{t_min:g}, {t_max:g}] N, lever arm {b:g} m; got {moment})")
         if name != "surge-step" and moment == 0:
             raise ConfigError(f"--moment must be non-zero for {name}")
+        assert thrust is not None and moment is not None
         return cls(float(thrust), float(moment), float(moment) / (2 * b))
 
 

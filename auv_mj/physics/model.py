@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import copy
 import functools
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -115,7 +116,7 @@ def _numeric_data(params: VehicleParams, body_id: int) -> list[float]:
                                    N_r=params.N_r, N_rr=params.N_rr, body=float(body_id)))
 
 
-def plant_fields(params: VehicleParams, model: mujoco.MjModel) -> dict[str, tuple[object, np.ndarray]]:
+def plant_fields(params: VehicleParams, model: mujoco.MjModel) -> dict[str, tuple[Any, Any]]:
     """Model fields that carry `params`' inertia and hydrodynamics: ``{field: (index, value)}``.
 
     The same entries are written into a freshly compiled model and into the per-simulation copies of
@@ -149,7 +150,7 @@ def plant_fields(params: VehicleParams, model: mujoco.MjModel) -> dict[str, tupl
 def write_plant_fields(arrays: dict[str, np.ndarray], row, params: VehicleParams, model: mujoco.MjModel) -> None:
     """Write `params` into per-simulation arrays (``Batch.expand`` results) at simulation `row`."""
     for name, (index, value) in plant_fields(params, model).items():
-        arrays[name][row][index] = value
+        arrays[name][row][index] = value  # pyright: ignore[reportCallIssue, reportArgumentType]
 
 
 def set_hydro_enabled(model: mujoco.MjModel, enabled: bool) -> None:

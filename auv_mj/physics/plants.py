@@ -179,7 +179,7 @@ class MujocoPlant(Plant):
     @property
     def thrust(self) -> np.ndarray:
         if self.lag:
-            return self._act.copy()
+            return self._act.copy()  # pyright: ignore[reportOptionalMemberAccess]
         return self.saturate(self._ctrl)
 
     @property

@@ -17,6 +17,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from auv_mj.config import named_file, read_toml
 from auv_mj.errors import ConfigError
@@ -197,7 +198,7 @@ def _from_mapping(data: dict, source: str) -> VehicleParams:
             raise ConfigError("missing key", source=source, key=key)
         if not isinstance(data[key], str):
             raise ConfigError("must be a string", source=source, key=key)
-    fields: dict[str, object] = {"name": data["name"], "description": data["description"], "source": source}
+    fields: dict[str, Any] = {"name": data["name"], "description": data["description"], "source": source}
     sections = {s for s, _ in _SCHEMA}
     for section in sections:
         table = data.get(section)

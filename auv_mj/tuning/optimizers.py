@@ -115,7 +115,7 @@ class DifferentialEvolution(AskTellOptimizer):
             return
         better = costs <= self._pop_costs
         self._pop[better] = self._trials[better]
-        self._pop_costs[better] = costs[better]
+        self._pop_costs[better] = costs[better]  # pyright: ignore[reportOptionalSubscript]
 
     def _propose(self):
         n, d, rng, pop = self._n, self.dim, self._rng, self._pop

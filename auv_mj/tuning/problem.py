@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 import auv_mj.controllers as controllers
+from auv_mj.batch.executors import Pool
 from auv_mj.batch.runs import run_many
 from auv_mj.controllers.base import SURGE_SEARCH
 from auv_mj.errors import ConfigError
@@ -186,7 +187,7 @@ class TuningProblem:
         J = np.array([run_cost(r, self.weights) for r in results]).reshape(n, per)
         return J.mean(axis=1)
 
-    def evaluate(self, X: np.ndarray, executor="local") -> np.ndarray:
+    def evaluate(self, X: np.ndarray, executor: str | Pool = "local") -> np.ndarray:
         """Costs (N,) of the population X (N, d): one batched evaluation of all its runs.
 
         `executor` is a spec or, to keep the workers across iterations, a running
@@ -195,7 +196,7 @@ class TuningProblem:
         results = run_many(self.candidate_scenarios(X), plant=self.plant, record=False, executor=executor)
         return self.costs(results, len(X))
 
-    def gains(self, x) -> dict[str, float]:
+    def gains(self, x) -> dict[str, dict[str, float]]:
         """The full gain set of the controller with decision vector x applied."""
         base = dict(load_scenario(self.scenarios[0], [f"controller.name={self.controller}", *self.overrides])
                     .controller.gains)

@@ -185,7 +185,7 @@ def _finish(out: Path, problem: TuningProblem, opt, meta: dict, walls: list[floa
     cols["n_finite"] = [h["n_finite"] for h in history]
     cols["nfev"] = [h["nfev"] for h in history]
     cols["wall_s"] = walls[: len(history)]
-    atomic_files.write_csv(out / "history.csv", cols)
+    atomic_files.write_csv(out / "history.csv", cols)  # pyright: ignore[reportArgumentType]
     controller = {"name": problem.controller, "gains": best["gains"]}
     if best["surge"]:
         controller["surge"] = best["surge"]

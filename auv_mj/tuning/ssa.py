@@ -179,7 +179,7 @@ class SalpSwarm(AskTellOptimizer):
         u = self._rng.random((nl, self.dim, 2))  # per leader, per dimension: c2 then c3
         c2, c3 = u[..., 0], u[..., 1]
         step = c1 * ((hi - lo) * c2 + lo)
-        pos[:nl] = np.where(c3 < C3_THRESHOLD, food + step, food - step)
+        pos[:nl] = np.where(c3 < C3_THRESHOLD, food + step, food - step)  # pyright: ignore[reportOptionalOperand]
         for i in range(nl, self._n):  # in place: uses the already-updated predecessor
             pos[i] = (pos[i] + pos[i - 1]) / 2
         np.clip(pos, lo, hi, out=pos)
