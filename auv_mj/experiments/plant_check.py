@@ -33,7 +33,7 @@ def _get(m: Any, path: tuple[str, ...]) -> float:
 def plant_check(results: Sequence[RunResult], executor: str | Pool = "local", max_runs: int = 64) -> dict:
     """Re-run on MuJoCo the seed-0 run (the first seed present) of each scenario x controller of the
     analytic `results`, at most `max_runs` of them; returns per-run and worst relative differences."""
-    first: dict[tuple[str, str], object] = {}
+    first: dict[tuple[str, str], RunResult] = {}
     for r in results:
         key = (r.scenario.name, r.scenario.controller.name)
         if key not in first or r.scenario.seed < first[key].scenario.seed:
