@@ -13,6 +13,8 @@ in `simulation`, ``engine="reference"``):
     state      plant state (x, y, psi, u, v, r)                         analytic: `_ANALYTIC` x row
                                                                         MuJoCo: qpos, qvel of run i
     measure    + noise_sigma * n_k                                      disturbances.py, model §6
+               or, with a navigation filter, the EKF's estimate from the   navigation/runtime.py,
+               sensors sampling the true state (nav_step)                  model §8
     autopilot  guidance, law, surge, allocation, anti-windup            autopilot.py (model §2-§3)
     diverged?  non-finite, |U| > MAX_SPEED, |r| > MAX_YAW_RATE, |s1|, |y1| > limit: the run stops
     reference  trajectory tracking: s_r, U_r, dU_r/dt of update k (laws.set_reference_one, model §2.5)
@@ -59,6 +61,7 @@ from auv_mj.loop.disturbances import BLOCK
 from auv_mj.loop.leg_metrics import LEG_ACCUMULATOR, LEG_TABLE, leg_accumulate_one
 from auv_mj.loop.metrics import ACCUMULATOR, LAST_OUT, LAST_OUT_XY, accumulate
 from auv_mj.loop.trajectory import LOG, record_row
+from auv_mj.navigation.runtime import nav_command, nav_record, nav_step
 from auv_mj.physics import hydro
 from auv_mj.physics import model as mjmodel
 from auv_mj.physics.dynamics import PARAMS, rk4_step
@@ -83,11 +86,12 @@ PlantArrays = namedtuple("PlantArrays", ("kind", "dt", "lag", "x", "prm", "mj_st
                                          "qvel", "ctrl", "userdata", "wind"))
 #: per-run disturbance settings (`Disturbances`) and the current block of random draws
 #: thruster effectiveness (delivered / commanded, (n, 2)) and a partial fault of one thruster
-#: (index 0 port, 1 starboard, -1 none; time [s]; fraction lost), delivered thrust kept in [t_min, t_max]
+#: (index 0 port, 1 starboard, -1 none; time [s]; fraction lost), delivered thrust kept in [t_min, t_max];
+#: the navigation layer (`auv_mj.navigation.runtime.Navigation`, its `on` flag False without a filter)
 Environment = namedtuple("Environment", ("bias", "frequency", "current0", "current_sigma", "current_a",
                                          "noise_sigma", "delta", "gm_noise", "noise", "has_force", "has_gm",
                                          "has_current", "has_noise", "thrust_gain", "fault_thruster", "fault_time",
-                                         "fault_fraction", "t_min", "t_max", "has_thrust_change"))
+                                         "fault_fraction", "t_min", "t_max", "has_thrust_change", "nav"))
 #: loop constants: control period [s], physics steps per period, divergence limits, metrics settings,
 #: and in trajectory tracking the reference per update (K, 3) (`tracking`)
 LoopSettings = namedtuple("LoopSettings", ("period", "substeps", "limit", "max_speed", "max_rate", "transient",
@@ -206,7 +210,9 @@ def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs, lg):
         kb = k - k0
         t = k * T
         _read_state(plant, i, state)
-        if env.has_noise:
+        if env.nav.on:   # sensors + EKF: the autopilot sees the estimate (model §8)
+            nav_step(env.nav, i, k, kb, state, meas)
+        elif env.has_noise:
             for j in range(6):
                 meas[j] = state[j] + env.noise_sigma[i, j] * env.noise[kb, i, j]
         else:
@@ -215,7 +221,9 @@ def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs, lg):
         if ls.tracking:   # trajectory tracking: the reference point of this update (model §2.5)
             set_reference_one(gst, ls.timing, k)
         update_run(meas, cfg, gains, surge_gains, gst, law_state, law_rate, mem, inp, out, True)
-        if env.has_noise:   # metrics and logs use the true errors, the autopilot the measured ones
+        if env.nav.on:
+            nav_command(env.nav, i, out[_A.thrust_port], out[_A.thrust_stbd])
+        if env.has_noise or env.nav.on:   # metrics and logs use the true errors, the autopilot the measured ones
             s1, y1 = path_frame(state[0], state[1], out[_A.x_t], out[_A.y_t], out[_A.psi_f])
         else:
             s1, y1 = out[_A.s1], out[_A.y1]
@@ -258,6 +266,7 @@ def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs, lg):
             leg_accumulate_one(rs.legs[i], lg.rows, lg.length, lg.closed, out[_A.s], leg, y1)
         if rs.slot[i] >= 0:
             record_row(rs.log[rs.slot[i], k], t, state, out, t_p, t_s, s1, y1, tau, cur)
+            nav_record(rs.log[rs.slot[i], k], env.nav, i, state, meas, env.noise_sigma[i], env.has_noise)
         _step_plant(plant, i, ls.substeps, t_p, t_s, tau, cur, env.has_current)
 
 
@@ -340,7 +349,7 @@ def _analytic_arrays(prm: np.ndarray, dt: float, lag: bool, state0: np.ndarray) 
 
 def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0: np.ndarray, K: int,
         substeps: int, metrics_cfg, limits: tuple[float, float, float], keep: np.ndarray, nthread: int | None,
-        progress=None, legs=None, switching: bool = False):
+        progress=None, legs=None, switching: bool = False, nav=None):
     """Run the batch; returns (RunState, K) with the accumulators, divergence data and log.
 
     Parameters
@@ -359,6 +368,7 @@ def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0:
     progress : callable progress(k, K), called between blocks
     legs : auv_mj.loop.leg_metrics.LegMetricsAccumulator or None (survey paths)
     switching : waypoint switching guidance (legs by the guidance's active leg)
+    nav : auv_mj.navigation.runtime.NavigationRuns or None (no filter)
     """
     from auv_mj.physics.dynamics import param_vector
 
@@ -392,7 +402,11 @@ def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0:
                       float(metrics_cfg.transient), float(metrics_cfg.settling_band),
                       np.ascontiguousarray(timing if timing is not None else np.zeros((1, 3)), dtype=float),
                       timing is not None)
-    random = dist._force is not None or dist._current is not None or dist._noise is not None
+    if nav is None:
+        from auv_mj.navigation.runtime import NavigationRuns
+
+        nav = NavigationRuns([], [], np.zeros(PARAMS.size), autopilot.period)
+    random = dist._force is not None or dist._current is not None or dist._noise is not None or nav.on
     chunk = BLOCK if (random or progress is not None) else max(K, 1)
     threads = _threads(nthread, n)
     loop = _loop(autopilot.law.name)
@@ -418,7 +432,7 @@ def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0:
                           dist._force is not None, dist._current is not None, bool(dist.has_current),
                           dist._noise is not None, thrust_gain, fault_thruster, fault_time,
                           fault_fraction.astype(float), float(nominal.thrust_min), float(nominal.thrust_max),
-                          thrust_change)
+                          thrust_change, nav.arrays(nav.block()))
         if pool is None:
             loop(ids[0], k0, k1, arrays, autopilot.config, autopilot.state, env, ls, rs, lg)
         else:

@@ -24,6 +24,7 @@ A scenario file (or a built-in one, ``auv_mj/scenarios/<name>.toml``)::
     [disturbance]  preset, uncertainty, bias, random_amplitude, current, ... (auv_mj.loop.disturbances)
     [disturbance.noise]  position, heading, velocity, yaw_rate
     [metrics]      transient, settling_band, divergence_distance
+    [navigation]   filter = "ekf" | "none" and the sensors (auv_mj.navigation.config)
 
 Unknown keys and bad values are `ConfigError`s naming the file (or the ``--set`` option) and the
 key. ``--set KEY=VALUE`` overrides use dotted keys, e.g. ``--set controller.gains.k_p=80``.
@@ -45,6 +46,7 @@ from auv_mj.guidance.laws import GuidanceConfig
 from auv_mj.loop import allocation
 from auv_mj.loop.disturbances import DisturbanceConfig
 from auv_mj.loop.metrics import MetricsConfig
+from auv_mj.navigation.config import NavigationConfig
 from auv_mj.physics.model import INTEGRATORS
 
 __all__ = ["Scenario", "ControllerConfig", "StartConfig", "load_scenario", "builtin_scenarios", "describe_builtin",
@@ -123,6 +125,7 @@ class Scenario:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
+    navigation: NavigationConfig = field(default_factory=NavigationConfig)
     base_dir: str = ""   # folder of the scenario file (relative vehicle and CSV paths); not a TOML key
 
     def __post_init__(self):
@@ -149,6 +152,10 @@ class Scenario:
             raise ConfigError("give either initial_state or a [start] table, not both", key="start")
         if not isinstance(self.path, (str, dict)):
             raise ConfigError("must be a built-in path name or a table with a 'type' key", key="path")
+        # the filter follows the disturbance preset unless given (robust: "ekf"); docs/model.md §8
+        object.__setattr__(self, "navigation", self.navigation.resolved(self.disturbance.preset))
+        if self.navigation.on:
+            self.navigation.check_timing(self.control_period)
 
     @property
     def substeps(self) -> int:
@@ -202,7 +209,7 @@ def batch_key(s: Scenario) -> tuple:
     """Runs with equal keys can be stepped together in one batch: same structure and timing;
     they may differ in gains, seeds, disturbances, uncertainty and initial state."""
     return (s.vehicle, s.base_dir, _freeze(s.path), s.duration, s.dt, s.control_period, s.integrator,
-            s.guidance, s.controller.name, s.controller.allocation, s.metrics)
+            s.guidance, s.controller.name, s.controller.allocation, s.metrics, s.navigation.filter)
 
 
 # -- loading ---------------------------------------------------------------------------------------

@@ -9,6 +9,7 @@ RK4 or MuJoCo's C ``mj_step``) -- run in Numba without Python between updates;
 Per control update k (t_k = k T, T = control period), for all runs of the batch at once:
 
     1. measure      state (true) -> measured state (+ noise)             auv_mj.loop.disturbances
+                    or, with a navigation filter, the EKF's estimate       auv_mj.navigation.runtime
     2. autopilot    guidance, heading law, surge loop, allocation and     auv_mj.loop.autopilot
                     anti-windup (one `Autopilot.command`)
     3. environment  disturbance forces and current for the coming period
@@ -45,6 +46,7 @@ from auv_mj.loop.leg_metrics import LegMetricsAccumulator, leg_table
 from auv_mj.loop.metrics import MetricsAccumulator
 from auv_mj.loop.scenario import Scenario, batch_key
 from auv_mj.loop.trajectory import LOG, record_row
+from auv_mj.navigation.runtime import NavigationRuns, nav_record
 from auv_mj.physics.plants import PLANTS, make_plant
 
 __all__ = ["RunResult", "simulate", "LOG", "LOG_COLUMNS", "MAX_SPEED", "MAX_YAW_RATE", "ENGINES"]
@@ -136,6 +138,7 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
                           [s.controller.surge for s in runs], s0.controller.allocation, nominal, T, updates=K)
     dist = Disturbances([s.disturbance for s in runs], [s.seed for s in runs], true_params, T, draws)
     acc = MetricsAccumulator(n, T, s0.metrics)
+    nav = NavigationRuns([s.navigation for s in runs], [s.seed for s in runs], autopilot.config.nominal, T)
     switching = s0.guidance.switching != "off"
     table = leg_table(path, switching)
     legs = None if table is None else LegMetricsAccumulator(n, T, table, path.points)   # survey paths only
@@ -146,16 +149,16 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
         if plant not in PLANTS:
             raise ValueError(f"plant must be one of {PLANTS} (got {plant!r})")
         rs = compiled.run(autopilot, dist, plant, true_params, s0.dt, s0.integrator, state0, K, sub, s0.metrics,
-                          (limit, MAX_SPEED, MAX_YAW_RATE), keep, nthread, progress, legs, switching)
+                          (limit, MAX_SPEED, MAX_YAW_RATE), keep, nthread, progress, legs, switching, nav)
         acc.acc = rs.acc
         if legs is not None:
             legs.acc = rs.legs
         reasons = [compiled.REASONS[c].format(speed=MAX_SPEED, rate=MAX_YAW_RATE, limit=limit) for c in rs.reason]
-        return _results(runs, plant, acc, legs, rs.diverged_at, reasons, keep, slot, rs.log, T, K, draws)
+        return _results(runs, plant, acc, legs, rs.diverged_at, reasons, keep, slot, rs.log, T, K, draws, nav)
     options = {"integrator": s0.integrator, "nthread": nthread} if plant == "mujoco" else {}
     pl = make_plant(plant, true_params, n=n, dt=s0.dt, **options)
     pl.reset(state0)
-    noisy = dist.noise_sigma.any()
+    noisy = dist.noise_sigma.any() or nav.on
     rec_ids = np.flatnonzero(keep)
     log = np.full((rec_ids.size, K, LOG.size), np.nan)
     record_any = rec_ids.size > 0
@@ -172,7 +175,13 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
         t = k * T
         state = pl.state
         meas = dist.measure(state)
+        if nav.on:   # the sensors sample the truth, the autopilot sees the EKF's estimate (model §8)
+            ids = np.flatnonzero(active)
+            meas = meas.copy()
+            meas[ids] = nav.estimate(k, state[ids], ids)
         cmd = autopilot.command(meas)
+        if nav.on:
+            nav.command(cmd.thrust[ids], ids)
         if noisy:  # metrics and logs use the true errors, the controller the measured ones
             s1, y1 = _true_errors(state, cmd.array)
         else:
@@ -199,6 +208,9 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
             legs.update(cmd.s, y1, active, autopilot.state.guidance[:, _LEG] if switching else None)
         if record_any:
             _record(log, rec_ids, k, t, state, cmd.array, thrust, s1, y1, tau_e, current)
+            for j, i in enumerate(rec_ids):
+                nav_record(log[j, k], nav.arrays(nav._block), i, state[i], meas[i], dist.noise_sigma[i],
+                           bool(dist.noise_sigma.any()))
         if all_active:
             pl.step(thrust, nstep=sub)
         elif active.any():
@@ -208,10 +220,10 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
         if progress is not None and k % every == 0:
             progress(k, K)
 
-    return _results(runs, plant, acc, legs, diverged_at, reasons, keep, slot, log, T, K, draws)
+    return _results(runs, plant, acc, legs, diverged_at, reasons, keep, slot, log, T, K, draws, nav)
 
 
-def _results(runs, plant, acc, legs, diverged_at, reasons, keep, slot, log, T, K, draws) -> list[RunResult]:
+def _results(runs, plant, acc, legs, diverged_at, reasons, keep, slot, log, T, K, draws, nav) -> list[RunResult]:
     results = []
     for i, s in enumerate(runs):
         div = not np.isnan(diverged_at[i])
@@ -222,8 +234,12 @@ def _results(runs, plant, acc, legs, diverged_at, reasons, keep, slot, log, T, K
         metrics = acc.result(i, div)
         if legs is not None:
             metrics["legs"] = None if div else legs.result(i)
+        metrics["navigation"] = nav.result(i)
+        run_draws = draws[i].to_dict()
+        if nav.on:
+            run_draws["navigation"] = nav.draws_dict(i)
         results.append(RunResult(s, plant, "diverged" if div else "ok", metrics, run_log,
-                                 float(diverged_at[i]) if div else None, reasons[i], draws[i].to_dict()))
+                                 float(diverged_at[i]) if div else None, reasons[i], run_draws))
     return results
 
 

@@ -12,13 +12,19 @@ from numba import njit
 from auv_mj.layout import Layout
 from auv_mj.loop.autopilot import OUTPUT
 
-__all__ = ["LOG", "record_row"]
+__all__ = ["LOG", "NAV_COLUMNS", "record_row"]
 
+#: the navigation columns (auv_mj.navigation.runtime.nav_record): the estimate the autopilot used,
+#: its 1-sigma and x-y covariance, the current and gyro-bias estimates, the NEES of (x, y, psi), and
+#: the position fix that arrived at this update (NaN otherwise), its NIS and whether it was rejected
+NAV_COLUMNS = ("x_hat", "y_hat", "psi_hat", "u_hat", "v_hat", "r_hat", "x_hat_sd", "y_hat_sd", "psi_hat_sd",
+               "xy_hat_cov", "current_x_hat", "current_y_hat", "gyro_bias_hat", "nees", "fix_x", "fix_y", "fix_nis",
+               "fix_rejected")
 #: trajectory.csv columns: the contract's base and closed-loop columns, then extras
 LOG = Layout("trajectory", ("t", "x", "y", "psi", "u", "v", "r", "thrust_port", "thrust_stbd",
                             "s", "x_e", "y_e", "psi_d", "u_d", "F_u", "N", "sigma",
                             "e_psi", "r_d", "x_t", "y_t", "F_u_applied", "N_applied", "saturated",
-                            "tau_x", "tau_y", "tau_n", "current_x", "current_y"))
+                            "tau_x", "tau_y", "tau_n", "current_x", "current_y") + NAV_COLUMNS)
 _L, _A = LOG.index, OUTPUT.index
 
 

@@ -1,0 +1,220 @@
+"""The extended Kalman filter's kernels: time update from the vehicle model and Joseph-form updates.
+
+docs/model.md §8.2-§8.4. State `STATE` (n = 11): x, y, psi, u, v, r, V_x, V_y, b_g, x_ping, y_ping.
+
+Time update (explicit Euler over the control period T, the thrusts of the last command held):
+
+    eta_dot = R(psi) nu                      (x, y, psi; kinematics)
+    nu_dot  = f_nu(psi, nu, V_c, tau)        the nominal vehicle model (`dynamics.derivative`) with
+                                             the current V_c as a state: M nu_r_dot + C nu_r + D nu_r = tau
+    V_c, b_g, clone: constant (random walks)
+
+    x_{k+1} = x_k + T f(x_k, u_k),   F = I + T A,   A = df/dx (analytic, `jacobian`)
+    P_{k+1} = F P_k F^T + Q T,       Q = diag(q_pos^2, q_pos^2, q_psi^2, q_v^2, q_v^2, q_r^2, q_c^2, q_c^2, q_b^2, 0, 0)
+
+Measurement update (`update`, m = 1 or 2 rows of H, innovation nu = z - h(x), R diagonal):
+
+    S = H P H^T + R,   NIS = nu^T S^-1 nu   (rejected when above the chi-square gate)
+    K = P H^T S^-1,    x <- x + K nu
+    P <- (I - K H) P (I - K H)^T + K R K^T   (Joseph form, then symmetrised)
+
+The Joseph form is evaluated as P1 = P - K (H P), P2 = P1 - (P1 H^T) K^T, P <- P2 + K R K^T, which
+is the same product in O(n^2 m) operations instead of O(n^3).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from auv_mj.navigation.layout import STATE
+from auv_mj.physics.dynamics import P as _P
+from auv_mj.physics.dynamics import derivative
+
+__all__ = ["NX", "jacobian", "predict", "update", "clone_position", "drop_clone", "wrap"]
+
+NX = STATE.size
+_S = STATE.index
+_XC, _YC = _S.x_ping, _S.y_ping
+
+
+@njit(cache=True, inline="always")
+def wrap(a):
+    """Angle in [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True)
+def jacobian(prm, xh, A):
+    """A = d f / d x of the time update's continuous model at `xh`, rows x..r (6), columns psi..V_y
+    (6: psi, u, v, r, V_x, V_y); A (6, 6) written. docs/model.md §8.2 lists each entry."""
+    psi, u, v, r, cx, cy = xh[_S.psi], xh[_S.u], xh[_S.v], xh[_S.r], xh[_S.current_x], xh[_S.current_y]
+    c, s = math.cos(psi), math.sin(psi)
+    m11, m22, m33 = prm[_P.m11], prm[_P.m22], prm[_P.m33]
+    uc, vc = c * cx + s * cy, -s * cx + c * cy          # current in the body frame
+    ur, vr = u - uc, v - vc                              # relative velocity
+    e11 = prm[_P.X_u] + 2.0 * prm[_P.X_uu] * abs(ur)     # d(d11(ur) ur)/d ur
+    e22 = prm[_P.Y_v] + 2.0 * prm[_P.Y_vv] * abs(vr)
+    e33 = prm[_P.N_r] + 2.0 * prm[_P.N_rr] * abs(r)
+    # d(ur, vr, uc, vc)/d(psi, u, v, r, V_x, V_y)
+    j_ur = (-vc, 1.0, 0.0, 0.0, -c, -s)
+    j_vr = (uc, 0.0, 1.0, 0.0, s, -c)
+    j_uc = (vc, 0.0, 0.0, 0.0, c, s)
+    j_vc = (-uc, 0.0, 0.0, 0.0, -s, c)
+    # kinematics: x_dot = c u - s v, y_dot = s u + c v, psi_dot = r
+    for j in range(6):
+        for m in range(6):
+            A[j, m] = 0.0
+    A[0, 0], A[0, 1], A[0, 2] = -s * u - c * v, c, -s
+    A[1, 0], A[1, 1], A[1, 2] = c * u - s * v, s, c
+    A[2, 3] = 1.0
+    # u_dot = (X - d11 ur + m22 vr r)/m11 + r vc
+    g_ur, g_vr, g_r = -e11 / m11, m22 * r / m11, m22 * vr / m11 + vc
+    # v_dot = (Y - d22 vr - m11 ur r)/m22 - r uc
+    h_ur, h_vr, h_r = -m11 * r / m22, -e22 / m22, -m11 * ur / m22 - uc
+    # r_dot = (N - (m22 - m11) ur vr - d33 r)/m33
+    q_ur, q_vr, q_r = -(m22 - m11) * vr / m33, -(m22 - m11) * ur / m33, -e33 / m33
+    for m in range(6):
+        A[3, m] = g_ur * j_ur[m] + g_vr * j_vr[m] + r * j_vc[m]
+        A[4, m] = h_ur * j_ur[m] + h_vr * j_vr[m] - r * j_uc[m]
+        A[5, m] = q_ur * j_ur[m] + q_vr * j_vr[m]
+    A[3, 3] += g_r
+    A[4, 3] += h_r
+    A[5, 3] += q_r
+
+
+@njit(cache=True)
+def predict(xh, P, prm, T, t_port, t_stbd, qd, A, FP):
+    """Time update over T [s] with the thrusts (t_port, t_stbd) [N] held (module docstring); `qd`
+    (NX,) the discrete process-noise variances Q T; A (6, 6) and FP (NX, NX) scratch."""
+    jacobian(prm, xh, A)
+    f = derivative(prm, False, xh[_S.psi], xh[_S.u], xh[_S.v], xh[_S.r], 0.0, 0.0, t_port, t_stbd,
+                   xh[_S.current_x], xh[_S.current_y], 0.0, 0.0, 0.0)
+    for j in range(6):
+        xh[j] += T * f[j]
+    # F = I + T A with A non-zero in rows 0..5, columns 2..7 (psi .. V_y): FP = P + T A P
+    for a in range(NX):
+        for b in range(NX):
+            FP[a, b] = P[a, b]
+    for j in range(6):
+        for b in range(NX):
+            acc = 0.0
+            for m in range(6):
+                acc += A[j, m] * P[2 + m, b]
+            FP[j, b] += T * acc
+    # P = FP F^T = FP + T FP A^T
+    for a in range(NX):
+        for b in range(NX):
+            P[a, b] = FP[a, b]
+    for a in range(NX):
+        for j in range(6):
+            acc = 0.0
+            for m in range(6):
+                acc += FP[a, 2 + m] * A[j, m]
+            P[a, j] += T * acc
+    for a in range(NX):
+        P[a, a] += qd[a]
+    for a in range(NX):
+        for b in range(a + 1, NX):
+            m_ = 0.5 * (P[a, b] + P[b, a])
+            P[a, b] = m_
+            P[b, a] = m_
+
+
+@njit(cache=True)
+def update(xh, P, H, m, nu, R, gate, PHt, K):
+    """Measurement update with the m (1 or 2) rows of H (2, NX), innovation nu (2,) and diagonal
+    R (2,) (module docstring). PHt, K (NX, 2) scratch. Returns (NIS, accepted): a measurement whose
+    NIS exceeds `gate` leaves the estimate unchanged."""
+    for a in range(NX):
+        for i in range(m):
+            acc = 0.0
+            for b in range(NX):
+                acc += P[a, b] * H[i, b]
+            PHt[a, i] = acc
+    s00 = R[0]
+    for b in range(NX):
+        s00 += H[0, b] * PHt[b, 0]
+    if m == 1:
+        nis = nu[0] * nu[0] / s00
+        if not nis <= gate:
+            return nis, False
+        for a in range(NX):
+            K[a, 0] = PHt[a, 0] / s00
+    else:
+        s01, s11 = 0.0, R[1]
+        for b in range(NX):
+            s01 += H[0, b] * PHt[b, 1]
+            s11 += H[1, b] * PHt[b, 1]
+        det = s00 * s11 - s01 * s01
+        i00, i01, i11 = s11 / det, -s01 / det, s00 / det
+        nis = nu[0] * (i00 * nu[0] + i01 * nu[1]) + nu[1] * (i01 * nu[0] + i11 * nu[1])
+        if not nis <= gate:
+            return nis, False
+        for a in range(NX):
+            K[a, 0] = PHt[a, 0] * i00 + PHt[a, 1] * i01
+            K[a, 1] = PHt[a, 0] * i01 + PHt[a, 1] * i11
+    for a in range(NX):
+        for i in range(m):
+            xh[a] += K[a, i] * nu[i]
+    # Joseph form: P1 = P - K (H P) with H P = PHt^T (P symmetric)
+    for a in range(NX):
+        for b in range(NX):
+            acc = 0.0
+            for i in range(m):
+                acc += K[a, i] * PHt[b, i]
+            P[a, b] -= acc
+    # P2 = P1 - (P1 H^T) K^T (P1 H^T into PHt, no longer needed)
+    for a in range(NX):
+        for i in range(m):
+            acc = 0.0
+            for b in range(NX):
+                acc += P[a, b] * H[i, b]
+            PHt[a, i] = acc
+    for a in range(NX):
+        for b in range(NX):
+            acc = 0.0
+            for i in range(m):
+                acc += PHt[a, i] * K[b, i] - K[a, i] * R[i] * K[b, i]
+            P[a, b] -= acc
+    for a in range(NX):
+        for b in range(a + 1, NX):
+            m_ = 0.5 * (P[a, b] + P[b, a])
+            P[a, b] = m_
+            P[b, a] = m_
+    return nis, True
+
+
+@njit(cache=True)
+def clone_position(xh, P):
+    """Augment: (x_ping, y_ping) <- (x, y), with the covariance rows and columns copied (§8.4)."""
+    xh[_XC], xh[_YC] = xh[_S.x], xh[_S.y]
+    for b in range(NX):
+        P[_XC, b] = P[_S.x, b]
+        P[_YC, b] = P[_S.y, b]
+    for a in range(NX):
+        P[a, _XC] = P[a, _S.x]
+        P[a, _YC] = P[a, _S.y]
+    P[_XC, _XC], P[_YC, _YC] = P[_S.x, _S.x], P[_S.y, _S.y]
+    P[_XC, _YC] = P[_S.x, _S.y]
+    P[_YC, _XC] = P[_S.x, _S.y]
+
+
+@njit(cache=True)
+def drop_clone(xh, P):
+    """Marginalise the clone out: its rows and columns zero, unit variance (inactive, decoupled)."""
+    for c in (_XC, _YC):
+        for b in range(NX):
+            P[c, b] = 0.0
+            P[b, c] = 0.0
+        P[c, c] = 1.0
+        xh[c] = 0.0
+
+
+def symmetric_pd(P: np.ndarray) -> bool:
+    """True if P is symmetric (to 1e-12 relative) and positive definite (tests)."""
+    if not np.allclose(P, P.T, rtol=0.0, atol=1e-12 * max(np.abs(P).max(), 1.0)):
+        return False
+    return bool(np.all(np.linalg.eigvalsh(P) > 0.0))
