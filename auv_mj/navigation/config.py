@@ -12,8 +12,8 @@
     initial_offset = [0, 0, 0]  # [m, m, deg] a deterministic error added to the drawn one (tests, studies)
     q_position = 0.01         # process-noise densities of the filter's model (docs/model.md §8.5)
     q_heading_deg = 0.01      # [deg/sqrt(s)]
-    q_velocity = 0.05         # [m/s/sqrt(s)]
-    q_yaw_rate_deg = 1.0      # [deg/s/sqrt(s)]
+    q_velocity = 0.03         # [m/s/sqrt(s)]
+    q_yaw_rate_deg = 0.15     # [deg/s/sqrt(s)]
     q_current = 0.005         # [m/s/sqrt(s)]
 
 ``[navigation.sensors.compass | gyro | dvl | fix]``: each sensor's rate, noise, bias, latency and
@@ -149,8 +149,8 @@ class NavigationConfig:
     initial_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     q_position: float = 0.01
     q_heading_deg: float = 0.01
-    q_velocity: float = 0.05
-    q_yaw_rate_deg: float = 1.0
+    q_velocity: float = 0.03
+    q_yaw_rate_deg: float = 0.15
     q_current: float = 0.005
     sensors: SensorsConfig = field(default_factory=SensorsConfig)
 

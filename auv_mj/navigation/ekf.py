@@ -2,14 +2,15 @@
 
 docs/model.md §8.2-§8.4. State `STATE` (n = 11): x, y, psi, u, v, r, V_x, V_y, b_g, x_ping, y_ping.
 
-Time update (explicit Euler over the control period T, the thrusts of the last command held):
+Time update (Heun's second-order step over the control period T, the thrusts of the last command
+held; the covariance with the first-order transition matrix):
 
     eta_dot = R(psi) nu                      (x, y, psi; kinematics)
     nu_dot  = f_nu(psi, nu, V_c, tau)        the nominal vehicle model (`dynamics.derivative`) with
                                              the current V_c as a state: M nu_r_dot + C nu_r + D nu_r = tau
     V_c, b_g, clone: constant (random walks)
 
-    x_{k+1} = x_k + T f(x_k, u_k),   F = I + T A,   A = df/dx (analytic, `jacobian`)
+    x_{k+1} = x_k + T/2 (f(x_k) + f(x_k + T f(x_k))),   F = I + T A,   A = df/dx (analytic, `jacobian`)
     P_{k+1} = F P_k F^T + Q T,       Q = diag(q_pos^2, q_pos^2, q_psi^2, q_v^2, q_v^2, q_r^2, q_c^2, q_c^2, q_b^2, 0, 0)
 
 Measurement update (`update`, m = 1 or 2 rows of H, innovation nu = z - h(x), R diagonal):
@@ -90,10 +91,13 @@ def predict(xh, P, prm, T, t_port, t_stbd, qd, A, FP):
     """Time update over T [s] with the thrusts (t_port, t_stbd) [N] held (module docstring); `qd`
     (NX,) the discrete process-noise variances Q T; A (6, 6) and FP (NX, NX) scratch."""
     jacobian(prm, xh, A)
-    f = derivative(prm, False, xh[_S.psi], xh[_S.u], xh[_S.v], xh[_S.r], 0.0, 0.0, t_port, t_stbd,
-                   xh[_S.current_x], xh[_S.current_y], 0.0, 0.0, 0.0)
+    cx, cy = xh[_S.current_x], xh[_S.current_y]
+    f = derivative(prm, False, xh[_S.psi], xh[_S.u], xh[_S.v], xh[_S.r], 0.0, 0.0, t_port, t_stbd, cx, cy,
+                   0.0, 0.0, 0.0)
+    g = derivative(prm, False, xh[_S.psi] + T * f[2], xh[_S.u] + T * f[3], xh[_S.v] + T * f[4],
+                   xh[_S.r] + T * f[5], 0.0, 0.0, t_port, t_stbd, cx, cy, 0.0, 0.0, 0.0)
     for j in range(6):
-        xh[j] += T * f[j]
+        xh[j] += 0.5 * T * (f[j] + g[j])
     # F = I + T A with A non-zero in rows 0..5, columns 2..7 (psi .. V_y): FP = P + T A P
     for a in range(NX):
         for b in range(NX):

@@ -13,7 +13,11 @@ from __future__ import annotations
 
 from auv_mj.layout import Layout
 
-__all__ = ["STATE", "SENSORS", "DRAWS", "NORMALS", "UNIFORMS", "MEMORY", "ACC"]
+__all__ = ["STATE", "SENSORS", "DRAWS", "NORMALS", "UNIFORMS", "MEMORY", "ACC", "REJECT_LIMIT"]
+
+#: fixes rejected in a row after which the next fix is accepted without the gate (recovery from a
+#: filter that has become overconfident; docs/model.md §8.4)
+REJECT_LIMIT = 3
 
 #: filter state: x, y [m], psi [rad], u, v [m/s] (body, over ground), r [rad/s], current (V_x, V_y)
 #: [m/s] (inertial), gyro bias [rad/s], clone of (x, y) at the ping time of the fix in flight [m]
@@ -44,10 +48,11 @@ DRAWS = Layout("navigation_draws", NORMALS + UNIFORMS)
 #: (the model input of the next prediction), the true gyro bias [rad/s], the DVL outage left
 #: [updates], the fix in flight (pending flag, measured position, arrival update, outlier flag),
 #: the time of the last accepted fix [s], whether the filter has started, and this update's fix
-#: (1.0 if one arrived; its NIS, whether it was rejected, its measurement) for the log
+#: (1.0 if one arrived; its NIS, whether it was rejected, its measurement) for the log, and the
+#: number of fixes rejected in a row (after `REJECT_LIMIT` the next one is taken ungated)
 MEMORY = Layout("navigation_memory", ("thrust_port", "thrust_stbd", "gyro_bias", "outage_left", "fix_pending",
                                       "fix_z_x", "fix_z_y", "fix_arrival", "fix_outlier", "last_fix_t", "started",
-                                      "fix_now", "fix_nis", "fix_rejected", "fix_x", "fix_y"))
+                                      "fix_now", "fix_nis", "fix_rejected", "fix_x", "fix_y", "fix_rejects_in_row"))
 
 #: accumulated statistics (metrics.json ``navigation``): updates, sums and maxima of the position
 #: [m] and heading [rad] errors of the estimate the autopilot used, the NEES of (x, y, psi), fixes

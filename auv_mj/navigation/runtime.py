@@ -10,7 +10,9 @@ One control update k of run i with the filter on (docs/model.md §8.3), called b
     3. a fix pinged earlier arrives (k = ping + delay): update on the cloned ping position
     4. a new fix is pinged (k a multiple of its spacing): the position is cloned (delay > 0) or
        updated at once (delay 0); lost fixes and outliers are drawn here
-    5. compass, gyro and DVL updates at their own sample times (NIS-gated)
+    5. compass, gyro and DVL updates at their own sample times (their NIS recorded; only fixes,
+       the one sensor with gross outliers, are gated: gating a sensor without outliers only lets
+       an overconfident filter reject the measurements that would correct it)
     6. the autopilot's input is the estimate (x, y, psi, u, v, r); the errors against the truth and
        the NEES of (x, y, psi) are accumulated
 After the autopilot, `nav_command` stores the commanded thrusts for the next time update.
@@ -30,7 +32,7 @@ from auv_mj.loop.disturbances import BLOCK
 from auv_mj.loop.trajectory import LOG, NAV_COLUMNS
 from auv_mj.navigation import ekf
 from auv_mj.navigation.config import NavigationConfig
-from auv_mj.navigation.layout import ACC, DRAWS, MEMORY, SENSORS, STATE
+from auv_mj.navigation.layout import ACC, DRAWS, MEMORY, REJECT_LIMIT, SENSORS, STATE
 from auv_mj.navigation.sensors import block_draws, generators, sensor_row
 
 __all__ = ["Navigation", "NavigationRuns", "nav_step", "nav_command", "nav_record", "NAV_COLUMNS",
@@ -67,6 +69,7 @@ def _start(xh, P, sp, mem, state):
     mem[_M.gyro_bias] = sp[_C.gyro_bias0]
     mem[_M.outage_left] = 0.0
     mem[_M.fix_pending] = 0.0
+    mem[_M.fix_rejects_in_row] = 0.0
     mem[_M.last_fix_t] = 0.0
     mem[_M.thrust_port] = mem[_M.thrust_stbd] = 0.0
     mem[_M.started] = 1.0
@@ -141,7 +144,7 @@ def nav_step(nav, i, k, kb, state, meas):
         H[0, _S.psi] = 1.0
         nu[0] = ekf.wrap(z - xh[_S.psi])
         R[0] = sp[_C.compass_sigma] ** 2
-        nis, ok = ekf.update(xh, P, H, 1, nu, R, sp[_C.gate1], PHt, K)
+        nis, ok = ekf.update(xh, P, H, 1, nu, R, math.inf, PHt, K)
         _count(acc, _Q.nis_compass, _Q.n_compass, _Q.rej_compass, nis, ok)
         H[0, _S.psi] = 0.0
     if _due(k, sp[_C.gyro_every]) and not d[_D.u_gyro] < sp[_C.gyro_dropout]:
@@ -150,7 +153,7 @@ def nav_step(nav, i, k, kb, state, meas):
         H[0, _S.gyro_bias] = 1.0
         nu[0] = z - xh[_S.r] - xh[_S.gyro_bias]
         R[0] = sp[_C.gyro_sigma] ** 2
-        nis, ok = ekf.update(xh, P, H, 1, nu, R, sp[_C.gate1], PHt, K)
+        nis, ok = ekf.update(xh, P, H, 1, nu, R, math.inf, PHt, K)
         _count(acc, _Q.nis_gyro, _Q.n_gyro, _Q.rej_gyro, nis, ok)
         H[0, _S.r] = 0.0
         H[0, _S.gyro_bias] = 0.0
@@ -174,7 +177,7 @@ def nav_step(nav, i, k, kb, state, meas):
             nu[0] = state[3] + sg * d[_D.n_dvl_u] - xh[_S.u]
             nu[1] = state[4] + sg * d[_D.n_dvl_v] - xh[_S.v]
             R[0] = R[1] = sh * sh
-            nis, ok = ekf.update(xh, P, H, 2, nu, R, sp[_C.gate2], PHt, K)
+            nis, ok = ekf.update(xh, P, H, 2, nu, R, math.inf, PHt, K)
             _count(acc, _Q.nis_dvl, _Q.n_dvl, _Q.rej_dvl, nis, ok)
             H[0, _S.u] = 0.0
             H[1, _S.v] = 0.0
@@ -195,7 +198,9 @@ def nav_step(nav, i, k, kb, state, meas):
 
 @njit(cache=True)
 def _fix_update(xh, P, H, nu, R, sp, mem, acc, t, PHt, K):
-    nis, ok = ekf.update(xh, P, H, 2, nu, R, sp[_C.gate2], PHt, K)
+    gate = sp[_C.gate2] if mem[_M.fix_rejects_in_row] < REJECT_LIMIT else math.inf
+    nis, ok = ekf.update(xh, P, H, 2, nu, R, gate, PHt, K)
+    mem[_M.fix_rejects_in_row] = 0.0 if ok else mem[_M.fix_rejects_in_row] + 1.0
     mem[_M.fix_pending] = 0.0
     mem[_M.fix_now] = 1.0
     mem[_M.fix_nis] = nis
@@ -364,10 +369,9 @@ class NavigationRuns:
         a = ACC.unpack(self.acc[i])
         n = max(a["n"], 1.0)
 
-        def nis(name):
+        def nis(name, dof=1):
             cnt = a[f"n_{name}"]
-            return {"mean_nis": a[f"nis_{name}"] / cnt if cnt else None, "accepted": int(cnt),
-                    **({"rejected": int(a[f"rej_{name}"])} if f"rej_{name}" in a else {})}
+            return {"mean_nis": a[f"nis_{name}"] / cnt if cnt else None, "updates": int(cnt), "dof": dof}
 
         xh = self.xh[i]
         return {
@@ -380,9 +384,9 @@ class NavigationRuns:
             "fixes_lost": int(a["fixes_lost"]), "outliers_drawn": int(a["outliers"]),
             "outliers_rejected": int(a["outliers_rejected"]), "longest_time_without_fix": a["longest_gap"],
             "dvl_samples_lost": int(a["dvl_lost"]),
-            "nis": {"compass": nis("compass"), "gyro": nis("gyro"), "dvl": nis("dvl"),
+            "nis": {"compass": nis("compass"), "gyro": nis("gyro"), "dvl": nis("dvl", 2),
                     "fix": {"mean_nis": a["nis_fix"] / a["n_fix"] if a["n_fix"] else None,
-                            "accepted": int(a["n_fix"]), "rejected": int(a["fixes_rejected"])}},
+                            "updates": int(a["n_fix"]), "dof": 2, "rejected": int(a["fixes_rejected"])}},
             "final_estimate": {"current": [float(xh[_S.current_x]), float(xh[_S.current_y])],
                                "gyro_bias": float(xh[_S.gyro_bias])},
         }
