@@ -28,7 +28,11 @@ LOG_UNITS = {"t": "s", "x": "m", "y": "m", "psi": "rad", "u": "m/s", "v": "m/s",
              "thrust_port": "N", "thrust_stbd": "N", "s": "m", "x_e": "m", "y_e": "m", "psi_d": "rad",
              "u_d": "m/s", "F_u": "N", "N": "N·m", "N_applied": "N·m", "sigma": "rad/s", "x_t": "m", "y_t": "m",
              "e_psi": "rad", "r_d": "rad/s", "F_u_applied": "N", "saturated": "-", "tau_x": "N", "tau_y": "N",
-             "tau_n": "N·m", "current_x": "m/s", "current_y": "m/s", "command_age_ms": "ms"}
+             "tau_n": "N·m", "current_x": "m/s", "current_y": "m/s", "command_age_ms": "ms",
+             "x_hat": "m", "y_hat": "m", "psi_hat": "rad", "u_hat": "m/s", "v_hat": "m/s", "r_hat": "rad/s",
+             "x_hat_sd": "m", "y_hat_sd": "m", "psi_hat_sd": "rad", "xy_hat_cov": "m^2", "current_x_hat": "m/s",
+             "current_y_hat": "m/s", "gyro_bias_hat": "rad/s", "nees": "-", "fix_x": "m", "fix_y": "m",
+             "fix_nis": "-", "fix_rejected": "-", "position_error": "m"}
 
 
 def vehicle_config(params) -> dict:
@@ -82,7 +86,25 @@ def run_recording(result: RunResult, recording_id: str | None = None, decimate: 
     rec.series("yaw_moment", t, {"N": c["N"], "N_applied": c["N_applied"]}, u)
     if np.isfinite(c["sigma"]).any():
         rec.series("sigma", t, {"sigma": c["sigma"]}, u)
+    if np.isfinite(c.get("nees", np.array([np.nan]))).any():   # the navigation filter ran
+        _estimate(rec, c, u)
     return rec
+
+
+def _estimate(rec: recording.RunRecording, c: dict, u: dict) -> None:
+    """The filter's estimate track with its covariance ellipse at each fix, the position error
+    against its 1-sigma, and the fixes' innovations (NIS) (docs/model.md §8.6)."""
+    t = c["t"]
+    cov = np.empty((len(t), 2, 2))
+    cov[:, 0, 0], cov[:, 1, 1] = c["x_hat_sd"] ** 2, c["y_hat_sd"] ** 2
+    cov[:, 0, 1] = cov[:, 1, 0] = c["xy_hat_cov"]
+    rec.estimate(t, c["x_hat"], c["y_hat"], cov, np.column_stack([c["fix_x"], c["fix_y"]]), c["fix_rejected"])
+    err = np.hypot(c["x"] - c["x_hat"], c["y"] - c["y_hat"])
+    rec.series("navigation_error", t, {"position_error": err, "x_hat_sd": c["x_hat_sd"], "y_hat_sd": c["y_hat_sd"]},
+               u)
+    at = np.isfinite(c["fix_nis"])
+    if at.any():
+        rec.series("fix_innovation", t[at], {"fix_nis": c["fix_nis"][at]}, u)
 
 
 #: metrics.json keys that identify the run rather than measure it (see RunResult.metrics_document)

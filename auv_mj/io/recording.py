@@ -289,6 +289,34 @@ class RunRecording(_Recording):
         self.rec.log("world/target", rr.Points3D.from_fields(colors=[_COLORS["target"]], radii=0.3 * self._glyph()),
                      static=True)
 
+    def estimate(self, t: np.ndarray, x: np.ndarray, y: np.ndarray, cov: np.ndarray, fixes: np.ndarray,
+                 rejected: np.ndarray) -> None:
+        """The navigation filter's estimate: its track (``world/estimate/track``), its 1-sigma position
+        ellipse at each fix arrival (``world/estimate/ellipse``, cov (K, 2, 2) [m^2]; shown from that
+        fix on) and the fixes themselves (``world/estimate/fixes``, accepted grey, rejected red)."""
+        xy = np.column_stack([x, y])
+        ext = _extent(self._xy if len(self._xy) else xy)[1]
+        self.rec.log("world/estimate/track", rr.LineStrips3D([np.column_stack([xy, np.zeros(len(xy))])],
+                                                             colors=[(40, 120, 220)], radii=0.0015 * ext), static=True)
+        at = np.flatnonzero(np.isfinite(fixes[:, 0]))
+        if not at.size:
+            return
+        ellipses = []
+        for k in at:   # the 1-sigma ellipse of the position estimate after the fix
+            w, v = np.linalg.eigh(cov[k])
+            a = np.linspace(0.0, 2.0 * np.pi, 37)
+            pts = xy[k] + (v @ (np.sqrt(np.maximum(w, 0.0))[:, None] * np.vstack([np.cos(a), np.sin(a)]))).T
+            ellipses.append(np.column_stack([pts, np.zeros(len(pts))]))
+        idx = [rr.TimeColumn(TIMELINE, duration=np.asarray(t, float)[at])]
+        self.rec.send_columns("world/estimate/ellipse", indexes=idx, columns=rr.LineStrips3D.columns(
+            strips=ellipses).partition([1] * len(at)))
+        self.rec.log("world/estimate/ellipse", rr.LineStrips3D.from_fields(colors=[(40, 120, 220)],
+                                                                          radii=0.002 * ext), static=True)
+        colors = np.where(np.asarray(rejected)[at, None] > 0.5, np.array([[220, 40, 40]]), np.array([[90, 90, 90]]))
+        self.rec.log("world/estimate/fixes", rr.Points3D(np.column_stack([fixes[at], np.zeros(len(at))]),
+                                                         colors=colors.astype(np.uint8), radii=0.004 * ext),
+                     static=True)
+
     def series(self, group: str, t: np.ndarray, signals: Mapping[str, np.ndarray], units: Mapping[str, str]) -> None:
         """Named time series in one plot group (``/plots/<group>``), each named ``"name [unit]"``."""
         names = list(signals)
