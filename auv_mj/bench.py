@@ -396,7 +396,32 @@ def _bare_cpu_rate(model, steps: int) -> float:
     return steps / _cpu_timed(loop)
 
 
-SECTIONS = ("plant", "closed_loop", "compiled", "memory", "tuning", "rl")
+def navigation_benchmark(duration: float = 630.0, runs: int = 16, updates: int = 20_000) -> dict:
+    """The navigation filter's cost (docs/model.md §8):
+
+    - ``filter_us_per_update``: one control update of the sensors + EKF (`nav_step` and
+      `nav_command`, default sensors, the fix delayed), one run, best of 3 [us];
+    - ``mission_ms_with_filter`` / ``mission_ms_without_filter``: `runs` robust 630 s missions on the
+      analytic plant, one thread, metrics only, per mission [ms], with ``navigation.filter`` ekf
+      and none, and their ratio ``ratio_with_to_without`` (same run, same machine).
+    """
+    from auv_mj.loop.scenario import load_scenario
+    from auv_mj.loop.simulation import simulate
+    from auv_mj.navigation.runtime import filter_cost_us
+
+    out = {"filter_us_per_update": filter_cost_us(updates)}
+    for f in ("ekf", "none"):
+        scen = [load_scenario("paper-ellipse", ["disturbance.preset=robust", f"navigation.filter={f}",
+                                                f"duration={duration}", f"seed={k}"]) for k in range(runs)]
+        simulate(scen[:1], plant="analytic", record=False)   # load the kernels first
+        key = "with" if f == "ekf" else "without"
+        out[f"mission_ms_{key}_filter"] = 1e3 * _timed(lambda s=scen: simulate(s, plant="analytic", record=False,
+                                                                                 nthread=1)) / runs
+    out["ratio_with_to_without"] = out["mission_ms_with_filter"] / out["mission_ms_without_filter"]
+    return out
+
+
+SECTIONS = ("plant", "closed_loop", "compiled", "memory", "tuning", "rl", "navigation")
 
 
 def run_benchmarks(quick: bool = False, sections: tuple[str, ...] = SECTIONS) -> dict:
@@ -422,6 +447,9 @@ def run_benchmarks(quick: bool = False, sections: tuple[str, ...] = SECTIONS) ->
                                             duration=630.0 * scale)
     if "rl" in sections:
         report["rl"] = rl_benchmark(steps=200 if not quick else 20, single_steps=1000 if not quick else 100)
+    if "navigation" in sections:
+        report["navigation"] = navigation_benchmark(duration=630.0 * scale, runs=16 if not quick else 2,
+                                                    updates=20_000 if not quick else 2_000)
     report["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return report
 

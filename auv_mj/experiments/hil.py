@@ -56,6 +56,7 @@ from auv_mj.loop.autopilot import Autopilot
 from auv_mj.loop.disturbances import Disturbances, draw
 from auv_mj.loop.metrics import from_log
 from auv_mj.loop.scenario import Scenario
+from auv_mj.navigation.runtime import NavigationRuns
 from auv_mj.physics.plants import MujocoPlant
 
 __all__ = ["HILError", "HILConfig", "StatusThresholds", "ControlLaw", "bind", "run_plant", "run_controller",
@@ -147,14 +148,34 @@ class ControlLaw:
     """
 
     def __init__(self, scenario: Scenario):
+        self.scenario = scenario
         self.autopilot = Autopilot.from_scenarios([scenario])
-        self(scenario.initial())     # compile (or load) the kernels now, not while a plant waits
+        self.nav = self._navigation()
+        self(scenario.initial(), 0)     # compile (or load) the kernels now, not while a plant waits
         self.autopilot.reset()
+        self.nav = self._navigation()
 
-    def __call__(self, state) -> tuple[float, ...]:
+    def _navigation(self) -> NavigationRuns:
+        s = self.scenario
+        self._next = 0
+        return NavigationRuns([s.navigation], [s.seed], self.autopilot.config.nominal, s.control_period)
+
+    def __call__(self, state, k: int | None = None) -> tuple[float, ...]:
         """The command's float fields (`_COMMAND_FLOATS`, in `hil_protocol.COMMAND` order) for the
-        measured state (x, y, psi, u, v, r)."""
-        out = self.autopilot.command(np.asarray(state, dtype=float).reshape(1, 6))
+        state (x, y, psi, u, v, r) of control update `k` (the packet's sequence number). Without a
+        navigation filter the state is the plant's measurement; with one (docs/model.md §8.3) it
+        is the true state, which the filter's sensors sample -- the same `nav_step` as offline --
+        and the autopilot gets the estimate; updates whose packets were lost are predictions."""
+        meas = np.asarray(state, dtype=float).reshape(1, 6)
+        if self.nav.on:
+            k = self._next if k is None else int(k)
+            for j in range(self._next, k):   # lost states: the filter predicts across them
+                self.nav.estimate(j, meas, sense=False)
+            meas = self.nav.estimate(k, meas)
+            self._next = k + 1
+        out = self.autopilot.command(meas)
+        if self.nav.on:
+            self.nav.command(out.thrust)
         return tuple(float(getattr(out, name)[0]) for name in _COMMAND_FLOATS)
 
 
@@ -242,7 +263,7 @@ def run_controller(scenario: Scenario, cfg: HILConfig, *, sock: socket.socket | 
             if track.observe(pkt.seq) != "new":
                 continue
             t0 = time.perf_counter()
-            cmd = law([pkt[name] for name in _STATE_VALUES])
+            cmd = law([pkt[name] for name in _STATE_VALUES], pkt.seq)
             rx = (track.valid, track.lost(), track.duplicated, track.reordered,
                   counts["length"] + counts["crc"] + counts["header"], counts["nonfinite"], counts["foreign"])
             peer = (cfg.host, cfg.plant_port) if cfg.plant_port else src
@@ -311,6 +332,14 @@ class _CommandLink:
                 "foreign": v["rx_foreign"]}
 
 
+def _sensor_side(scenario: Scenario, dist: Disturbances):
+    """What the plant sends: the measured state (the scenario's noise), or with a navigation filter
+    the true state, which the controller's sensor models sample (docs/model.md §8.3)."""
+    if scenario.navigation.on:
+        return lambda state: state
+    return dist.measure
+
+
 def run_plant(scenario: Scenario, cfg: HILConfig, *, sock: socket.socket | None = None,
               thresholds: StatusThresholds = StatusThresholds()) -> dict:
     """The plant side: real-time stepping, sending states, applying commands; returns the run.
@@ -348,7 +377,8 @@ def run_plant(scenario: Scenario, cfg: HILConfig, *, sock: socket.socket | None 
     path_frame(0.0, 0.0, 0.0, 0.0, 0.0)
     # wait for the controller to answer the first state before starting the clock
     t_start = time.perf_counter()
-    meas0 = dist.measure(plant.state)[0]
+    sense = _sensor_side(scenario, dist)
+    meas0 = sense(plant.state)[0]
     while link.held is None:
         link.send_state(0, 0.0, meas0, peer, proto.HANDSHAKE)
         time.sleep(0.01)
@@ -370,7 +400,7 @@ def run_plant(scenario: Scenario, cfg: HILConfig, *, sock: socket.socket | None 
                 log[k, 1:7] = state[0]
                 rows = k + 1
                 break
-            meas = dist.measure(state)
+            meas = sense(state)
             if k > 0:
                 link.send_state(k, k * T, meas[0], peer)
             plant.set_disturbance(dist.forces(k * T))

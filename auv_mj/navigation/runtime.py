@@ -81,9 +81,11 @@ def _due(k, every):
 
 
 @njit(cache=True)
-def nav_step(nav, i, k, kb, state, meas):
+def nav_step(nav, i, k, kb, state, meas, sense=True):
     """Update k of run i (module docstring): sensors sample the true `state` (6,), the filter runs,
-    and `meas` (6,) receives the estimate the autopilot uses. `kb` is k's row in `nav.draws`."""
+    and `meas` (6,) receives the estimate the autopilot uses. `kb` is k's row in `nav.draws`.
+    With `sense` False the update only predicts (no sensor data reached the filter: a lost HIL
+    state packet); the estimate still goes to `meas` but no statistics are accumulated."""
     xh, P, sp, mem, acc = nav.xh[i], nav.P[i], nav.sp[i], nav.mem[i], nav.acc[i]
     d = nav.draws[kb, i]
     T = nav.period
@@ -101,6 +103,10 @@ def nav_step(nav, i, k, kb, state, meas):
         ekf.predict(xh, P, nav.prm, T, mem[_M.thrust_port], mem[_M.thrust_stbd], nav.qd[i], A6, FP)
         mem[_M.gyro_bias] += sp[_C.gyro_walk] * math.sqrt(T) * d[_D.n_walk]
     mem[_M.fix_now] = 0.0
+    if not sense:
+        for j in range(6):
+            meas[j] = xh[j]
+        return
     # 3. the fix in flight arrives
     if mem[_M.fix_pending] > 0.5 and k >= mem[_M.fix_arrival]:
         H[0, _S.x_ping] = 1.0
@@ -282,9 +288,9 @@ def nav_nees(nav, i, state):
 
 
 @njit(cache=True)
-def _steps(nav, ids, k, kb, states, meas):
+def _steps(nav, ids, k, kb, states, meas, sense):
     for j in range(ids.shape[0]):
-        nav_step(nav, ids[j], k, kb, states[j], meas[j])
+        nav_step(nav, ids[j], k, kb, states[j], meas[j], sense)
 
 
 @njit(cache=True)
@@ -344,16 +350,16 @@ class NavigationRuns:
                           self.qd, self.work)
 
     # -- Python per update (reference loop, HIL) ---------------------------------------------------
-    def estimate(self, k: int, states: np.ndarray, ids: np.ndarray | None = None) -> np.ndarray:
+    def estimate(self, k: int, states: np.ndarray, ids: np.ndarray | None = None, sense: bool = True) -> np.ndarray:
         """Update k (0, 1, 2, ... in order) of the runs `ids` (default all) for true states (len(ids), 6);
-        returns the estimates (len(ids), 6)."""
+        returns the estimates (len(ids), 6). `sense` False: a prediction only (`nav_step`)."""
         ids = np.arange(self.n, dtype=np.int64) if ids is None else np.asarray(ids, dtype=np.int64)
         if k % BLOCK == 0 and k != self._k0:
             self._block = self.block()
             self._k0 = k
         states = np.ascontiguousarray(states, dtype=float).reshape(len(ids), 6)
         meas = np.empty_like(states)
-        _steps(self.arrays(self._block), ids, int(k), int(k % BLOCK), states, meas)
+        _steps(self.arrays(self._block), ids, int(k), int(k % BLOCK), states, meas, bool(sense))
         return meas
 
     def command(self, thrust: np.ndarray, ids: np.ndarray | None = None) -> None:
@@ -419,5 +425,5 @@ def filter_cost_us(updates: int = 20000) -> float:
 @njit(cache=True)
 def _bench(nav, ids, updates, state, meas):
     for k in range(updates):
-        _steps(nav, ids, k, k % nav.draws.shape[0], state, meas)
+        _steps(nav, ids, k, k % nav.draws.shape[0], state, meas, True)
         nav_command(nav, 0, 100.0, 100.0)
