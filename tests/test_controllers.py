@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-import controllers
+from auv_mj import controllers
+from auv_mj.controllers.base import SurgeConfig
+from auv_mj.controllers.sta_sosmc import super_twisting
 from auv_mj.guidance import laws as guidance
 from auv_mj.guidance.paths import make_path
 from auv_mj.loop.autopilot import Autopilot
@@ -11,11 +13,9 @@ from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import simulate
 from auv_mj.physics import plants
 from auv_mj.physics.vehicle import load_vehicle
-from controllers.base import SurgeConfig
-from controllers.sta_sosmc import super_twisting
 
 P = load_vehicle()
-NAMES = ["pd", "smc", "tsmc", "sta-sosmc"]
+NAMES = controllers.BUILTIN_NAMES   # every built-in law, from the registry
 
 
 # -- super-twisting alone ---------------------------------------------------------------------------

@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit
 
 from auv_mj.loop.disturbances import BLOCK
-from auv_mj.loop.trajectory import LOG, NAV_COLUMNS
+from auv_mj.loop.run_log import LOG, NAV_COLUMNS
 from auv_mj.navigation import ekf
 from auv_mj.navigation.config import NavigationConfig
 from auv_mj.navigation.layout import ACC, DRAWS, MEMORY, REJECT_LIMIT, SENSORS, STATE
