@@ -180,8 +180,26 @@ class Scenario:
             v = str(Path(self.base_dir) / v)
         return load_vehicle(v)
 
+    def path_spec(self):
+        """The ``path`` entry as built: a random path (docs/model.md §2.6) gets the scenario's seed
+        and a ``min_radius`` from the vehicle's turning ability unless its table gives them (one
+        given below the vehicle's steady turning radius is an error)."""
+        p = self.path
+        if not (isinstance(p, dict) and p.get("type") == "random"):
+            return p
+        from auv_mj.guidance import random_path
+
+        extra: dict[str, Any] = {}
+        if "seed" not in p:
+            extra["seed"] = self.seed
+        if "min_radius" in p:
+            random_path.check_min_radius(p["min_radius"], self.vehicle, self.base_dir, self.guidance.speed)
+        else:
+            extra["min_radius"] = random_path.vehicle_min_radius(self.vehicle, self.base_dir, self.guidance.speed)
+        return {**p, **extra}
+
     def make_path(self):
-        return resolve_path(_freeze(self.path), self.base_dir)
+        return resolve_path(_freeze(self.path_spec()), self.base_dir)
 
 
 def _freeze(obj):
@@ -201,7 +219,7 @@ def resolve_path(path_spec: str, base_dir: str = ""):
 def batch_key(s: Scenario) -> tuple:
     """Runs with equal keys can be stepped together in one batch: same structure and timing;
     they may differ in gains, seeds, disturbances, uncertainty and initial state."""
-    return (s.vehicle, s.base_dir, _freeze(s.path), s.duration, s.dt, s.control_period, s.integrator,
+    return (s.vehicle, s.base_dir, _freeze(s.path_spec()), s.duration, s.dt, s.control_period, s.integrator,
             s.guidance, s.controller.name, s.controller.allocation, s.metrics)
 
 
