@@ -44,7 +44,8 @@ def test_compiled_loop_equals_the_reference_loop(name):
     """Every controller on both plants, undisturbed and with every disturbance source on."""
     for controller in CONTROLLERS:
         for extra in ([], DISTURBED):
-            runs = [load_scenario(name, ["duration=6", f"controller.name={controller}", f"seed={k}", *extra])
+            fixed = ["path.seed=3"] if name == "random" else []   # a random path is drawn per seed: one batch
+            runs = [load_scenario(name, ["duration=6", f"controller.name={controller}", f"seed={k}", *fixed, *extra])
                     for k in range(2)]
             for plant in ("analytic", "mujoco"):
                 assert_same(simulate(runs, plant=plant, engine="reference"), simulate(runs, plant=plant))

@@ -66,3 +66,63 @@ def test_stats_csv_has_exactly_the_contract_columns(tmp_path):
     st.write_stats(stats, comps, tmp_path)
     head = (tmp_path / "stats.csv").read_text().splitlines()[0]
     assert head == "study,scenario,controller,metric,n,median,mean,iqr,ci_low,ci_high,p95,worst,failures"
+
+
+def _failing_samples(values, failed, study="s", scenario="sc"):
+    return [st.Sample(study, scenario, c, k, {"rmse": {"y_e": v, "x_e": v}, "saturation_fraction": 0.0},
+                      k in failed.get(c, ()))
+            for c, vals in values.items() for k, v in enumerate(vals)]
+
+
+def test_the_lowest_error_controller_that_fails_most_is_not_ranked_first():
+    """docs/model.md §5.5: 'low' has the smallest error on every seed, but fails in 12 of 30 (40 %)."""
+    rng = np.random.default_rng(4)
+    base = rng.lognormal(0, 0.2, 30)
+    values = {"low": 0.5 * base, "mid": base, "high": 1.5 * base}
+    failed = {"low": set(range(0, 30, 5)) | set(range(1, 30, 5)), "high": {3}}
+    stats, comps, ranks = st.summarize(_failing_samples(values, failed), metrics=("rmse_y",))
+    order = ranks["s", "sc", "rmse_y"]
+    assert order.startswith("mid < high") and "low [fails 40 %]" in order, order
+    verdict = {(c["a"], c["b"]): c for c in comps}
+    # paired: 'low' beats 'mid' on the 18 seeds it finishes and loses on the 12 it fails
+    assert verdict["low", "mid"]["failed_a"] == 12 and verdict["low", "mid"]["median_diff"] < 0
+    row = {r["controller"]: r for r in stats}
+    assert row["low"]["n"] == 18 and row["low"]["failures"] == 12     # error among the successful runs
+    assert row["low"]["median"] == pytest.approx(np.median(0.5 * np.delete(base, sorted(failed["low"]))))
+    # below the stated fraction failures still count in the test but do not reorder by rule
+    failed_few = {"low": {0, 1}}
+    _, _, ranks2 = st.summarize(_failing_samples(values, failed_few), metrics=("rmse_y",))
+    assert ranks2["s", "sc", "rmse_y"].split()[0] == "low"
+
+
+def test_a_failed_run_ranks_worse_than_any_successful_run_in_the_paired_test():
+    x = np.array([1.0, 2.0, 100.0, 4.0, np.inf])
+    y = np.array([1.5, 1.0, 3.0, 1e6, 2.0])
+    d = st.paired_differences(x, y, np.array([False, False, False, True, False]), np.zeros(5, bool))
+    finite = np.abs(d[:3])
+    assert d[3] > 0 and d[3] > np.abs(d[4]) > finite.max()       # failure > never reached > any error
+    assert d[4] > 0 and np.array_equal(d[:3], x[:3] - y[:3])
+    both = st.paired_differences(np.array([1.0, 2.0]), np.array([5.0, 6.0]), np.array([True, False]),
+                                 np.array([True, False]))
+    assert both[0] == 0.0 and both[1] == -4.0
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 5])
+def test_fewer_than_six_pairs_are_untestable_not_tied(n):
+    """The exact two-sided signed-rank p is at least 2/2^n: n = 5 gives 0.0625 > alpha even alone."""
+    values = {"a": np.full(n, 1.0) + np.arange(n) * 1e-3, "b": np.full(n, 160.0)}
+    _, comps, ranks = st.summarize(_samples(values), metrics=("rmse_y",))
+    assert comps[0]["verdict"] == f"untestable (n = {n})"
+    assert ranks["s", "sc", "rmse_y"] == "a ? b"
+    md = st.stats_markdown(*st.summarize(_samples(values), metrics=("rmse_y",))[::2], "s", ("rmse_y",))
+    assert "- rmse_y: a ? b" in md
+
+
+def test_six_pairs_can_be_significant_and_holm_raises_the_bar():
+    values = {"a": np.arange(6) + 1.0, "b": np.arange(6) + 200.0}
+    _, comps, _ = st.summarize(_samples(values), metrics=("rmse_y",))
+    assert comps[0]["n"] == 6 and comps[0]["verdict"] == "a" and comps[0]["p"] == pytest.approx(2 / 2**6)
+    assert st.testable(6, 1) and not st.testable(6, 3) and st.testable(8, 6) and not st.testable(7, 6)
+    three = {"a": np.arange(6) + 1.0, "b": np.arange(6) + 200.0, "c": np.arange(6) + 400.0}
+    _, comps3, _ = st.summarize(_samples(three), metrics=("rmse_y",))
+    assert all(c["verdict"] == "untestable (n = 6)" for c in comps3)   # 3 x 2/64 > 0.05

@@ -10,12 +10,23 @@ metric (every metric here is "lower is better"). `summarize` reports
     failures   runs that diverged or whose thrusters saturated for more than
                `SATURATION_FAILURE` of the run
 
+The summaries describe the **successful** runs (n of them; a failed run -- diverged or saturated
+beyond `SATURATION_FAILURE` -- is counted in ``failures`` and kept out of the error statistics),
+so a table shows the error among successful runs beside the failure rate (docs/model.md §5.5).
+
 Controllers are compared **paired on common seeds** (seed k of every controller met the same
 plant, current, fault and noise; `auv_mj.loop.disturbances`): for each pair the Wilcoxon
 signed-rank test (`scipy.stats.wilcoxon`, two-sided) on the per-seed differences, Holm-corrected
-over the pairs of one (study, scenario, metric) family (`holm`). A difference is significant when
-the corrected p < `ALPHA`; otherwise the pair is **tied**. `ranking` orders the controllers by
-median and joins neighbours that are tied with ``~``.
+over the pairs of one (study, scenario, metric) family (`holm`). **A failed run ranks worse than
+any successful run** (`paired_differences`: its difference gets a magnitude above every other,
+its sign against the failing controller; both failed = a tie). A difference is significant when
+the corrected p < `ALPHA`; a pair whose n pairs cannot reach `ALPHA` at all after the
+correction (m 2/2^n >= ALPHA, m the pairs of the family; any n < 6) is **untestable**
+(`testable`); otherwise the pair is **tied**. `ranking` orders the controllers by (failure rate
+above `BEST_MAX_FAILURE`, median of the failure-aware sample, in which failures count as +inf),
+so no controller that fails in more than that fraction of its runs is ranked above one that
+does not, whatever its error; neighbours are joined by ``<`` (significant), ``~`` (tied) or
+``?`` (untestable).
 
 Output: ``stats.csv`` with exactly the columns `STATS_COLUMNS` (contracts), ``comparisons.csv``
 (one row per pair) and markdown tables (`stats_markdown`).
@@ -35,14 +46,17 @@ import numpy as np
 from auv_mj.io import outputs
 
 __all__ = ["STATS_COLUMNS", "COMPARISON_COLUMNS", "METRICS", "Sample", "describe", "bootstrap_median_ci",
-           "wilcoxon_p", "holm", "compare", "ranking", "summarize", "write_stats", "stats_markdown",
-           "SATURATION_FAILURE", "ALPHA", "metric_value"]
+           "wilcoxon_p", "holm", "compare", "ranking", "summarize", "write_stats", "stats_markdown", "fmt_failures",
+           "SATURATION_FAILURE", "ALPHA", "metric_value", "BEST_MAX_FAILURE", "paired_differences", "testable",
+           "failure_aware_median"]
 
 STATS_COLUMNS = ("study", "scenario", "controller", "metric", "n", "median", "mean", "iqr", "ci_low", "ci_high",
                  "p95", "worst", "failures")
-COMPARISON_COLUMNS = ("study", "scenario", "metric", "a", "b", "n", "median_diff", "p", "p_holm", "verdict")
+COMPARISON_COLUMNS = ("study", "scenario", "metric", "a", "b", "n", "failed_a", "failed_b", "median_diff", "p",
+                      "p_holm", "verdict")
 SATURATION_FAILURE = 0.2     # a run saturated for more than this fraction of its updates has failed
 ALPHA = 0.05
+BEST_MAX_FAILURE = 0.2       # a controller failing in more of its runs than this is never ranked above one that does not
 BOOTSTRAP_RESAMPLES = 2000
 
 #: metric name -> (metrics.json path, unit)
@@ -142,38 +156,117 @@ def holm(p: Sequence[float]) -> np.ndarray:
     return adj
 
 
-def compare(values: dict[str, dict[int, float]]) -> list[dict]:
+def paired_differences(x: np.ndarray, y: np.ndarray, fx: np.ndarray | None = None,
+                       fy: np.ndarray | None = None) -> np.ndarray:
+    """Per-seed differences x - y in which a failed run ranks worse than any successful one.
+
+    `fx`, `fy` flag failed runs (default: none; a NaN value counts as failed). Successful pairs with
+    finite values give x - y; a finite value against an infinite one (a reaching time that never
+    came) gives +-B1 with B1 above every finite |x - y|; a failure against a success gives +-B2 > B1
+    (positive when x failed); two failures or two infinite values tie (0). The signed-rank test
+    depends only on the ranks of |d| and the signs, so this is exactly "failure worst, then never,
+    then the error" (docs/model.md §5.5).
+    """
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    fx = np.isnan(x) if fx is None else np.asarray(fx, bool) | np.isnan(x)
+    fy = np.isnan(y) if fy is None else np.asarray(fy, bool) | np.isnan(y)
+    ok = ~fx & ~fy
+    fin = ok & np.isfinite(x) & np.isfinite(y)
+    d = np.zeros(x.shape)
+    d[fin] = x[fin] - y[fin]
+    b1 = 2.0 * float(np.max(np.abs(d[fin]), initial=0.0)) + 1.0
+    b2 = 2.0 * b1
+    inf_x = ok & ~fin & np.isinf(x) & np.isfinite(y)
+    inf_y = ok & ~fin & np.isinf(y) & np.isfinite(x)
+    d[inf_x], d[inf_y] = b1, -b1
+    d[fx & ~fy], d[fy & ~fx] = b2, -b2
+    return d
+
+
+def testable(n: int, m: int, alpha: float = ALPHA) -> bool:
+    """Can a two-sided signed-rank test of n pairs reach `alpha` after Holm over m tests? Its smallest p is 2 / 2^n (all signs alike), Holm multiplies the smallest by m."""
+    return n > 0 and m * 2.0 ** (1 - n) < alpha
+
+
+def compare(values: dict[str, dict[int, float]], failed: dict[str, set[int]] | None = None) -> list[dict]:
     """Paired comparisons of every pair of controllers on their common seeds, Holm-corrected.
 
-    `values` maps controller -> {seed: metric value}; seeds where either run diverged (inf) are
-    left out of the pair (they are counted as failures in the summaries). Returns one dict per
-    pair: a, b, n (common seeds with finite differences), median_diff (median of a - b), p,
-    p_holm and verdict ("a" or "b" = that one is better, i.e. lower, or "tied").
+    `values` maps controller -> {seed: metric value}; `failed` controller -> the seeds where its run
+    failed (default: the seeds whose value is NaN). Differences are `paired_differences` (a failed
+    run ranks worse than any successful one). Returns one dict per pair: a, b, n (common seeds: the
+    pairs), failed_a, failed_b (failed runs of each on the
+    common seeds), median_diff (median of a - b over the seeds where both succeeded with finite
+    values), p, p_holm and verdict ("a" or "b" = that one is better, "tied", or "untestable (n = k)"
+    when n cannot reach `ALPHA` after Holm, see `testable`).
     """
+    from scipy.stats import rankdata
+
+    failed = failed or {}
     rows = []
     for a, b in combinations(sorted(values), 2):
         seeds = sorted(set(values[a]) & set(values[b]))
         x = np.array([values[a][s] for s in seeds], dtype=float)
         y = np.array([values[b][s] for s in seeds], dtype=float)
-        ok = np.isfinite(x) & np.isfinite(y)
-        d = np.where(ok, x - np.where(ok, y, 0.0), np.nan)
-        rows.append({"a": a, "b": b, "n": int(ok.sum()),
-                     "median_diff": float(np.median(d[ok])) if ok.any() else math.nan,
-                     "p": wilcoxon_p(x, y)})
+        fa = np.array([s in failed.get(a, ()) for s in seeds], dtype=bool) | np.isnan(x)
+        fb = np.array([s in failed.get(b, ()) for s in seeds], dtype=bool) | np.isnan(y)
+        d = paired_differences(x, y, fa, fb)
+        both = ~fa & ~fb & np.isfinite(x) & np.isfinite(y)
+        nz = d[d != 0]
+        w = float(np.sum(np.sign(nz) * rankdata(np.abs(nz)))) if nz.size else 0.0
+        rows.append({"a": a, "b": b, "n": len(seeds), "failed_a": int(fa.sum()), "failed_b": int(fb.sum()),
+                     "median_diff": float(np.median(x[both] - y[both])) if both.any() else math.nan,
+                     "p": _signed_rank_p(nz), "_w": w})
+    m = len(rows)
     for r, ph in zip(rows, holm([r["p"] for r in rows]) if rows else [], strict=False):
         r["p_holm"] = float(ph)
-        tied = not ph < ALPHA or r["median_diff"] == 0
-        r["verdict"] = "tied" if tied else (r["a"] if r["median_diff"] < 0 else r["b"])
+        w = r.pop("_w")
+        if not testable(r["n"], m):
+            r["verdict"] = f"untestable (n = {r['n']})"
+        elif not ph < ALPHA or w == 0:
+            r["verdict"] = "tied"
+        else:
+            r["verdict"] = r["a"] if w < 0 else r["b"]
     return rows
 
 
-def ranking(medians: dict[str, float], comparisons: list[dict]) -> str:
-    """Controllers best first by median, neighbours joined by ``<`` (significant) or ``~`` (tied)."""
-    tied = {frozenset((c["a"], c["b"])) for c in comparisons if c["verdict"] == "tied"}
-    order = sorted(medians, key=lambda c: (medians[c], c))
-    text = order[0] if order else ""
+def _signed_rank_p(d: np.ndarray) -> float:
+    """Two-sided Wilcoxon signed-rank p of the non-zero differences `d` (1 if there are none)."""
+    from scipy.stats import wilcoxon
+
+    if d.size == 0:
+        return 1.0
+    return float(wilcoxon(d).pvalue)
+
+
+def failure_aware_median(values: Sequence[float], failed: Sequence[bool]) -> float:
+    """Median over all runs with failed runs (and NaN) as +inf (inf when half or more failed)."""
+    v = np.where(np.asarray(failed, bool) | np.isnan(np.asarray(values, float)), math.inf,
+                 np.asarray(values, float))
+    return float(np.quantile(v, 0.5, method="inverted_cdf")) if v.size else math.nan
+
+
+def ranking(medians: dict[str, float], comparisons: list[dict], failure_rates: dict[str, float] | None = None) -> str:
+    """Controllers best first, neighbours joined by ``<`` (significant), ``~`` (tied) or ``?``
+    (untestable at this n).
+
+    Ordered by (failure rate above `BEST_MAX_FAILURE`, `medians`, name): pass the failure-aware
+    medians (`failure_aware_median`) and the failure rates so that a controller that fails often
+    is never placed first on its error among the runs that did not fail (docs/model.md §5.5);
+    such a controller is marked ``[fails x %]``.
+    """
+    rates = failure_rates or {}
+    verdict = {frozenset((c["a"], c["b"])): c["verdict"] for c in comparisons}
+    order = sorted(medians, key=lambda c: (rates.get(c, 0.0) > BEST_MAX_FAILURE, medians[c], c))
+
+    def name(c):
+        r = rates.get(c, 0.0)
+        return f"{c} [fails {100 * r:.0f} %]" if r > BEST_MAX_FAILURE else c
+
+    text = name(order[0]) if order else ""
     for prev, cur in zip(order, order[1:], strict=False):
-        text += (" ~ " if frozenset((prev, cur)) in tied else " < ") + cur
+        v = verdict.get(frozenset((prev, cur)), "tied")
+        sep = " ~ " if v == "tied" else " ? " if v.startswith("untestable") else " < "
+        text += sep + name(cur)
     return text
 
 
@@ -188,26 +281,32 @@ def summarize(samples: Sequence[Sample], metrics: Sequence[str] = tuple(METRICS)
         groups[s.study, s.scenario, s.controller].append(s)
     stats = []
     for (study, scenario, controller), runs in groups.items():
-        failures = sum(r.failed for r in runs)
-        for m in metrics:
-            vals = [metric_value(r.metrics, m) if not _diverged(r) else math.nan for r in runs]
+        failures = sum(r.failed or _diverged(r) for r in runs)
+        for m in metrics:   # the successful runs' values (failed -> NaN: counted in failures, not in n)
+            vals = [metric_value(r.metrics, m) if not (r.failed or _diverged(r)) else math.nan for r in runs]
             stats.append({"study": study, "scenario": scenario, "controller": controller, "metric": m,
                           **describe(vals, failures, rng)})
     families: dict[tuple, dict[str, dict[int, float]]] = defaultdict(lambda: defaultdict(dict))
+    failed: dict[tuple, dict[str, set[int]]] = defaultdict(lambda: defaultdict(set))
     for s in samples:
+        bad = s.failed or _diverged(s)
         for m in metrics:
-            families[s.study, s.scenario, m][s.controller][s.seed] = metric_value(s.metrics, m)
+            families[s.study, s.scenario, m][s.controller][s.seed] = math.nan if bad else metric_value(s.metrics, m)
+        if bad:
+            failed[s.study, s.scenario][s.controller].add(s.seed)
     comparisons, rankings = [], {}
-    medians = {(r["study"], r["scenario"], r["metric"], r["controller"]): r["median"] for r in stats}
     for (study, scenario, m), values in families.items():
-        rows = compare(values)
+        fails = failed[study, scenario]
+        rows = compare(values, fails)
         comparisons += [{"study": study, "scenario": scenario, "metric": m, **r} for r in rows]
-        rankings[study, scenario, m] = ranking({c: medians[study, scenario, m, c] for c in values}, rows)
+        fam = {c: failure_aware_median(list(v.values()), [k in fails[c] for k in v]) for c, v in values.items()}
+        rates = {c: len(fails[c] & set(v)) / max(len(v), 1) for c, v in values.items()}
+        rankings[study, scenario, m] = ranking(fam, rows, rates)
     return stats, comparisons, rankings
 
 
 def _diverged(s: Sample) -> bool:
-    return math.isinf(metric_value(s.metrics, "rmse_y"))
+    return s.metrics.get("status", "ok") == "diverged" or math.isinf(metric_value(s.metrics, "rmse_y"))
 
 
 def _cell(v) -> str:
@@ -227,28 +326,37 @@ def write_stats(stats: list[dict], comparisons: list[dict], out: Path) -> None:
 def fmt_ci(r: dict) -> str:
     """``median [ci_low, ci_high]`` with 3 significant digits."""
     if r["n"] == 0:
-        return "diverged"
+        return "all failed"
     return f"{r['median']:.3g} [{r['ci_low']:.3g}, {r['ci_high']:.3g}]"
 
 
+def fmt_failures(failures: int, runs: int) -> str:
+    """``k / N (x %)``."""
+    return f"{failures} / {runs} ({100 * failures / max(runs, 1):.0f} %)"
+
+
 def stats_markdown(stats: list[dict], rankings: dict, study: str, metrics: Sequence[str]) -> str:
-    """One markdown table per scenario: median [95 % CI] per controller and metric, the failures,
-    and the paired-test ranking per metric."""
+    """One markdown table per scenario: median [95 % CI] among the successful runs per controller
+    and metric beside the failure rate, and the failure-aware paired-test ranking per metric."""
     rows = [r for r in stats if r["study"] == study]
     by = {(r["scenario"], r["controller"], r["metric"]): r for r in rows}
     scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
     lines = []
     for sc in scenarios:
         ctrls = list(dict.fromkeys(r["controller"] for r in rows if r["scenario"] == sc))
-        head = ["controller"] + [f"{m} [{METRICS[m][1]}]" for m in metrics] + ["n", "failures"]
+        head = ["controller"] + [f"{m} [{METRICS[m][1]}]" for m in metrics] + ["n ok", "failed"]
         lines += [f"#### {sc}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for c in ctrls:
             cells = [c] + [fmt_ci(by[sc, c, m]) for m in metrics]
             first = by[sc, c, metrics[0]]
-            cells += [str(max(by[sc, c, m]["n"] for m in metrics)), str(first["failures"])]
+            n_ok = max(by[sc, c, m]["n"] for m in metrics)
+            cells += [str(n_ok), fmt_failures(first["failures"], n_ok + first["failures"])]
             lines.append("| " + " | ".join(cells) + " |")
-        lines += ["", "Ranking (best first; `<` significant, `~` tied: Wilcoxon signed-rank on common seeds, "
-                  f"Holm-corrected, alpha = {ALPHA}):", ""]
+        lines += ["", "Error among the successful runs; failed = diverged or saturated more than "
+                  f"{100 * SATURATION_FAILURE:g} % of the run. Ranking (best first; a failed run ranks worse than "
+                  f"any successful one, and a controller failing in more than {100 * BEST_MAX_FAILURE:g} % of its runs "
+                  "is never placed above one that does not; `<` significant, `~` tied, `?` untestable at this n: "
+                  f"Wilcoxon signed-rank on common seeds, Holm-corrected, alpha = {ALPHA}):", ""]
         lines += [f"- {m}: {rankings[study, sc, m]}" for m in metrics if (study, sc, m) in rankings]
         lines.append("")
     return "\n".join(lines)
