@@ -56,7 +56,7 @@ COMPARISON_COLUMNS = ("study", "scenario", "metric", "a", "b", "n", "failed_a", 
                       "p_holm", "verdict")
 SATURATION_FAILURE = 0.2     # a run saturated for more than this fraction of its updates has failed
 ALPHA = 0.05
-BEST_MAX_FAILURE = 0.2       # a controller failing in more of its runs than this is never ranked above one that does not
+BEST_MAX_FAILURE = 0.2       # failing in more runs than this: never ranked above a controller that does not
 BOOTSTRAP_RESAMPLES = 2000
 
 #: metric name -> (metrics.json path, unit)
@@ -184,7 +184,9 @@ def paired_differences(x: np.ndarray, y: np.ndarray, fx: np.ndarray | None = Non
 
 
 def testable(n: int, m: int, alpha: float = ALPHA) -> bool:
-    """Can a two-sided signed-rank test of n pairs reach `alpha` after Holm over m tests? Its smallest p is 2 / 2^n (all signs alike), Holm multiplies the smallest by m."""
+    """Can a two-sided signed-rank test of n pairs reach `alpha` after Holm over m tests?
+
+    Its smallest p is 2 / 2^n (all signs alike), and Holm multiplies the smallest p by m."""
     return n > 0 and m * 2.0 ** (1 - n) < alpha
 
 
