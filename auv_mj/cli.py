@@ -159,7 +159,7 @@ def _gains_table(gains: str | None) -> dict:
     if not gains:
         return {}
     try:
-        return tuned.load_gains(None if gains == "tuned" else gains)
+        return tuned.load_gains(gains)
     except ConfigError as exc:
         if exc.source is None or (Path(exc.source) == Path(gains) and exc.reason == "file not found"):
             raise ConfigError(exc.reason, source=f"--gains {gains}", key=exc.key) from None
@@ -298,7 +298,13 @@ def cmd_compare(args) -> int:
                 scenarios.append(_load_labelled(name, labelled))
     record = [args.record == "all" or (args.record == "first" and i % args.seeds == 0)
               for i in range(len(scenarios))]
+    from auv_mj.experiments import setup_line
     from auv_mj.tuning.executors import running
+
+    print(setup_line.setup_line("compare", args.plant, scenarios, setup_line.gains_description(args.gains),
+                                f"{args.seeds} seed(s) x {len(names)} scenario(s) x {len(ctrls)} controller(s)"),
+          flush=True)
+    setup_line.warn_if_seeds_draw_nothing(scenarios, args.seeds)
 
     with folder.open("compare") as out, running(args.executor) as pool:   # one worker pool for the command
         folders = [out / "runs" / s.name / s.controller.name / f"seed{s.seed}" for s in scenarios]
@@ -401,8 +407,9 @@ def cmd_tune(args) -> int:
     params = tuple(p.strip() for p in args.params.split(",") if p.strip()) if args.params else ()
     if args.resume and args.out is None:
         raise ConfigError("--resume needs the --out folder of the interrupted tuning")
+    overrides = tuple(([f"disturbance.preset={args.preset}"] if args.preset else []) + list(args.set))
     problem = TuningProblem(tuple([args.scenario, *args.also]), args.controller, params, args.seeds, weights,
-                            args.plant, tuple(args.set))
+                            args.plant, overrides, max_saturation=args.max_saturation)
     if args.resume:  # check the checkpoint before the folder is touched
         from auv_mj.tuning.session import check_resumable
 
@@ -416,6 +423,16 @@ def cmd_tune(args) -> int:
         except ConfigError as exc:
             option = next((o for o in ("population", "iterations", "seed") if exc.reason.startswith(o)), None)
             raise (ConfigError(f"--{exc.reason}") if option else exc) from None
+
+    from auv_mj.experiments import setup_line
+
+    base = problem.base_scenarios()
+    print(setup_line.setup_line(
+        "tune", args.plant, base, f"{args.controller} tuned over {', '.join(problem.params)} (others: the scenario's)",
+        f"training set {', '.join(problem.scenarios)} x seeds 0..{problem.seeds - 1}, {args.optimizer} population "
+        f"{args.population} x {args.iterations} iterations, saturation constraint {100 * problem.max_saturation:g} %"),
+        flush=True)
+    setup_line.warn_if_seeds_draw_nothing(base, args.seeds)
 
     def progress(opt):
         if sys.stderr.isatty():
@@ -813,6 +830,12 @@ def _add_tune(sub):
     p.add_argument("--also", action="append", default=[], metavar="SCENARIO",
                    help="more scenarios to average the cost over (repeatable; default: none)")
     p.add_argument("--weights", default=None, help="W1,W2,W3 of the cost J (default: 0,10,1e-4)")
+    p.add_argument("--preset", default=None, choices=["none", "paper", "robust"],
+                   help="disturbance preset of every training scenario (default: each scenario's own); "
+                        "robust tuning: --preset robust --seeds N --max-saturation 0.05")
+    p.add_argument("--max-saturation", type=float, default=0.95, metavar="FRACTION",
+                   help="saturation constraint: runs saturated longer than this fraction are penalised "
+                        "(default 0.95: only runs saturated throughout)")
     p.add_argument("--plant", choices=PLANTS, default="mujoco", help="simulation model")
     p.add_argument("--executor", default="local", help=EXECUTOR_HELP)
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",

@@ -10,6 +10,11 @@ A gains file maps controller names to gain tables::
 
 ``best.toml`` files written by ``auv-mj tune`` hold a ``[controller]`` table instead (name and
 gains, as in a scenario file); both forms are read by `load_gains`.
+
+Two gains files are shipped: ``tuned_gains.toml`` (``--gains tuned``: tuned on the paper's nominal
+set) and ``robust_gains.toml`` (``--gains robust``: every controller tuned with the same budget
+for the expected cost under the ``robust`` preset, docs/model.md §4.4, with a ``[provenance]``
+table: command, training scenarios and seeds, budget, best cost per controller, version).
 """
 
 from __future__ import annotations
@@ -19,9 +24,21 @@ from pathlib import Path
 from auv_mj.config import read_toml
 from auv_mj.errors import ConfigError
 
-__all__ = ["TUNED_GAINS_FILE", "load_gains", "gain_overrides"]
+__all__ = ["TUNED_GAINS_FILE", "ROBUST_GAINS_FILE", "NAMED", "named_gains_file", "load_gains", "gain_overrides"]
 
 TUNED_GAINS_FILE = Path(__file__).parent.parent / "data" / "tuned_gains.toml"
+ROBUST_GAINS_FILE = Path(__file__).parent.parent / "data" / "robust_gains.toml"
+#: ``--gains NAME`` shortcuts for the shipped files
+NAMED = {"tuned": TUNED_GAINS_FILE, "robust": ROBUST_GAINS_FILE}
+#: top-level keys of a gains file that are not controllers
+META_KEYS = ("status", "command", "notes", "provenance", "preset")
+
+
+def named_gains_file(option: str | Path | None) -> Path:
+    """The file of ``--gains``: a shipped name (`NAMED`), a path, or None = the paper-tuned gains."""
+    if option is None:
+        return TUNED_GAINS_FILE
+    return NAMED.get(str(option), Path(option))
 
 
 def load_gains(path: str | Path | None = None) -> dict[str, dict[str, float]]:
@@ -33,7 +50,7 @@ def load_gains(path: str | Path | None = None) -> dict[str, dict[str, float]]:
         import controllers
 
         return {name: law.defaults() for name, law in controllers.CONTROLLERS.items()}
-    path = Path(path) if path is not None else TUNED_GAINS_FILE
+    path = named_gains_file(path)
     data = read_toml(path)
     if "controller" in data:  # a best.toml
         ctrl = data["controller"]
@@ -49,7 +66,7 @@ def load_gains(path: str | Path | None = None) -> dict[str, dict[str, float]]:
 
     out = {}
     for name, table in data.items():
-        if name in ("status", "command", "notes"):
+        if name in META_KEYS:
             continue
         if not isinstance(table, dict):
             raise ConfigError("expected a table of gains", source=str(path), key=name)

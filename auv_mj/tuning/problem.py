@@ -12,11 +12,16 @@ controller (PD has none), so a cost that compares controllers fairly leaves it o
 ``--weights 1,10,1e-4`` for the paper's form. W3 is the chattering penalty.
 
 A run that diverges, or whose thrusters saturate during more than `SATURATED_THROUGHOUT` of the
-updates, gets a finite penalty larger than any feasible cost (`penalty`): the position term is
+updates, gets a finite penalty larger than any feasible cost (`penalty`). With a saturation
+constraint ``max_saturation`` below that (robust tuning: 0.05, docs/model.md §4.4), a run saturated
+for a fraction f > max_saturation of its updates costs penalty x (1/2 + 1/2 (f - max_saturation) /
+(1 - max_saturation)): above every feasible cost, below divergence, and still sloped towards less
+saturation. The penalty: the position term is
 bounded by W2 * 2 * D^2 * T_mission with D the divergence distance, the chattering term by
 W3 * (2 N_max)^2 / T * K. Earlier divergence costs more, so the optimiser still sees a slope.
 
-The cost of a candidate is the mean of J over the problem's scenarios and seeds (robust tuning).
+The cost of a candidate is the mean of J over the problem's scenarios and seeds: the expected
+cost over that training set (robust tuning; `TuningProblem.run_costs` gives the per-run values).
 """
 
 from __future__ import annotations
@@ -75,13 +80,16 @@ def penalty(s: Scenario, w: CostWeights, diverged_at: float | None) -> float:
     return PENALTY_SCALE * bound * early
 
 
-def run_cost(result, w: CostWeights) -> float:
-    """J of one `RunResult` (penalised when diverged or saturated throughout)."""
+def run_cost(result, w: CostWeights, max_saturation: float = SATURATED_THROUGHOUT) -> float:
+    """J of one `RunResult` (penalised when diverged or saturated beyond `max_saturation`)."""
     m = result.metrics
     if result.status != "ok":
         return penalty(result.scenario, w, result.diverged_at)
-    if m["saturation_fraction"] > SATURATED_THROUGHOUT:
+    sat = m["saturation_fraction"]
+    if sat > max(max_saturation, SATURATED_THROUGHOUT):
         return penalty(result.scenario, w, None)
+    if sat > max_saturation:   # the saturation constraint (docs/model.md §4.4)
+        return penalty(result.scenario, w, None) * (0.5 + 0.5 * (sat - max_saturation) / (1.0 - max_saturation))
     return (w.W1 * m["sigma_ise"] + w.W2 * (m["ise"]["x_e"] + m["ise"]["y_e"])
             + w.W3 * m["control_rate_ise"])
 
@@ -110,6 +118,9 @@ class TuningProblem:
         ``--set`` options applied to every scenario (e.g. the disturbance preset).
     bounds : tuple of (lo, hi), optional
         Defaults from `TUNABLE`.
+    max_saturation : float
+        Saturation constraint: runs saturated for more than this fraction of their updates are
+        penalised (`run_cost`; default `SATURATED_THROUGHOUT`, i.e. only saturated throughout).
     """
 
     scenarios: tuple[str, ...]
@@ -120,8 +131,11 @@ class TuningProblem:
     plant: str = "mujoco"
     overrides: tuple[str, ...] = ()
     bounds: tuple[tuple[float, float], ...] = ()
+    max_saturation: float = SATURATED_THROUGHOUT
 
     def __post_init__(self):
+        if not (isinstance(self.max_saturation, (int, float)) and 0.0 <= self.max_saturation < 1.0):
+            raise ConfigError(f"--max-saturation must be in [0, 1) (got {self.max_saturation})")
         import controllers
 
         controllers.get_law(self.controller)
@@ -176,11 +190,15 @@ class TuningProblem:
                     out.append(dataclasses.replace(base, controller=controller))
         return out
 
-    def costs(self, results, n: int) -> np.ndarray:
-        """Mean J over the scenarios and seeds of each of the n candidates."""
+    def run_costs(self, results, n: int) -> np.ndarray:
+        """J of every run, (n candidates, scenarios x seeds), scenario-major within a candidate."""
         per = len(self.scenarios) * self.seeds
-        J = np.array([run_cost(r, self.weights) for r in results]).reshape(n, per)
-        return J.mean(axis=1)
+        return np.array([run_cost(r, self.weights, self.max_saturation) for r in results]).reshape(n, per)
+
+    def costs(self, results, n: int) -> np.ndarray:
+        """Mean J over the scenarios and seeds of each of the n candidates (the expected cost over
+        the training set)."""
+        return self.run_costs(results, n).mean(axis=1)
 
     def evaluate(self, X: np.ndarray, executor="local") -> np.ndarray:
         """Costs (N,) of the population X (N, d): one batched evaluation of all its runs.
@@ -208,6 +226,9 @@ class TuningProblem:
 
     def describe(self) -> dict:
         """A JSON-able identity of the problem (a resumed run must match it)."""
-        return {"scenarios": list(self.scenarios), "controller": self.controller, "params": list(self.params),
-                "seeds": self.seeds, "weights": [self.weights.W1, self.weights.W2, self.weights.W3],
-                "plant": self.plant, "overrides": list(self.overrides), "bounds": [list(b) for b in self.bounds]}
+        d = {"scenarios": list(self.scenarios), "controller": self.controller, "params": list(self.params),
+             "seeds": self.seeds, "weights": [self.weights.W1, self.weights.W2, self.weights.W3],
+             "plant": self.plant, "overrides": list(self.overrides), "bounds": [list(b) for b in self.bounds]}
+        if self.max_saturation != SATURATED_THROUGHOUT:   # absent by default: older checkpoints stay resumable
+            d["max_saturation"] = self.max_saturation
+        return d
