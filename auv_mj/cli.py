@@ -363,9 +363,15 @@ def cmd_reproduce(args) -> int:
             raise ConfigError(f"--dt must be in [0.001, 0.05] s and divide the 0.05 s control period (got {args.dt})")
         cfg = replace(cfg, dt=args.dt)
     _check_executor(args.executor)
-    if args.gains not in (None, "defaults", "tuned"):
+    if args.gains not in (None, "defaults", "tuned", "robust"):
         _gains_table(args.gains)
-    gains_file = None if args.gains == "tuned" else args.gains
+    gains_file = args.gains or "robust"
+    if gains_file == "robust" and not _shipped_robust_gains():
+        raise ConfigError("no shipped robust-tuned gains (auv_mj/data/robust_gains.toml); run "
+                          "scripts/ship_robust_gains.py or give --gains tuned", source="--gains")
+    print(f"auv-mj reproduce: plant {cfg.plant}, disturbance presets paper (a) and robust (b)-(d), gains (a) "
+          f"paper-tuned (tuned_gains.toml), (b)-(c) {gains_file}; {cfg.seeds} seeds per robust pair, "
+          f"{cfg.heldout_seeds} held-out seeds per scenario", flush=True)
     with folder.open("reproduce-quick" if args.quick else "reproduce") as out:
         summary = reproduce.run_study(out, cfg, executor=args.executor, gains_file=gains_file, resume=args.resume)
     print(summary["markdown"])
@@ -378,6 +384,12 @@ def cmd_reproduce(args) -> int:
           f"stats.csv, comparisons.csv, table.csv, checks.json, timing.json, figures/, combined.rrd, runs/, "
           f"manifest.json")
     return 0
+
+
+def _shipped_robust_gains() -> bool:
+    from auv_mj.experiments import tuned
+
+    return tuned.ROBUST_GAINS_FILE.exists()
 
 
 def _weights_arg(text: str | None):
@@ -802,13 +814,14 @@ def _add_reproduce(sub):
     p.add_argument("--seeds", type=int, default=None,
                    help="seeds per scenario and controller of the robustness study (default: 100, 10 with --quick)")
     p.add_argument("--plant", choices=PLANTS, default=None,
-                   help="simulation model (default: analytic; part (a) is re-run on MuJoCo and the difference "
-                        "reported)")
+                   help="simulation model (default: mujoco; analytic is the fast option); a sample of every study "
+                        "cell is re-run on the other plant and the difference reported")
     p.add_argument("--dt", type=_positive_float, default=None,
                    help="physics step [s] (default 0.05; must divide 0.05)")
     p.add_argument("--executor", default="local", help=EXECUTOR_HELP)
     p.add_argument("--gains", default=None,
-                   help="a gains file, or 'defaults' for the hand-tuned defaults (default: the shipped tuned gains)")
+                   help="gains of parts (b)-(c): 'robust' (the shipped robust-tuned gains, default), 'tuned' (the "
+                        "shipped paper-tuned ones, also used by (a) and (d)), 'defaults', or a gains file")
     _add_out(p, resumable=True)
     p.set_defaults(func=cmd_reproduce)
 

@@ -270,6 +270,8 @@ CASES = [
     _c("reproduce-extra", "reproduce circle", "unrecognized arguments: circle"),
     # -- tune ------------------------------------------------------------------------------
     _c("tune-no-controller", "tune circle", "the following arguments are required: --controller"),
+    _c("tune-max-saturation", "tune circle --controller pd --max-saturation 1", "--max-saturation must be in [0, 1)"),
+    _c("tune-preset", "tune circle --controller pd --preset stormy", "argument --preset: invalid choice: 'stormy'"),
     _c("tune-controller", "tune circle --controller lqr", "--controller: unknown controller 'lqr'"),
     _c("tune-weights-count", "tune circle --controller pd --weights 1,2", "--weights expects three numbers"),
     _c("tune-weights-negative", "tune circle --controller pd --weights -1,10,0", "--weights: W1 must be a finite"),

@@ -73,7 +73,7 @@ def _reproduce(out, *flags):
     return res
 
 
-def _check_reproduce_folder(out, seeds, paper_seeds):
+def _check_reproduce_folder(out, seeds, paper_seeds, heldout_seeds):
     from auv_mj.experiments import reproduce
 
     md = (out / "table.md").read_text()
@@ -89,8 +89,22 @@ def _check_reproduce_folder(out, seeds, paper_seeds):
     assert {r["scenario"] for r in stats if r["study"] == "paper"} == set(reproduce.PAPER_CASES)
     assert all(int(r["n"]) + int(r["failures"]) >= seeds for r in stats if r["study"] == "robust"
                and r["metric"] == "rmse_y")
-    n_runs = 4 * (len(reproduce.PAPER_CASES) * paper_seeds + 12 * seeds)
+    from auv_mj.experiments import heldout
+
+    prov = heldout.provenance("robust")
+    n_held = 4 * (len(prov["training_scenarios"]) * (len(prov["training_seeds"]) + heldout_seeds)
+                  + (1 + len(heldout.SURVEY)) * heldout_seeds)
+    n_runs = 4 * (len(reproduce.PAPER_CASES) * paper_seeds + 12 * seeds) + 2 * n_held   # (c) and (d)
     assert len(list((out / "runs").rglob("metrics.json"))) == n_runs
+    # (c) held-out evaluation: stats rows of study heldout, the gap column, both gain sets side by side
+    held = {r["scenario"] for r in stats if r["study"] == "heldout"}
+    assert held == {f"{k}/{n}" for k in ("train", "seeds") for n in prov["training_scenarios"]} | {
+        "random/random", *(f"survey/{n}" for n in heldout.SURVEY)}
+    assert "| gap seeds | gap paths |" in md and "## (d) Shipped paper-tuned gains vs robust-tuned gains" in md
+    assert {r["metric"] for r in stats if r["study"] == "heldout"} >= {"cost", "rmse_y"}
+    timing = json.loads((out / "timing.json").read_text())
+    assert timing["plant"] == "mujoco" and 0 < timing["physics_bound_s"] < timing["simulation_s"]
+    assert {"simulation_s", "total_s", "checks_s", "stats_s", "figures_s"} <= set(timing)
     one = json.loads(next((out / "runs" / "robust").rglob("metrics.json")).read_text())
     assert set(one["draws"]) >= {"parameter_factors", "thrust_effectiveness", "current", "fault"}
     figs = {p.name for p in (out / "figures").iterdir()}
@@ -99,7 +113,11 @@ def _check_reproduce_folder(out, seeds, paper_seeds):
             assert f"{scen}_{kind}.png" in figs and f"{scen}_{kind}.pdf" in figs
     assert len(figs) == 2 * 3 * (len(reproduce.PAPER_CASES) + 12)
     checks = json.loads((out / "checks.json").read_text())
-    assert checks["mujoco_vs_analytic"]["max_abs"] < 1e-4        # the two plants agree (docs/model.md §1.5)
+    # every study cell re-ran a seed on the analytic plant; the two plants agree (docs/model.md §1.5)
+    assert checks["mujoco_vs_analytic"]["other_plant"] == "analytic"
+    assert checks["mujoco_vs_analytic"]["cells"] == 4 * (len(reproduce.PAPER_CASES) + 12) + 2 * 4 * 9
+    assert checks["mujoco_vs_analytic"]["max_abs"] < 1e-4 and checks["mujoco_vs_analytic"]["status_mismatches"] == 0
+    assert "Cross-plant check:" in md
     assert checks["step_dt_vs_0.01"]["max_abs"] < 1e-3            # dt = 0.05 s against 0.01 s
     return stats
 
@@ -107,13 +125,13 @@ def _check_reproduce_folder(out, seeds, paper_seeds):
 def test_reproduce_smoke_writes_the_two_part_study(tmp_path):
     """The hidden --smoke size (3 seeds, 30 s) of `reproduce`; the full --quick one is marked slow."""
     _reproduce(tmp_path / "rs", "--smoke")
-    _check_reproduce_folder(tmp_path / "rs", seeds=3, paper_seeds=2)
+    _check_reproduce_folder(tmp_path / "rs", seeds=3, paper_seeds=2, heldout_seeds=2)
 
 
 @pytest.mark.slow
 def test_reproduce_quick_writes_the_two_part_study(tmp_path):
     _reproduce(tmp_path / "rq", "--quick")
-    stats = _check_reproduce_folder(tmp_path / "rq", seeds=10, paper_seeds=8)
+    stats = _check_reproduce_folder(tmp_path / "rq", seeds=10, paper_seeds=8, heldout_seeds=20)
     # under `robust` the metrics spread across seeds (the paper set alone varied them by 1e-6)
     for r in stats:
         if r["study"] == "robust" and r["metric"] == "rmse_y" and int(r["n"]) > 2:

@@ -1,4 +1,5 @@
-"""The study in one command (``auv-mj reproduce``): (a) the paper's Tables 1-2, (b) a robustness study.
+"""The study in one command (``auv-mj reproduce``): (a) the paper's Tables 1-2, (b) a robustness
+study, (c) a held-out evaluation, (d) the paper-tuned against the robust-tuned gains.
 
 (a) **paper** -- the paper's set-up, faithfully: the vehicle at rest at the origin with heading 0
     (the paper's initial state), the paper's disturbance set (`disturbance.preset = "paper"`: true
@@ -8,23 +9,34 @@
     y_d = 20 sin(2 pi t / 200) ("nonlinear"), ``bulb-turn`` at 1 m/s (Table 2), and, beside the
     tables, ``paper-trajectory`` (the literal x_d = 80 sin(0.01 t), y_d = 50 sin(0.01 t)). Our
     medians stand beside the published values; only the ranking can be compared (the paper's
-    tables are internally inconsistent, docs/model.md §5.2).
+    tables are internally inconsistent, docs/model.md §5.2). Gains: the shipped paper-tuned ones
+    (``tuned_gains.toml``), as the paper tunes on its own set.
 (b) **robust** -- the four controllers on the paper's three paths, from the paper's start and from
     a reaching start (10 m to the left of the path, 45 deg heading error, at rest), in path
     following and in trajectory tracking (reference at 1 m/s), over `StudyConfig.seeds` seeds per
     pair under `disturbance.preset = "robust"` (per-seed uncertainty of every coefficient, random
     current + Gauss-Markov, sensor noise, a thruster fault, the paper's bias and delta_d). Seed k
     is the same draw for every controller, so controllers are compared paired on common seeds.
+    Gains: every controller's robust-tuned gains (``robust_gains.toml``, the same budget for all,
+    docs/model.md §4.4).
+(c) **heldout** -- the robust-tuned gains scored with their tuning cost on the training set, on
+    held-out seeds of the training paths, on held-out random paths and on the survey missions
+    (`auv_mj.experiments.heldout`; seeds disjoint from training): J, failure rate and the
+    generalisation gap per controller.
+(d) the same evaluation with the shipped paper-tuned gains, side by side with (c).
 
-Statistics (`auv_mj.experiments.statistics`) go to ``stats.csv`` and ``comparisons.csv``; tables
-to ``table.md`` and ``table.csv``; figures (`auv_mj.experiments.figures`) to ``figures/`` as PNG
-and PDF; every run's ``metrics.json`` (with its draws) to ``runs/<study>/<scenario>/<controller>/
-seed<k>/``, plus ``trajectory.csv`` and ``run.rrd`` for seed 0.
+Statistics (`auv_mj.experiments.statistics`: failed runs rank worst, small samples are
+"untestable") go to ``stats.csv`` and ``comparisons.csv``; tables to ``table.md`` and
+``table.csv``; figures (`auv_mj.experiments.figures`) to ``figures/`` as PNG and PDF; every run's
+``metrics.json`` (with its draws) to ``runs/<study>/<scenario>/<controller>/seed<k>/``, plus
+``trajectory.csv`` and ``run.rrd`` for seed 0.
 
-Plant and step: the study runs on `StudyConfig.plant` at physics step `StudyConfig.dt`. With the
-analytic plant, part (a) is re-run on MuJoCo at the same step and the largest metric difference
-is reported (``checks.json``); seed 0 of part (a) is also re-run at dt = 0.01 s to measure the
-error of the step (the bound stated in ``table.md``).
+Plant and step: the study runs on `StudyConfig.plant` (MuJoCo by default; ``--plant analytic`` is
+the fast option) at physics step `StudyConfig.dt`. Every study cell (scenario x controller, all
+parts) re-runs its first `StudyConfig.cross_seeds` seeds on the other plant and the largest metric
+difference is reported (``checks.json``, ``table.md``); seed 0 of part (a) is also re-run at
+dt = 0.01 s to measure the error of the step. ``timing.json`` has the phases, the plant and the
+physics bound (`auv_mj.experiments.physics_bound`).
 """
 
 from __future__ import annotations
@@ -34,8 +46,8 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from auv_mj.config import read_toml
+from auv_mj.experiments import heldout, study, tuned
 from auv_mj.experiments import statistics as stx
-from auv_mj.experiments import study, tuned
 from auv_mj.io import artifacts, outputs
 from auv_mj.loop.scenario import load_scenario
 
@@ -79,13 +91,20 @@ class StudyConfig:
         Horizon of part (a) (None: each scenario's own, 630 / 630 / 330 / 630 s).
     dt : float
         Physics step [s] (the controllers run at 0.05 s).
-    plant : {"analytic", "mujoco"}
+    plant : {"mujoco", "analytic"}
     record_seeds : int
         Robust runs with seed < this keep a (thinned) log for the median/band figures.
     decimate : int
         Log thinning of the robust runs (every k-th control update).
     check_plant, check_step : bool
-        Re-run part (a) on MuJoCo (if the plant is analytic), and seed 0 of part (a) at dt = 0.01 s.
+        Re-run `cross_seeds` seeds of every cell on the other plant, and seed 0 of part (a) at
+        dt = 0.01 s.
+    cross_seeds : int
+        Seeds per study cell re-run on the other plant.
+    heldout_seeds : int
+        Held-out seeds per scenario of part (c) (and (d)).
+    heldout_horizon : float or None
+        Caps the tuning's duration in part (c) (None: the tuning's own, from the gains file).
     """
 
     seeds: int = 100
@@ -93,16 +112,20 @@ class StudyConfig:
     horizon: float = 300.0
     paper_horizon: float | None = None
     dt: float = 0.05
-    plant: str = "analytic"
+    plant: str = "mujoco"
     record_seeds: int = 20
     decimate: int = 4
     check_plant: bool = True
     check_step: bool = True
+    cross_seeds: int = 2
+    heldout_seeds: int = 50
+    heldout_horizon: float | None = None
 
 
 FULL = StudyConfig()
-QUICK = StudyConfig(seeds=10, paper_seeds=8, horizon=150.0, paper_horizon=150.0, record_seeds=10)
-SMOKE = StudyConfig(seeds=3, paper_seeds=2, horizon=30.0, paper_horizon=30.0, record_seeds=3)
+QUICK = StudyConfig(seeds=10, paper_seeds=8, horizon=150.0, paper_horizon=150.0, record_seeds=10, heldout_seeds=20)
+SMOKE = StudyConfig(seeds=3, paper_seeds=2, horizon=30.0, paper_horizon=30.0, record_seeds=3, heldout_seeds=2,
+                    heldout_horizon=30.0, cross_seeds=1)
 
 
 def load_paper_tables() -> dict:
@@ -221,10 +244,13 @@ def _folder(out: Path, study_name: str, label: str, ctrl: str, seed: int) -> Pat
     return out / "runs" / study_name / label.replace("/", "_") / ctrl / f"seed{seed}"
 
 
-def run_study(out: Path, cfg: StudyConfig = FULL, executor="local", gains_file: str | None = None,
-              extra: list[str] | None = None, figures: bool = True, resume: bool = False) -> dict:
-    """Run parts (a) and (b) and write everything into `out`; returns a summary dict.
+def run_study(out: Path, cfg: StudyConfig = FULL, executor="local", gains_file: str | None = "robust",
+              extra: list[str] | None = None, figures: bool = True, resume: bool = False,
+              paper_gains_file: str | None = None) -> dict:
+    """Run parts (a)-(d) and write everything into `out`; returns a summary dict.
 
+    `gains_file`: the gains of (b) and (c) (default: the shipped robust-tuned ones);
+    `paper_gains_file`: those of (a) and (d) (default: the shipped paper-tuned ones).
     Each run is written into its folder (`_folder`) as soon as it finishes; with `resume`, runs
     whose folders are complete for the same configuration are read back, not rerun.
     """
@@ -233,14 +259,34 @@ def run_study(out: Path, cfg: StudyConfig = FULL, executor="local", gains_file: 
     out = Path(out)
     extra = list(extra or [])
     gains = tuned.load_gains(gains_file)
+    paper_gains = tuned.load_gains(paper_gains_file)
     t_start = time.perf_counter()
-    paper_pairs = paper_scenarios(cfg, gains, extra)
+    paper_pairs = paper_scenarios(cfg, paper_gains, extra)
     robust_pairs = robust_scenarios(cfg, gains, extra)
+    prov = heldout.provenance(gains_file)
+    held = {"heldout": heldout.heldout_scenarios(prov, gains, CONTROLLERS, cfg.heldout_seeds, cfg.heldout_horizon,
+                                                 cfg.dt, extra)}
+    if tuned.named_gains_file(paper_gains_file) != tuned.named_gains_file(gains_file):
+        held["heldout-paper-gains"] = heldout.heldout_scenarios(prov, paper_gains, CONTROLLERS, cfg.heldout_seeds,
+                                                                cfg.heldout_horizon, cfg.dt, extra)
+    names = {"gains": gains_file, "paper_gains": paper_gains_file}
     with running(executor) as pool:
-        return _run(out, cfg, pool, gains_file, gains, extra, figures, t_start, paper_pairs, robust_pairs, resume)
+        return _run(out, cfg, pool, names, extra, figures, t_start, paper_pairs, robust_pairs, held, prov, resume)
 
 
-def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_pairs, robust_pairs, resume) -> dict:
+def _cross_sample(pairs_by_study: dict[str, list], k: int) -> list[tuple[str, int]]:
+    """(study, index) of the first `k` seeds of every study cell (label x controller)."""
+    seen: dict[tuple, list[tuple[int, int]]] = {}
+    for study_name, pairs in pairs_by_study.items():
+        for i, (label, s) in enumerate(pairs):
+            seen.setdefault((study_name, label, s.controller.name), []).append((s.seed, i))
+    out = []
+    for (study_name, _, _), items in seen.items():
+        out += [(study_name, i) for _, i in sorted(items)[:k]]
+    return out
+
+
+def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust_pairs, held, prov, resume) -> dict:
     from auv_mj.experiments import figures as figs
 
     t0 = time.perf_counter()
@@ -254,19 +300,42 @@ def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_p
         plant=cfg.plant, executor=executor, record=[s.seed < cfg.record_seeds for _, s in robust_pairs],
         desc="reproduce (b) robust", resume=resume, decimate=cfg.decimate,
         write_log=[s.seed == 0 for _, s in robust_pairs])
+    held_res, reused_c = {}, 0
+    for study_name, triples in held.items():
+        held_res[study_name], n = study.run_into_folders(
+            [s for _, _, s in triples], [_folder(out, study_name, lab, s.controller.name, s.seed)
+                                         for _, lab, s in triples],
+            plant=cfg.plant, executor=executor, desc=f"reproduce (c) {study_name}", resume=resume)
+        reused_c += n
     sim_wall = time.perf_counter() - t0
-    all_pairs = paper_pairs + robust_pairs
+    held_pairs = {k: [(lab, s) for _, lab, s in v] for k, v in held.items()}
+    all_pairs = paper_pairs + robust_pairs + [p for v in held_pairs.values() for p in v]
     steps = sum(s.updates * s.substeps for _, s in all_pairs)
     updates = sum(s.updates for _, s in all_pairs)
 
-    checks = {"plant": cfg.plant, "dt": cfg.dt}
+    other = "analytic" if cfg.plant == "mujoco" else "mujoco"
+    checks: dict = {"plant": cfg.plant, "dt": cfg.dt}
     t1 = time.perf_counter()
-    if cfg.check_plant and cfg.plant != "mujoco":
-        mj = study.run_many([s for _, s in paper_pairs], plant="mujoco", executor=executor,
-                            desc="reproduce: MuJoCo re-run of (a)")
-        checks["mujoco_vs_" + cfg.plant] = _metric_diffs(paper_res, mj)
+    if cfg.check_plant and cfg.cross_seeds > 0:
+        by_study = {"paper": paper_pairs, "robust": robust_pairs, **held_pairs}
+        res_by = {"paper": paper_res, "robust": robust_res, **held_res}
+        sample = _cross_sample(by_study, cfg.cross_seeds)
+        again = study.run_many([by_study[st][i][1] for st, i in sample], plant=other, executor=executor,
+                               desc=f"reproduce: {other} re-run of {cfg.cross_seeds} seed(s) per cell")
+        mine = [res_by[st][i] for st, i in sample]
+        diff = _metric_diffs(mine, again)
+        cells: dict[str, float] = {}
+        for (st, i), a, b in zip(sample, mine, again, strict=True):
+            d = _metric_diffs([a], [b])["max_abs"]
+            key = f"{st}/{by_study[st][i][0]}/{a.scenario.controller.name}"
+            cells[key] = max(cells.get(key, 0.0), d)
+        worst = max(cells, key=lambda k: cells[k]) if cells else ""
+        diff.update({"other_plant": other, "cells": len(cells), "seeds_per_cell": cfg.cross_seeds,
+                     "worst_cell": worst, "status_mismatches": sum(a.status != b.status for a, b in
+                                                                   zip(mine, again, strict=True))})
+        checks["mujoco_vs_analytic"] = diff
     if cfg.check_step and cfg.dt != 0.01:
-        fine_pairs = paper_scenarios(cfg, gains, extra, dt=0.01, seeds=(0,))
+        fine_pairs = paper_scenarios(cfg, tuned.load_gains(names["paper_gains"]), extra, dt=0.01, seeds=(0,))
         fine = study.run_many([s for _, s in fine_pairs], plant="mujoco", executor=executor,
                               desc="reproduce: dt = 0.01 s re-run of (a), seed 0")
         coarse = {(label, s.controller.name): r
@@ -278,6 +347,14 @@ def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_p
     t2 = time.perf_counter()
     samples = _samples("paper", paper_pairs, paper_res) + _samples("robust", robust_pairs, robust_res)
     stats, comparisons, rankings = stx.summarize(samples)
+    held_samples = {k: heldout.samples(k, held[k], held_res[k], float(prov["max_saturation"])) for k in held}
+    held_summaries = {}
+    for k, smp in held_samples.items():
+        st_k, cmp_k, rk_k = stx.summarize(smp, metrics=(*TABLE_METRICS, "cost"))
+        stats += st_k
+        comparisons += cmp_k
+        rankings.update(rk_k)
+        held_summaries[k] = heldout.summarize_sets(smp)
     stats_wall = time.perf_counter() - t2
     stx.write_stats(stats, comparisons, out)
 
@@ -285,58 +362,103 @@ def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_p
 
     paper = load_paper_tables()
     md_rank, agreement = ranking_report(stats, paper)
-    md = _report(cfg, gains_file, stats, rankings, md_rank, checks, sim_wall, steps, updates,
-                 len(paper_res) + len(robust_res))
-    rows = [{k: r[k] for k in stx.STATS_COLUMNS} for r in stats]
-    study.write_table(rows, out, markdown=md)
-    outputs.write_json(out / "ranking.json", agreement)
-    outputs.write_json(out / "checks.json", checks)
-    write_wall = time.perf_counter() - t2 - stats_wall
+    held_md = heldout.heldout_markdown(
+        {("robust-tuned (" + _gains_status(names["gains"]) + ")" if k == "heldout" else
+          "paper-tuned (" + _gains_status(names["paper_gains"]) + ")"): v for k, v in held_summaries.items()},
+        CONTROLLERS, prov)
+    side = _side_by_side(held_summaries)
+
     t3 = time.perf_counter()
     written = []
     if figures:
         written = figs.write_study_figures(out, [("paper", paper_pairs, paper_res),
                                                  ("robust", robust_pairs, robust_res)], executor)
     figures_wall = time.perf_counter() - t3
+    from auv_mj.experiments.physics_bound import physics_bound
+
+    params = paper_pairs[0][1].vehicle_params()
+    bound = physics_bound(cfg.plant, params, cfg.dt, steps)
     total = time.perf_counter() - t_start
-    outputs.write_json(out / "timing.json", {"simulation_s": sim_wall, "checks_s": check_wall, "stats_s": stats_wall,
-                                             "writing_s": write_wall, "figures_s": figures_wall, "total_s": total,
-                                             "physics_steps": steps, "steps_per_s": steps / sim_wall,
-                                             "control_updates": updates, "runs": len(all_pairs)})
+    timing = {"plant": cfg.plant, "physics_bound_s": bound["physics_bound_s"],
+              "bare_batch_steps_per_s": bound["bare_batch_steps_per_s"], "simulation_s": sim_wall,
+              "checks_s": check_wall, "stats_s": stats_wall, "figures_s": figures_wall, "total_s": total,
+              "physics_steps": steps, "steps_per_s": steps / sim_wall, "control_updates": updates,
+              "runs": len(all_pairs), "simulation_over_physics_bound": sim_wall / bound["physics_bound_s"]}
+    md = _report(cfg, names, stats, rankings, md_rank, checks, timing, held_md, side, prov)
+    rows = [{k: r[k] for k in stx.STATS_COLUMNS} for r in stats]
+    study.write_table(rows, out, markdown=md)
+    outputs.write_json(out / "ranking.json", agreement)
+    outputs.write_json(out / "checks.json", checks)
+    outputs.write_json(out / "heldout.json", {k: {f"{c}/{s}": v for (c, s), v in summ.items()}
+                                              for k, summ in held_summaries.items()})
+    timing["writing_s"] = time.perf_counter() - t2 - stats_wall - figures_wall
+    outputs.write_json(out / "timing.json", timing)
+    n_runs = len(paper_res) + len(robust_res) + sum(len(v) for v in held_res.values())
+    diverged = sum(r.status != "ok" for r in paper_res + robust_res + [r for v in held_res.values() for r in v])
     return {"stats": stats, "comparisons": comparisons, "rankings": rankings, "agreement": agreement,
             "checks": checks, "wall_s": sim_wall, "total_s": total, "markdown": md, "steps_per_s": steps / sim_wall,
-            "runs": len(all_pairs), "diverged": sum(r.status != "ok" for r in paper_res + robust_res),
-            "figures": written, "reused": reused_a + reused_b}
+            "runs": n_runs, "diverged": diverged, "figures": written, "reused": reused_a + reused_b + reused_c,
+            "heldout": held_summaries, "timing": timing}
+
+
+def _side_by_side(held_summaries: dict) -> str:
+    """Part (d): per controller, the paper-tuned and the robust-tuned gains on the same runs."""
+    if "heldout-paper-gains" not in held_summaries:
+        return "(the paper-tuned and the robust-tuned gains are the same file: nothing to set side by side)\n"
+    a, b = held_summaries["heldout-paper-gains"], held_summaries["heldout"]
+    head = ["controller", "gains", "J train", "J held-out seeds", "J held-out paths (gap)", "failed held-out seeds",
+            "failed held-out paths"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for c in CONTROLLERS:
+        for label, summ in (("paper-tuned", a), ("robust-tuned", b)):
+            if (c, "train") not in summ:
+                continue
+            g = summ[c, "gap"]
+            n_fail = round(g["paths_failure_rate"] * g["paths_runs"])
+            lines.append(f"| {c} | {label} | {heldout._j(summ[c, 'train'])} | {heldout._j(summ[c, 'seeds'])} | "
+                         f"× {g['paths']:.3g} of train | "
+                         f"{stx.fmt_failures(summ[c, 'seeds']['failures'], summ[c, 'seeds']['runs'])} | "
+                         f"{stx.fmt_failures(n_fail, g['paths_runs'])} |")
+    return "\n".join(lines) + "\n"
 
 
 def _gains_status(gains_file) -> str:
     if gains_file == "defaults":
         return "the controllers' hand-tuned defaults"
-    path = Path(gains_file) if gains_file else tuned.TUNED_GAINS_FILE
+    path = tuned.named_gains_file(gains_file)
     data = read_toml(path)
-    return f"{data.get('status', 'from file')} ({path.name})"
+    return f"{data.get('status', 'from file')}, {path.name}"
 
 
-def _report(cfg, gains_file, stats, rankings, md_rank, checks, wall, steps, updates, nruns) -> str:
+def _report(cfg, names, stats, rankings, md_rank, checks, timing, held_md, side, prov) -> str:
     check_lines = []
-    if "mujoco_vs_" + cfg.plant in checks:
-        c = checks["mujoco_vs_" + cfg.plant]
-        check_lines.append(f"- MuJoCo re-run of part (a) ({c['runs']} runs, same step): largest difference of an "
-                           f"error metric {c['max_abs']:.2g} m (relative {c['max_rel']:.2g}).")
+    if "mujoco_vs_analytic" in checks:
+        c = checks["mujoco_vs_analytic"]
+        check_lines.append(f"- Cross-plant check: {c['runs']} runs ({c['seeds_per_cell']} seed(s) of each of the "
+                           f"{c['cells']} study cells) re-run on the {c['other_plant']} plant at the same step: "
+                           f"largest difference of an error metric {c['max_abs']:.2g} m (relative "
+                           f"{c['max_rel']:.2g}; cell `{c['worst_cell']}`), {c['status_mismatches']} run(s) with a "
+                           "different outcome.")
     if "step_dt_vs_0.01" in checks:
         c = checks["step_dt_vs_0.01"]
         check_lines.append(f"- Step error: part (a) seed 0 at dt = {cfg.dt:g} s against dt = 0.01 s "
                            f"({c['runs']} runs): largest difference of an error metric {c['max_abs']:.2g} m "
                            f"(relative {c['max_rel']:.2g}).")
+    t = timing
     head = (f"# auv-mj reproduce\n\n"
-            f"Plant: {cfg.plant}, physics step {cfg.dt:g} s (RK4), controllers at 20 Hz; gains: "
-            f"{_gains_status(gains_file)}. {nruns} runs, {steps:.3g} physics steps ({updates:.3g} control "
-            f"updates) in {wall:.1f} s of simulation wall time ({steps / wall:.3g} steps/s).\n\n"
+            f"Plant: {cfg.plant}, physics step {cfg.dt:g} s (RK4), controllers at 20 Hz; gains: (a) "
+            f"{_gains_status(names['paper_gains'])}, (b)-(c) {_gains_status(names['gains'])}. {t['runs']} runs, "
+            f"{t['physics_steps']:.3g} physics steps ({t['control_updates']:.3g} control updates) in "
+            f"{t['simulation_s']:.1f} s of simulation wall time ({t['steps_per_s']:.3g} steps/s); physics bound "
+            f"{t['physics_bound_s']:.1f} s (the same steps at the bare batch rate of the {cfg.plant} plant, "
+            f"{t['bare_batch_steps_per_s']:.3g} steps/s, measured in this run): simulation = "
+            f"{t['simulation_over_physics_bound']:.2f} x the bound.\n\n"
             + "\n".join(check_lines) + "\n\n"
-            "Statistics over seeds: median [95 % bootstrap CI of the median]; `stats.csv` has n, mean, IQR, "
-            "p95, worst and failures (diverged, or saturated more than "
-            f"{100 * stx.SATURATION_FAILURE:g} % of the run) for every metric, `comparisons.csv` the paired "
-            "Wilcoxon signed-rank tests (Holm-corrected; `~` = tied).\n\n")
+            "Statistics over seeds: median [95 % bootstrap CI of the median] among the successful runs, beside "
+            "the failures (diverged, or saturated more than "
+            f"{100 * stx.SATURATION_FAILURE:g} % of the run); `stats.csv` has n, mean, IQR, p95 and worst for "
+            "every metric, `comparisons.csv` the paired Wilcoxon signed-rank tests (a failed run ranks worse than "
+            "any successful one; Holm-corrected; `~` = tied, `?` = untestable at this n).\n\n")
     part_a = (f"## (a) The paper's set-up (Tables 1-2)\n\n"
               f"At rest at the origin, heading 0; the paper's disturbance set (true plant +20 %, bias 0.1 m_ii, "
               f"delta_d sin(0.01 t)); trajectory tracking of the paper's reference in time; {cfg.paper_seeds} "
@@ -344,13 +466,17 @@ def _report(cfg, gains_file, stats, rankings, md_rank, checks, wall, steps, upda
               f"{'per scenario (630 / 630 / 330 s)' if cfg.paper_horizon is None else f'{cfg.paper_horizon:g} s'}."
               "\n\n" + md_rank + "\n"
               + stx.stats_markdown(stats, rankings, "paper", TABLE_METRICS))
-    part_b = (f"\n## (b) Robustness: {cfg.seeds} seeds per pair under `robust`\n\n"
+    part_b = (f"\n## (b) Robustness: {cfg.seeds} seeds per pair under `robust`, robust-tuned gains\n\n"
               f"Scenarios `path/mode/start`: PF = path following, TT = trajectory tracking (reference at "
               f"1 m/s); origin = at rest at the path's start, reach = 10 m left of it, 45 deg heading error. "
               f"Horizon {cfg.horizon:g} s (bulb-turn: its own if shorter); after-transient metrics from "
               f"{TRANSIENT if cfg.horizon >= 4 * TRANSIENT else cfg.horizon / 4:g} s.\n\n"
               + stx.stats_markdown(stats, rankings, "robust", TABLE_METRICS))
-    return head + part_a + part_b
+    part_c = (f"\n## (c) Held-out evaluation: {cfg.heldout_seeds} held-out seeds per scenario\n\n" + held_md
+              + "\nPer scenario (`stats.csv` study `heldout`):\n\n"
+              + stx.stats_markdown(stats, rankings, "heldout", ("cost", "rmse_y", "rmse_y_after")))
+    part_d = "\n## (d) Shipped paper-tuned gains vs robust-tuned gains (the runs of (c))\n\n" + side
+    return head + part_a + part_b + part_c + part_d
 
 
 def disk_usage(path: Path) -> int:

@@ -68,7 +68,10 @@ METRICS = {
     "ise_y": (("ise", "y_e"), "m^2 s"), "ise_x": (("ise", "x_e"), "m^2 s"),
     "reaching_time": (("reaching_time",), "s"), "control_tv": (("control_tv",), "N m"),
     "saturation": (("saturation_fraction",), "-"),
+    "cost": (("tuning_cost",), "-"),   # the tuning cost J of a run (held-out evaluation only)
 }
+#: the metrics every run has (`summarize`'s default)
+RUN_METRICS = tuple(k for k in METRICS if k != "cost")
 
 
 def metric_value(metrics: dict, name: str) -> float:
@@ -272,7 +275,7 @@ def ranking(medians: dict[str, float], comparisons: list[dict], failure_rates: d
     return text
 
 
-def summarize(samples: Sequence[Sample], metrics: Sequence[str] = tuple(METRICS), seed: int = 0):
+def summarize(samples: Sequence[Sample], metrics: Sequence[str] = RUN_METRICS, seed: int = 0):
     """(stats rows, comparison rows, rankings) over `samples` (see the module docstring).
 
     rankings maps (study, scenario, metric) -> the `ranking` string.
