@@ -11,6 +11,7 @@ a ``manifest.json`` (`auv_mj.io.outputs.OutputFolder`).
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import sys
 from pathlib import Path
@@ -73,7 +74,7 @@ def _positive_float(text: str) -> float:
 
 
 def _check_controller(name: str, option: str) -> str:
-    import controllers
+    from auv_mj import controllers
 
     try:
         controllers.get_law(name)
@@ -93,7 +94,7 @@ def _output_folder(args, resumable: bool = False):
 # -- commands -------------------------------------------------------------------------------------
 
 def cmd_maneuver(args) -> int:
-    from auv_mj.io import artifacts, outputs, recording
+    from auv_mj.io import artifacts, atomic_files, recording
     from auv_mj.physics import maneuvers, plants
     from auv_mj.physics.vehicle import load_vehicle
 
@@ -117,8 +118,8 @@ def cmd_maneuver(args) -> int:
     with folder.open(f"{args.name}-{args.plant}") as out:
         plant = plants.make_plant(args.plant, params, dt=args.dt)
         result = maneuvers.run_maneuver(args.name, plant, duration=duration, inputs=inputs)
-        outputs.write_csv(out / "trajectory.csv", result.columns)
-        outputs.write_json(out / "summary.json", result.summary)
+        atomic_files.write_csv(out / "trajectory.csv", result.columns)
+        atomic_files.write_json(out / "summary.json", result.summary)
         c = result.columns
         rid = recording.recording_id("maneuver", {"maneuver": args.name, "vehicle": artifacts.vehicle_config(params),
                                                   "plant": args.plant, "dt": args.dt, "duration": duration})
@@ -154,7 +155,7 @@ def _load_labelled(scenario: str, labelled: list[tuple[str, str | None]]):
 
 def _gains_table(gains: str | None) -> dict:
     """The gains of ``--gains`` ('tuned', 'defaults' or a file); errors name the option."""
-    from auv_mj.experiments import tuned
+    from auv_mj.data import tuned
 
     if not gains:
         return {}
@@ -168,7 +169,7 @@ def _gains_table(gains: str | None) -> dict:
 
 def _scenario_from_args(args, extra: list[str] | None = None):
     """Load SCENARIO with the CLI's shortcuts applied as overrides (--set wins over shortcuts)."""
-    from auv_mj.experiments import tuned
+    from auv_mj.data import tuned
 
     labelled: list[tuple[str, str | None]] = [(o, None) for o in (extra or [])]
     if getattr(args, "controller", None):
@@ -225,7 +226,7 @@ def _run_defaults_line(args, scenario) -> str:
     """The first line of ``auv-mj run``: which disturbance set and gains the run uses, against the
     study's (``auv-mj reproduce``: preset paper for Tables 1-2, robust for the robustness study,
     the shipped tuned gains)."""
-    import controllers
+    from auv_mj import controllers
 
     d = scenario.disturbance
     sets = [s for s in (getattr(args, "set", None) or []) if s.startswith("controller.gains.")]
@@ -252,7 +253,7 @@ def _print_legs(legs) -> None:
 
 
 def _controllers_arg(text: str | None) -> list[str]:
-    import controllers
+    from auv_mj import controllers
 
     names = [c.strip() for c in (text or ",".join(controllers.CONTROLLERS)).split(",") if c.strip()]
     for n in names:
@@ -265,7 +266,7 @@ def _controllers_arg(text: str | None) -> list[str]:
 
 
 def _check_executor(text: str) -> str:
-    from auv_mj.tuning.executors import parse_executor
+    from auv_mj.batch.executors import parse_executor
 
     try:
         parse_executor(text)
@@ -275,8 +276,8 @@ def _check_executor(text: str) -> str:
 
 
 def cmd_compare(args) -> int:
-    from auv_mj.experiments import study, tuned
-    from auv_mj.io import artifacts, outputs
+    from auv_mj.data import tuned
+    from auv_mj.experiments import compare
 
     folder = _output_folder(args, resumable=True)
     if args.seeds < 1 or args.seeds > 10_000:
@@ -299,39 +300,16 @@ def cmd_compare(args) -> int:
     record = [args.record == "all" or (args.record == "first" and i % args.seeds == 0)
               for i in range(len(scenarios))]
     from auv_mj.experiments import setup_line
-    from auv_mj.tuning.executors import running
 
     print(setup_line.setup_line("compare", args.plant, scenarios, setup_line.gains_description(args.gains),
                                 f"{args.seeds} seed(s) x {len(names)} scenario(s) x {len(ctrls)} controller(s)"),
           flush=True)
     setup_line.warn_if_seeds_draw_nothing(scenarios, args.seeds)
-
-    with folder.open("compare") as out, running(args.executor) as pool:   # one worker pool for the command
-        folders = [out / "runs" / s.name / s.controller.name / f"seed{s.seed}" for s in scenarios]
-        results, reused = study.run_into_folders(scenarios, folders, plant=args.plant, record=record,
-                                                 executor=pool, desc="compare", resume=args.resume)
-        from auv_mj.experiments import figures, statistics
-
-        rows = study.summarize(results)
-        samples = [statistics.Sample("compare", r.scenario.name, r.scenario.controller.name, r.scenario.seed,
-                                     r.metrics, r.status != "ok"
-                                     or r.metrics["saturation_fraction"] > statistics.SATURATION_FAILURE)
-                   for r in results]
-        stats, comparisons, rankings = statistics.summarize(samples)
-        statistics.write_stats(stats, comparisons, out)
-        md = study.format_markdown(rows, f"auv-mj compare ({args.plant}, {args.seeds} seed(s), mean ± std)")
-        md += "\n### Median [95 % CI] over seeds, paired tests\n\n" + statistics.stats_markdown(
-            stats, rankings, "compare", ("rmse_y", "rmse_x", "rmse_y_after", "reaching_time", "control_tv"))
-        study.write_table(rows, out, markdown=md)
-        figures.write_study_figures(out, [("compare", [(r.scenario.name, r.scenario) for r in results], results)],
-                                    pool)
-        combined = artifacts.write_combined(results, out)
-        check = None
-        if args.plant == "analytic":   # the fast path: re-run a sample on MuJoCo and report the difference
-            from auv_mj.experiments.plant_check import plant_check
-
-            check = plant_check(results, pool)
-            outputs.write_json(out / "plant_check.json", check)
+    with folder.open("compare") as out:
+        res = compare.run_compare(scenarios, out, plant=args.plant, seeds=args.seeds, record=record,
+                                  executor=args.executor, resume=args.resume)
+    md, check, reused, results, combined = (res["markdown"], res["plant_check"], res["reused"], res["results"],
+                                            res["combined"])
     print(md)
     if check is not None:
         from auv_mj.experiments.plant_check import format_check
@@ -387,7 +365,7 @@ def cmd_reproduce(args) -> int:
 
 
 def _shipped_robust_gains() -> bool:
-    from auv_mj.experiments import tuned
+    from auv_mj.data import tuned
 
     return tuned.ROBUST_GAINS_FILE.exists()
 
@@ -427,7 +405,7 @@ def cmd_tune(args) -> int:
 
         check_resumable(Path(args.out), problem, args.optimizer, args.population, args.iterations, args.seed)
     else:
-        from auv_mj.tuning.baselines import make_optimizer
+        from auv_mj.tuning.optimizers import make_optimizer
 
         try:  # validates population, iterations and seed now
             make_optimizer(args.optimizer, problem.bounds, population=args.population, iterations=args.iterations,
@@ -468,11 +446,22 @@ def cmd_tune(args) -> int:
     return 0
 
 
-def cmd_hil(args) -> int:
-    import subprocess
+def _controller_command(args, controller_port: int, bind_host: str, plant_port: int, session_id: int) -> list[str]:
+    """The command line of ``hil --role both``'s controller process: this command's options, on loopback."""
+    cmd = [sys.executable, "-m", "auv_mj.cli", "hil", args.scenario, "--role", "controller",
+           "--host", "127.0.0.1", "--plant-port", str(plant_port),
+           "--controller-port", str(controller_port), "--timeout", str(args.timeout),
+           "--session", f"{session_id:016x}", "--bind", bind_host]
+    for opt in ("controller", "seed", "duration", "gains"):
+        if getattr(args, opt, None) is not None:
+            cmd += [f"--{opt}={getattr(args, opt)}"]
+    for item in args.set:
+        cmd += [f"--set={item}"]
+    return cmd
 
-    from auv_mj.experiments import hil, hil_protocol
-    from auv_mj.io import artifacts, outputs, recording
+
+def cmd_hil(args) -> int:
+    from auv_mj.experiments import hil, hil_protocol, hil_session
 
     folder = _output_folder(args) if args.role != "controller" else None
     if not 0 < args.realtime_factor <= 1000:
@@ -508,57 +497,10 @@ def cmd_hil(args) -> int:
               f"{res['compute_ms_p50']:.3g} ms; states lost {st['lost']}, duplicated {st['duplicated']}, "
               f"reordered {st['reordered']}, rejected {sum(st['rejected'].values())}, foreign {st['foreign']}")
         return 0
+    controller_command = functools.partial(_controller_command, args, cfg.controller_port, bind_host) if both else None
     with folder.open(f"hil-{scenario.name}-{scenario.controller.name}") as out:
-        child = None
-        sock = hil.bind(cfg.bind_host, cfg.plant_port)
-        try:
-            if both:
-                import dataclasses
-
-                cfg = dataclasses.replace(cfg, session=cfg.session or hil_protocol.new_session())
-                cmd = [sys.executable, "-m", "auv_mj.cli", "hil", args.scenario, "--role", "controller",
-                       "--host", "127.0.0.1", "--plant-port", str(sock.getsockname()[1]),
-                       "--controller-port", str(cfg.controller_port), "--timeout", str(args.timeout),
-                       "--session", f"{cfg.session:016x}", "--bind", bind_host]
-                for opt in ("controller", "seed", "duration", "gains"):
-                    if getattr(args, opt, None) is not None:
-                        cmd += [f"--{opt}={getattr(args, opt)}"]
-                for item in args.set:
-                    cmd += [f"--set={item}"]
-                child, port = hil.start_controller_process(cmd, max(args.timeout, 120.0))
-                cfg = dataclasses.replace(cfg, controller_port=port)
-            res = hil.run_plant(scenario, cfg, sock=sock)
-        finally:
-            sock.close()
-            if child is not None:
-                try:
-                    child.communicate(timeout=10)
-                except subprocess.TimeoutExpired:
-                    child.kill()
-                    child.communicate()
-        outputs.write_csv(out / "trajectory.csv", res["columns"])
-        outputs.write_json(out / "metrics.json", {
-            "scenario": scenario.name, "controller": scenario.controller.name, "plant": "mujoco-hil",
-            "seed": scenario.seed, "status": res["status"], "reason": "; ".join(res["reasons"]),
-            "reasons": res["reasons"], "duration": scenario.duration, "dt": scenario.dt, **res["metrics"],
-            "hil": res["hil"], "config": scenario.to_dict()})
-        c = res["columns"]
-        params = scenario.vehicle_params()
-        rid = recording.recording_id("hil", {"scenario": scenario.to_dict(),
-                                             "vehicle": artifacts.vehicle_config(params),
-                                             "realtime_factor": args.realtime_factor, "timeout": args.timeout})
-        rec = recording.RunRecording(rid, f"HIL {scenario.name} / {scenario.controller.name} / seed {scenario.seed}")
-        rec.reference_path(scenario.make_path().sample(ds=1.0))
-        rec.vehicle(c["t"], c["x"], c["y"], c["psi"], params.semi_axes)
-        rec.thrusters(c["t"], c["thrust_port"], c["thrust_stbd"], params.lever_arm, params.thruster_x,
-                      params.thrust_max)
-        u = artifacts.LOG_UNITS
-        rec.series("path_errors", c["t"], {"x_e": c["x_e"], "y_e": c["y_e"]}, u)
-        rec.series("heading", c["t"], {"psi": c["psi"], "psi_d": c["psi_d"]}, u)
-        rec.series("thrust", c["t"], {"thrust_port": c["thrust_port"], "thrust_stbd": c["thrust_stbd"]}, u)
-        rec.series("latency", c["t"], {"command_age_ms": c["command_age_ms"]}, u)
-        rec.series("link", c["t"], {k: c[k] for k in ("stale", "fallback", "saturated")}, {**u, **hil.LOG_UNITS})
-        rec.save(out / "run.rrd")
+        res = hil_session.run_plant_session(scenario, cfg, out, controller_command=controller_command,
+                                            realtime_factor=args.realtime_factor, timeout=args.timeout)
     h, m = res["hil"], res["metrics"]
     print(f"HIL {scenario.name} / {scenario.controller.name}: {scenario.duration:g} s simulated in {h['wall_s']:.1f} s "
           f"(real-time factor {h['realtime_factor_achieved']:.3g}, asked {h['realtime_factor_requested']:g})")
@@ -607,7 +549,7 @@ def _optional_registry(what: str) -> dict[str, str]:
         from auv_mj.loop import scenario
         return scenario.describe_builtin()
     if what == "controllers":
-        import controllers
+        from auv_mj import controllers
         return controllers.describe()
     raise ConfigError(f"unknown list '{what}'")
 
@@ -661,7 +603,7 @@ def cmd_view(args) -> int:
 
 def _warn_incomplete(files) -> None:
     """One warning line per file that lies in an output folder still marked INCOMPLETE."""
-    from auv_mj.io.outputs import INCOMPLETE
+    from auv_mj.io.manifests import INCOMPLETE
 
     for f in files:
         for folder in list(Path(f).resolve().parents)[:4]:
@@ -672,19 +614,19 @@ def _warn_incomplete(files) -> None:
 
 
 def cmd_verify(args) -> int:
-    from auv_mj.io import outputs
+    from auv_mj.io import manifests
 
     for f in args.folders:
         if not Path(f).is_dir():
             raise ConfigError("not a folder", source=f)
     bad = 0
     for f in args.folders:
-        problems = outputs.verify(f, hashes=not args.quick)
+        problems = manifests.verify(f, hashes=not args.quick)
         if problems:
             bad += 1
             print(f"auv-mj verify: {f}: {'; '.join(problems)}", file=sys.stderr)
         else:
-            doc = outputs.read_manifest(f)
+            doc = manifests.read_manifest(f)
             print(f"{f}: complete ({len(doc['files'])} files, written by '{doc.get('command', '?')}' "
                   f"in {doc.get('wall_s', float('nan')):.1f} s)")
     return 1 if bad else 0
@@ -702,7 +644,7 @@ def cmd_bench(args) -> int:
                           f"(allowed: {', '.join(bench.SECTIONS)})")
     report = bench.run_benchmarks(quick=args.quick, sections=sections)
     if args.json:
-        from auv_mj.io.outputs import to_jsonable
+        from auv_mj.io.atomic_files import to_jsonable
         print(json.dumps(to_jsonable(report), indent=2))
     else:
         print(bench.format_report(report))
@@ -733,10 +675,17 @@ def _add_out(p, resumable: bool = False, what: str = "") -> None:
                        "keeping its complete results")
 
 
+def _controller_names(sep: str) -> str:
+    """The registered heading laws (`auv_mj.controllers.registry`), for the help texts."""
+    from auv_mj.controllers import registry
+
+    return registry.choices(sep)
+
+
 def _add_scenario_shortcuts(p, controller_required: bool = False) -> None:
     p.add_argument("--controller", default=None, required=controller_required,
-                   help="pd | smc | tsmc | sta-sosmc" + (" (required)" if controller_required else
-                                                          " (default: the scenario's)"))
+                   help=_controller_names(" | ") + (" (required)" if controller_required else
+                                                    " (default: the scenario's)"))
     p.add_argument("--seed", type=int, default=None, help="disturbance seed (default: the scenario's)")
     p.add_argument("--duration", type=_positive_float, default=None,
                    help="simulated time [s] (default: the scenario's)")
@@ -785,7 +734,7 @@ def _add_compare(sub):
                    "auv-mj compare circle sinusoid --controllers pd,sta-sosmc --seeds 3 --out runs/cmp")
     p.add_argument("scenarios", nargs="*", metavar="SCENARIO",
                    help="built-in names or .toml files (default: paper-ellipse sinusoid bulb-turn)")
-    p.add_argument("--controllers", default=None, help="comma-separated (default: pd,smc,tsmc,sta-sosmc)")
+    p.add_argument("--controllers", default=None, help=f"comma-separated (default: {_controller_names(',')})")
     p.add_argument("--seeds", type=int, default=3, help="seeds 0..N-1 per scenario and controller")
     p.add_argument("--plant", choices=PLANTS, default="mujoco", help="simulation model")
     p.add_argument("--executor", default="local", help=EXECUTOR_HELP)
@@ -832,7 +781,7 @@ def _add_tune(sub):
                    "auv-mj tune paper-ellipse --controller sta-sosmc --population 20 --iterations 30 "
                    "--out runs/t1 --resume")
     p.add_argument("scenario", metavar="SCENARIO", help="built-in scenario name or a .toml file")
-    p.add_argument("--controller", required=True, help="pd | smc | tsmc | sta-sosmc (required)")
+    p.add_argument("--controller", required=True, help=_controller_names(" | ") + " (required)")
     p.add_argument("--optimizer", choices=["ssa", "de", "random"], default="ssa", help="search method")
     p.add_argument("--population", type=int, default=30, help="candidates per iteration")
     p.add_argument("--iterations", type=int, default=50, help="iterations of the optimiser")

@@ -69,9 +69,9 @@ def main() -> int:
     ap.add_argument("--target", default=str(ROOT / "auv_mj" / "data" / "robust_gains.toml"))
     args = ap.parse_args()
     sys.path.insert(0, str(ROOT))
-    from auv_mj.io import outputs
+    from auv_mj.io import atomic_files, manifests
 
-    version = outputs.versions().get("auv-mj", "unknown")
+    version = manifests.versions().get("auv-mj", "unknown")
 
     results = {}
     for ctrl in CONTROLLERS:
@@ -118,7 +118,7 @@ def main() -> int:
     header = ("Heading-loop gains tuned for the expected cost under the robust preset, every controller with the\n"
               "same budget and optimiser (docs/model.md §4.4); regenerate with the command below\n"
               "(scripts/ship_robust_gains.py); `auv-mj reproduce` and `--gains robust` read this file.")
-    outputs.write_toml(Path(args.target), doc, header=header)
+    atomic_files.write_toml(Path(args.target), doc, header=header)
     print(f"wrote {args.target}")
     return 0
 

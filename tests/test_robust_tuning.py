@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from auv_mj import cli
-from auv_mj.experiments import tuned
+from auv_mj.data import tuned
 from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import simulate
 from auv_mj.tuning.problem import CostWeights, TuningProblem, penalty, run_cost

@@ -33,8 +33,8 @@ from dataclasses import replace
 import numpy as np
 
 from auv_mj.config import read_toml
+from auv_mj.data import tuned
 from auv_mj.experiments import statistics as stx
-from auv_mj.experiments import tuned
 from auv_mj.loop.scenario import load_scenario
 
 __all__ = ["SETS", "SEED0", "SURVEY", "provenance", "heldout_scenarios", "samples", "heldout_markdown",

@@ -45,10 +45,13 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from auv_mj.batch import runs
+from auv_mj.batch.executors import running
 from auv_mj.config import read_toml
-from auv_mj.experiments import heldout, study, tuned
+from auv_mj.data import tuned
+from auv_mj.experiments import heldout, tables
 from auv_mj.experiments import statistics as stx
-from auv_mj.io import artifacts, outputs
+from auv_mj.io import artifacts, atomic_files
 from auv_mj.loop.scenario import load_scenario
 
 __all__ = ["StudyConfig", "FULL", "QUICK", "SMOKE", "run_study", "PAPER_TABLES_FILE", "load_paper_tables",
@@ -254,7 +257,6 @@ def run_study(out: Path, cfg: StudyConfig = FULL, executor="local", gains_file: 
     Each run is written into its folder (`_folder`) as soon as it finishes; with `resume`, runs
     whose folders are complete for the same configuration are read back, not rerun.
     """
-    from auv_mj.tuning.executors import running
 
     out = Path(out)
     extra = list(extra or [])
@@ -290,11 +292,11 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
     from auv_mj.experiments import figures as figs
 
     t0 = time.perf_counter()
-    paper_res, reused_a = study.run_into_folders(
+    paper_res, reused_a = runs.run_into_folders(
         [s for _, s in paper_pairs], [_folder(out, "paper", lab, s.controller.name, s.seed) for lab, s in paper_pairs],
         plant=cfg.plant, executor=executor, record=[s.seed == 0 for _, s in paper_pairs],
         desc="reproduce (a) paper", resume=resume)
-    robust_res, reused_b = study.run_into_folders(
+    robust_res, reused_b = runs.run_into_folders(
         [s for _, s in robust_pairs],
         [_folder(out, "robust", lab, s.controller.name, s.seed) for lab, s in robust_pairs],
         plant=cfg.plant, executor=executor, record=[s.seed < cfg.record_seeds for _, s in robust_pairs],
@@ -302,7 +304,7 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
         write_log=[s.seed == 0 for _, s in robust_pairs])
     held_res, reused_c = {}, 0
     for study_name, triples in held.items():
-        held_res[study_name], n = study.run_into_folders(
+        held_res[study_name], n = runs.run_into_folders(
             [s for _, _, s in triples], [_folder(out, study_name, lab, s.controller.name, s.seed)
                                          for _, lab, s in triples],
             plant=cfg.plant, executor=executor, desc=f"reproduce (c) {study_name}", resume=resume)
@@ -320,7 +322,7 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
         by_study = {"paper": paper_pairs, "robust": robust_pairs, **held_pairs}
         res_by = {"paper": paper_res, "robust": robust_res, **held_res}
         sample = _cross_sample(by_study, cfg.cross_seeds)
-        again = study.run_many([by_study[st][i][1] for st, i in sample], plant=other, executor=executor,
+        again = runs.run_many([by_study[st][i][1] for st, i in sample], plant=other, executor=executor,
                                desc=f"reproduce: {other} re-run of {cfg.cross_seeds} seed(s) per cell")
         mine = [res_by[st][i] for st, i in sample]
         diff = _metric_diffs(mine, again)
@@ -336,7 +338,7 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
         checks["mujoco_vs_analytic"] = diff
     if cfg.check_step and cfg.dt != 0.01:
         fine_pairs = paper_scenarios(cfg, tuned.load_gains(names["paper_gains"]), extra, dt=0.01, seeds=(0,))
-        fine = study.run_many([s for _, s in fine_pairs], plant="mujoco", executor=executor,
+        fine = runs.run_many([s for _, s in fine_pairs], plant="mujoco", executor=executor,
                               desc="reproduce: dt = 0.01 s re-run of (a), seed 0")
         coarse = {(label, s.controller.name): r
                   for (label, s), r in zip(paper_pairs, paper_res, strict=False) if s.seed == 0}
@@ -386,13 +388,13 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
               "runs": len(all_pairs), "simulation_over_physics_bound": sim_wall / bound["physics_bound_s"]}
     md = _report(cfg, names, stats, rankings, md_rank, checks, timing, held_md, side, prov)
     rows = [{k: r[k] for k in stx.STATS_COLUMNS} for r in stats]
-    study.write_table(rows, out, markdown=md)
-    outputs.write_json(out / "ranking.json", agreement)
-    outputs.write_json(out / "checks.json", checks)
-    outputs.write_json(out / "heldout.json", {k: {f"{c}/{s}": v for (c, s), v in summ.items()}
+    tables.write_table(rows, out, markdown=md)
+    atomic_files.write_json(out / "ranking.json", agreement)
+    atomic_files.write_json(out / "checks.json", checks)
+    atomic_files.write_json(out / "heldout.json", {k: {f"{c}/{s}": v for (c, s), v in summ.items()}
                                               for k, summ in held_summaries.items()})
     timing["writing_s"] = time.perf_counter() - t2 - stats_wall - figures_wall
-    outputs.write_json(out / "timing.json", timing)
+    atomic_files.write_json(out / "timing.json", timing)
     n_runs = len(paper_res) + len(robust_res) + sum(len(v) for v in held_res.values())
     diverged = sum(r.status != "ok" for r in paper_res + robust_res + [r for v in held_res.values() for r in v])
     return {"stats": stats, "comparisons": comparisons, "rankings": rankings, "agreement": agreement,

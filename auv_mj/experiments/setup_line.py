@@ -32,7 +32,7 @@ def gains_description(option: str | None) -> str:
     from pathlib import Path
 
     from auv_mj.config import read_toml
-    from auv_mj.experiments import tuned
+    from auv_mj.data import tuned
 
     if not option:
         return "each scenario's own"

@@ -21,13 +21,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from auv_mj import controllers
 from auv_mj.config import read_toml
 from auv_mj.errors import ConfigError
 
 __all__ = ["TUNED_GAINS_FILE", "ROBUST_GAINS_FILE", "NAMED", "named_gains_file", "load_gains", "gain_overrides"]
 
-TUNED_GAINS_FILE = Path(__file__).parent.parent / "data" / "tuned_gains.toml"
-ROBUST_GAINS_FILE = Path(__file__).parent.parent / "data" / "robust_gains.toml"
+TUNED_GAINS_FILE = Path(__file__).parent / "tuned_gains.toml"
+ROBUST_GAINS_FILE = Path(__file__).parent / "robust_gains.toml"
 #: ``--gains NAME`` shortcuts for the shipped files
 NAMED = {"tuned": TUNED_GAINS_FILE, "robust": ROBUST_GAINS_FILE}
 #: top-level keys of a gains file that are not controllers
@@ -47,8 +48,6 @@ def load_gains(path: str | Path | None = None) -> dict[str, dict[str, float]]:
     ``"defaults"`` means every controller's documented default (hand-tuned) gains.
     """
     if str(path) == "defaults":
-        import controllers
-
         return {name: law.defaults() for name, law in controllers.CONTROLLERS.items()}
     path = named_gains_file(path)
     data = read_toml(path)
@@ -62,8 +61,6 @@ def load_gains(path: str | Path | None = None) -> dict[str, dict[str, float]]:
         key = "controller.name"
     else:
         key = None
-    import controllers
-
     out = {}
     for name, table in data.items():
         if name in META_KEYS:
