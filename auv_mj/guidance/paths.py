@@ -38,6 +38,7 @@ from auv_mj.guidance.clothoid_paths import (
     BulbTurn,
 )
 from auv_mj.guidance.path_base import Path, _real
+from auv_mj.guidance.random_path import random_path
 from auv_mj.guidance.waypoint_paths import WaypointSpline, load_waypoints_csv
 
 __all__ = ["PATHS", "make_path", "path_from_config", "TWISTED_WAYPOINTS", "SPLINE_TOLERANCE", "SHAPES"]
@@ -182,6 +183,7 @@ PATHS: dict[str, Callable[..., Path]] = {
     "waypoints": _waypoints,
     "lawnmower": _lawnmower,
     "racetrack": _racetrack,
+    "random": random_path,
 }
 
 

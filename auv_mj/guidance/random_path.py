@@ -1,7 +1,7 @@
 """Random paths (``[path] type = "random"``): smooth, bounded curvature, drawn per seed.
 
 A random path is an intrinsic curve with continuous, piecewise-linear curvature
-(:class:`auv_mj.guidance.paths.ClothoidPath`, θ = s [m]), docs/model.md §2.6:
+(:class:`auv_mj.guidance.clothoid_paths.ClothoidPath`, θ = s [m]), docs/model.md §2.6:
 
 * ``n = ceil(length / segment)`` pieces of equal length ``length / n`` [m], so the
   path is exactly ``length`` long;
@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from auv_mj.errors import ConfigError
-from auv_mj.guidance.paths import PATHS, ClothoidPath
+from auv_mj.guidance.clothoid_paths import ClothoidPath
 
 __all__ = ["RandomPath", "random_path", "RADIUS_MARGIN", "DEFAULT_LENGTH", "DEFAULT_SEGMENT",
            "DEFAULT_MIN_RADIUS", "vehicle_min_radius", "check_min_radius"]
@@ -105,9 +105,6 @@ def random_path(*, seed: int = 0, length: float = DEFAULT_LENGTH, min_radius: fl
                 segment: float = DEFAULT_SEGMENT, start=(0.0, 0.0), heading: float = 0.0) -> ClothoidPath:
     """Random smooth path (seed, length [m], min_radius [m], segment [m], start, heading); see the module."""
     return RandomPath(seed, length, min_radius, segment, start, heading)
-
-
-PATHS["random"] = random_path
 
 
 @functools.lru_cache(maxsize=64)
