@@ -1,13 +1,13 @@
 """Equal-budget robust tuning of all four controllers; writes auv_mj/data/robust_gains.toml.
 
-    python scripts/ship_robust_gains.py [--out runs/robust-tuning] [--population 16] [--iterations 20]
+    python scripts/ship_robust_gains.py [--out runs/robust-tuning] [--population 20] [--iterations 25]
                                         [--seeds 4] [--duration 150] [--executor local]
 
 For each controller this runs the same `auv-mj tune` invocation (docs/model.md §4.4):
 
     auv-mj tune paper-ellipse --also sinusoid --also bulb-turn --controller C --params P
-        --preset robust --seeds 4 --max-saturation 0.05 --optimizer ssa --population 16
-        --iterations 20 --seed 0 --plant analytic --set duration=150 --set dt=0.05
+        --preset robust --seeds 4 --max-saturation 0.05 --optimizer ssa --population 20
+        --iterations 25 --seed 0 --plant analytic --set duration=150 --set dt=0.05
 
 i.e. the gains P of controller C minimise the EXPECTED cost J = 10 (ISE x_e + ISE y_e) + 1e-4 int
 N_dot^2 over the training set (the three paper paths in path following from the paper's start x
@@ -57,10 +57,10 @@ def _q(cmd: list[str]) -> str:
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0])
     ap.add_argument("--out", default="runs/robust-tuning")
-    ap.add_argument("--population", type=int, default=16)
-    ap.add_argument("--iterations", type=int, default=20)
+    ap.add_argument("--population", type=int, default=20)
+    ap.add_argument("--iterations", type=int, default=25)
     ap.add_argument("--seeds", type=int, default=4)
     ap.add_argument("--duration", type=float, default=150.0)
     ap.add_argument("--preset", default="robust")
