@@ -160,7 +160,7 @@ def _gains_table(gains: str | None) -> dict:
     if not gains:
         return {}
     try:
-        return tuned.load_gains(None if gains == "tuned" else gains)
+        return tuned.load_gains(gains)
     except ConfigError as exc:
         if exc.source is None or (Path(exc.source) == Path(gains) and exc.reason == "file not found"):
             raise ConfigError(exc.reason, source=f"--gains {gains}", key=exc.key) from None
@@ -299,6 +299,12 @@ def cmd_compare(args) -> int:
                 scenarios.append(_load_labelled(name, labelled))
     record = [args.record == "all" or (args.record == "first" and i % args.seeds == 0)
               for i in range(len(scenarios))]
+    from auv_mj.experiments import setup_line
+
+    print(setup_line.setup_line("compare", args.plant, scenarios, setup_line.gains_description(args.gains),
+                                f"{args.seeds} seed(s) x {len(names)} scenario(s) x {len(ctrls)} controller(s)"),
+          flush=True)
+    setup_line.warn_if_seeds_draw_nothing(scenarios, args.seeds)
     with folder.open("compare") as out:
         res = compare.run_compare(scenarios, out, plant=args.plant, seeds=args.seeds, record=record,
                                   executor=args.executor, resume=args.resume)
@@ -335,9 +341,15 @@ def cmd_reproduce(args) -> int:
             raise ConfigError(f"--dt must be in [0.001, 0.05] s and divide the 0.05 s control period (got {args.dt})")
         cfg = replace(cfg, dt=args.dt)
     _check_executor(args.executor)
-    if args.gains not in (None, "defaults", "tuned"):
+    if args.gains not in (None, "defaults", "tuned", "robust"):
         _gains_table(args.gains)
-    gains_file = None if args.gains == "tuned" else args.gains
+    gains_file = args.gains or "robust"
+    if gains_file == "robust" and not _shipped_robust_gains():
+        raise ConfigError("no shipped robust-tuned gains (auv_mj/data/robust_gains.toml); run "
+                          "scripts/ship_robust_gains.py or give --gains tuned", source="--gains")
+    print(f"auv-mj reproduce: plant {cfg.plant}, disturbance presets paper (a) and robust (b)-(d), gains (a) "
+          f"paper-tuned (tuned_gains.toml), (b)-(c) {gains_file}; {cfg.seeds} seeds per robust pair, "
+          f"{cfg.heldout_seeds} held-out seeds per scenario", flush=True)
     with folder.open("reproduce-quick" if args.quick else "reproduce") as out:
         summary = reproduce.run_study(out, cfg, executor=args.executor, gains_file=gains_file, resume=args.resume)
     print(summary["markdown"])
@@ -350,6 +362,12 @@ def cmd_reproduce(args) -> int:
           f"stats.csv, comparisons.csv, table.csv, checks.json, timing.json, figures/, combined.rrd, runs/, "
           f"manifest.json")
     return 0
+
+
+def _shipped_robust_gains() -> bool:
+    from auv_mj.data import tuned
+
+    return tuned.ROBUST_GAINS_FILE.exists()
 
 
 def _weights_arg(text: str | None):
@@ -379,8 +397,9 @@ def cmd_tune(args) -> int:
     params = tuple(p.strip() for p in args.params.split(",") if p.strip()) if args.params else ()
     if args.resume and args.out is None:
         raise ConfigError("--resume needs the --out folder of the interrupted tuning")
+    overrides = tuple(([f"disturbance.preset={args.preset}"] if args.preset else []) + list(args.set))
     problem = TuningProblem(tuple([args.scenario, *args.also]), args.controller, params, args.seeds, weights,
-                            args.plant, tuple(args.set))
+                            args.plant, overrides, max_saturation=args.max_saturation)
     if args.resume:  # check the checkpoint before the folder is touched
         from auv_mj.tuning.session import check_resumable
 
@@ -394,6 +413,16 @@ def cmd_tune(args) -> int:
         except ConfigError as exc:
             option = next((o for o in ("population", "iterations", "seed") if exc.reason.startswith(o)), None)
             raise (ConfigError(f"--{exc.reason}") if option else exc) from None
+
+    from auv_mj.experiments import setup_line
+
+    base = problem.base_scenarios()
+    print(setup_line.setup_line(
+        "tune", args.plant, base, f"{args.controller} tuned over {', '.join(problem.params)} (others: the scenario's)",
+        f"training set {', '.join(problem.scenarios)} x seeds 0..{problem.seeds - 1}, {args.optimizer} population "
+        f"{args.population} x {args.iterations} iterations, saturation constraint {100 * problem.max_saturation:g} %"),
+        flush=True)
+    setup_line.warn_if_seeds_draw_nothing(base, args.seeds)
 
     def progress(opt):
         if sys.stderr.isatty():
@@ -734,13 +763,14 @@ def _add_reproduce(sub):
     p.add_argument("--seeds", type=int, default=None,
                    help="seeds per scenario and controller of the robustness study (default: 100, 10 with --quick)")
     p.add_argument("--plant", choices=PLANTS, default=None,
-                   help="simulation model (default: analytic; part (a) is re-run on MuJoCo and the difference "
-                        "reported)")
+                   help="simulation model (default: mujoco; analytic is the fast option); a sample of every study "
+                        "cell is re-run on the other plant and the difference reported")
     p.add_argument("--dt", type=_positive_float, default=None,
                    help="physics step [s] (default 0.05; must divide 0.05)")
     p.add_argument("--executor", default="local", help=EXECUTOR_HELP)
     p.add_argument("--gains", default=None,
-                   help="a gains file, or 'defaults' for the hand-tuned defaults (default: the shipped tuned gains)")
+                   help="gains of parts (b)-(c): 'robust' (the shipped robust-tuned gains, default), 'tuned' (the "
+                        "shipped paper-tuned ones, also used by (a) and (d)), 'defaults', or a gains file")
     _add_out(p, resumable=True)
     p.set_defaults(func=cmd_reproduce)
 
@@ -762,6 +792,12 @@ def _add_tune(sub):
     p.add_argument("--also", action="append", default=[], metavar="SCENARIO",
                    help="more scenarios to average the cost over (repeatable; default: none)")
     p.add_argument("--weights", default=None, help="W1,W2,W3 of the cost J (default: 0,10,1e-4)")
+    p.add_argument("--preset", default=None, choices=["none", "paper", "robust"],
+                   help="disturbance preset of every training scenario (default: each scenario's own); "
+                        "robust tuning: --preset robust --seeds N --max-saturation 0.05")
+    p.add_argument("--max-saturation", type=float, default=0.95, metavar="FRACTION",
+                   help="saturation constraint: runs saturated longer than this fraction are penalised "
+                        "(default 0.95: only runs saturated throughout)")
     p.add_argument("--plant", choices=PLANTS, default="mujoco", help="simulation model")
     p.add_argument("--executor", default="local", help=EXECUTOR_HELP)
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
