@@ -79,22 +79,56 @@ class Sample:
 
 def bootstrap_median_ci(x: np.ndarray, rng: np.random.Generator, level: float = 0.95,
                         resamples: int = BOOTSTRAP_RESAMPLES) -> tuple[float, float]:
-    """Percentile-bootstrap confidence interval of the median of `x` (scipy.stats.bootstrap)."""
-    from scipy.stats import bootstrap
+    """Percentile-bootstrap confidence interval of the median of `x`.
 
+    The computation of ``scipy.stats.bootstrap(..., method="percentile", vectorized=True, rng=rng)``
+    in one vectorised pass (the same draws from `rng`, ``rng.integers(0, n, (resamples, n))``, the
+    medians of the resamples, their linear-interpolation quantiles at (1 -/+ level) / 2), without
+    SciPy's per-call validation; `tests/test_statistics.py` checks it equals SciPy's result exactly.
+    """
     x = np.asarray(x, dtype=float)
     if x.size == 0:
         return math.nan, math.nan
     if x.size == 1 or np.all(x == x[0]):
         return float(x[0]), float(x[0])
+    idx = rng.integers(0, x.size, (resamples, x.size))
+    a = (1.0 - level) / 2.0
     if not np.all(np.isfinite(x)):   # e.g. never-reached runs (inf): order statistics still work
-        med = np.sort(np.quantile(x[rng.integers(0, x.size, (resamples, x.size))], 0.5, axis=1,
-                                  method="inverted_cdf"))
-        a = (1.0 - level) / 2.0
+        med = np.sort(np.quantile(x[idx], 0.5, axis=1, method="inverted_cdf"))
         return float(med[int(math.floor(a * (resamples - 1)))]), float(med[int(math.ceil((1 - a) * (resamples - 1)))])
-    res = bootstrap((x,), np.median, confidence_level=level, n_resamples=resamples, method="percentile",
-                    vectorized=True, rng=rng)
-    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+    med = np.sort(_resample_medians(x, idx))
+    return _linear_quantile(med, a), _linear_quantile(med, 1.0 - a)
+
+
+def _resample_medians(x: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``np.median(x[idx], axis=-1)`` from counts instead of a partition of every resample: the
+    resample's count of each order statistic of `x`, their running sum, and the order statistics
+    at ranks (n-1)//2 and n//2 (averaged as np.median does: (a + b) / 2); equal to it exactly."""
+    resamples, n = idx.shape
+    order = np.argsort(x, kind="stable")
+    xs = x[order]
+    rank = np.empty(n, dtype=np.int64)
+    rank[order] = np.arange(n)
+    rows = np.arange(resamples, dtype=np.int64)[:, None] * n
+    counts = np.bincount((rows + rank[idx]).ravel(), minlength=resamples * n).reshape(resamples, n)
+    below = np.cumsum(counts, axis=1)
+    lo = xs[np.count_nonzero(below <= (n - 1) // 2, axis=1)]
+    if n % 2:
+        return lo
+    hi = xs[np.count_nonzero(below <= n // 2, axis=1)]
+    return (lo + hi) / 2.0
+
+
+def _linear_quantile(y: np.ndarray, p: float) -> float:
+    """Quantile p of the sorted `y` by linear interpolation (Hyndman-Fan 7), term for term as
+    ``scipy.stats.quantile(..., method="linear")`` computes it (so the result is bit-identical)."""
+    n = float(y.size)
+    jg = p * n + (1.0 - p)
+    jp1 = jg // 1
+    j = jp1 - 1
+    g = 0.0 if j < 0 else jg % 1
+    j, jp1 = int(min(max(j, 0.0), n - 1)), int(min(max(jp1, 0.0), n - 1))
+    return float((1 - g) * y[j] + g * y[jp1])
 
 
 def describe(x: Sequence[float], failures: int, rng: np.random.Generator) -> dict:
@@ -118,7 +152,14 @@ def describe(x: Sequence[float], failures: int, rng: np.random.Generator) -> dic
 
 
 def wilcoxon_p(a: np.ndarray, b: np.ndarray) -> float:
-    """Two-sided p of the Wilcoxon signed-rank test of the paired samples (1 if identical)."""
+    """Two-sided p of the Wilcoxon signed-rank test of the paired samples (1 if identical).
+
+    `scipy.stats.wilcoxon` with its default ``method="auto"``: the exact null distribution for
+    n <= 50 without ties or zero differences, the normal approximation (continuity-corrected)
+    beyond 50 or with ties at n > 13, and with ties or zeros at n <= 13 the exact permutation test
+    over all 2^n sign flips. That last case is computed here (`_signflip_p`) in one vectorised
+    pass, the same count SciPy's `permutation_test` makes (~1,000x faster); the others are SciPy's.
+    """
     from scipy.stats import wilcoxon
 
     a, b = np.asarray(a, float), np.asarray(b, float)
@@ -126,7 +167,28 @@ def wilcoxon_p(a: np.ndarray, b: np.ndarray) -> float:
     d = a[ok] - b[ok]
     if d.size == 0 or np.all(d == 0):
         return 1.0
+    if d.size <= 13:
+        nz = d[d != 0]
+        if nz.size < d.size or np.unique(np.abs(nz)).size < nz.size:   # zeros or ties
+            return _signflip_p(nz)
     return float(wilcoxon(d).pvalue)
+
+
+def _signflip_p(d: np.ndarray) -> float:
+    """Exact two-sided p of the signed-rank statistic R+ of the nonzero differences `d` under all
+    2^n sign flips (zero differences, which SciPy drops, only repeat each outcome 2^zeros times):
+    2 min(P(R+ <= r), P(R+ >= r)), capped at 1, with SciPy's relative tolerance of 100 eps on r."""
+    from scipy.stats import rankdata
+
+    r = rankdata(np.abs(d))                      # average ranks (ties: half-integers, sums exact)
+    observed = float(r[d > 0].sum())
+    m = d.size
+    signs = (np.arange(2**m)[:, None] >> np.arange(m)) & 1
+    null = signs @ r
+    gamma = abs(100 * np.finfo(float).eps * observed)
+    less = np.count_nonzero(null <= observed + gamma) / null.size
+    greater = np.count_nonzero(null >= observed - gamma) / null.size
+    return float(min(1.0, 2.0 * min(less, greater)))
 
 
 def holm(p: Sequence[float]) -> np.ndarray:

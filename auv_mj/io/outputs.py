@@ -34,6 +34,7 @@ from __future__ import annotations
 import contextlib
 import datetime as _dt
 import errno
+import functools
 import hashlib
 import io
 import json
@@ -158,7 +159,14 @@ def write_toml(path: str | os.PathLike, obj: Mapping, header: str = "") -> Path:
 # -- manifests ------------------------------------------------------------------------------------
 
 def versions() -> dict[str, str]:
-    """Versions of auv-mj, Python and the libraries that shape the results."""
+    """Versions of auv-mj, Python and the libraries that shape the results (read once per process:
+    `importlib.metadata` parses the installed packages' metadata files, ~10 ms a package, and a
+    study asks for the auv-mj version in every run's key)."""
+    return dict(_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _versions() -> dict[str, str]:
     from importlib import metadata
 
     out = {"python": sys.version.split()[0]}
