@@ -22,13 +22,16 @@ LAYERS = (
     ("physics", ("auv_mj.physics",)),
     ("guidance", ("auv_mj.guidance",)),
     ("controllers", ("auv_mj.controllers",)),
-    ("loop", ("auv_mj.loop", "auv_mj.data.tuned", "auv_mj.io.artifacts", "auv_mj.io.recording")),
+    ("loop", ("auv_mj.loop", "auv_mj.navigation", "auv_mj.data.tuned", "auv_mj.io.artifacts",
+              "auv_mj.io.recording")),
     ("batch", ("auv_mj.batch",)),
-    ("uses", ("auv_mj.experiments", "auv_mj.tuning", "auv_mj.envs")),
-    ("commands", ("auv_mj.bench", "auv_mj.cli")),
+    ("tuning, envs", ("auv_mj.tuning", "auv_mj.envs")),
+    ("bench", ("auv_mj.bench",)),
+    ("experiments", ("auv_mj.experiments",)),
+    ("cli", ("auv_mj.cli",)),
 )
 #: packages of one layer that must not import each other
-SIBLINGS = {"uses": ("auv_mj.experiments", "auv_mj.tuning", "auv_mj.envs")}
+SIBLINGS = {"tuning, envs": ("auv_mj.tuning", "auv_mj.envs")}
 
 
 def _module_files() -> dict[str, Path]:
@@ -137,3 +140,17 @@ def test_the_layer_test_sees_lazy_imports(tmp_path):
     src = "def f():\n    from auv_mj.cli import main\n"
     (tmp_path / "m.py").write_text(src)
     assert _imports("auv_mj.physics.m", tmp_path / "m.py") == {"auv_mj.cli"}
+
+
+MAX_LINES = 600   # docs/architecture.md §1
+
+
+def test_long_modules_state_why_at_their_top():
+    long = []
+    for name, path in MODULES.items():
+        text = path.read_text(encoding="utf-8")
+        if text.count("\n") > MAX_LINES:
+            doc = ast.get_docstring(ast.parse(text)) or ""
+            if f"Longer than {MAX_LINES} lines because" not in doc:
+                long.append(f"{name} ({text.count(chr(10))} lines)")
+    assert not long, f"modules over {MAX_LINES} lines without a reason in their docstring: {long}"

@@ -10,6 +10,7 @@ are complete (`complete_manifest`). ``INCOMPLETE`` marks a folder while it is wr
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -29,7 +30,14 @@ _BOOKKEEPING = {MANIFEST, INCOMPLETE, LOCK}
 
 
 def versions() -> dict[str, str]:
-    """Versions of auv-mj, Python and the libraries that shape the results."""
+    """Versions of auv-mj, Python and the libraries that shape the results (read once per process:
+    `importlib.metadata` parses the installed packages' metadata files, ~10 ms a package, and a
+    study asks for the auv-mj version in every run's key)."""
+    return dict(_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _versions() -> dict[str, str]:
     from importlib import metadata
 
     out = {"python": sys.version.split()[0]}
