@@ -51,7 +51,9 @@ from auv_mj.config import check_range
 from auv_mj.errors import ConfigError
 from auv_mj.guidance.laws import OUTPUT, wrap
 from auv_mj.layout import Layout
-from auv_mj.physics.dynamics import P
+from auv_mj.physics.dynamics import STATE, P
+
+_X = STATE.index   # the measured state (x, y, psi, u, v, r) by name
 
 __all__ = ["Gain", "HeadingLaw", "SurgeConfig", "LAW_INPUT", "SURGE_GAINS", "SURGE_SEARCH", "law_inputs", "surge_force",
            "sig", "switching"]
@@ -106,8 +108,8 @@ def law_inputs(meas, ref, nom, inp):
     """Fill `inp` (`LAW_INPUT`) for the measured state `meas` (6,) and the guidance output `ref`
     (`OUTPUT` row); returns the nominal surge drift f_u_hat [m/s^2] for the surge loop."""
     m11, m22, m33 = nom[P.m11], nom[P.m22], nom[P.m33]
-    u, v, r = meas[3], meas[4], meas[5]
-    inp[_I.e] = wrap(meas[2] - ref[_R.psi_d])
+    u, v, r = meas[_X.u], meas[_X.v], meas[_X.r]
+    inp[_I.e] = wrap(meas[_X.psi] - ref[_R.psi_d])
     inp[_I.e_dot] = r - ref[_R.r_d]
     inp[_I.r_d_dot] = ref[_R.r_d_dot]
     inp[_I.f_r] = ((m11 - m22) * u * v - nom[P.N_r] * r - nom[P.N_rr] * r * abs(r)) / m33

@@ -55,6 +55,7 @@ from auv_mj.envs.task import (  # noqa: E402
 from auv_mj.guidance import paths  # noqa: E402
 from auv_mj.physics import hydro  # noqa: E402
 from auv_mj.physics import model as mjmodel  # noqa: E402
+from auv_mj.physics.dynamics import S  # noqa: E402
 from auv_mj.physics.vehicle import load_vehicle  # noqa: E402
 
 __all__ = ["Physics", "PathFollowing", "AutopilotPolicy", "load", "CAMERA"]
@@ -125,10 +126,10 @@ class PathFollowing(base.Task):
         for name, (index, value) in mjmodel.plant_fields(self.params, model).items():
             getattr(model, name)[index] = value
         model.opt.wind[:2] = self.current
-        psi = state[2]
+        psi = state[S.psi]
         c, s = math.cos(psi), math.sin(psi)
-        physics.data.qpos[:] = state[:3]
-        physics.data.qvel[:] = [c * state[3] - s * state[4], s * state[3] + c * state[4], state[5]]
+        physics.data.qpos[:] = state[S.x:S.psi + 1]
+        physics.data.qvel[:] = [c * state[S.u] - s * state[S.v], s * state[S.u] + c * state[S.v], state[S.r]]
         self._st[:] = 0.0
         self._state[0] = state
         self._reward, self.status = 0.0, RUNNING

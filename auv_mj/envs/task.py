@@ -58,6 +58,7 @@ from auv_mj.guidance import laws
 from auv_mj.guidance.laws import GuidanceConfig, guidance_update
 from auv_mj.guidance.path_table import COLUMNS, PathTable
 from auv_mj.layout import Layout
+from auv_mj.physics.dynamics import S as _X  # the plant state by name
 from auv_mj.physics.dynamics import param_vector
 from auv_mj.physics.vehicle import VehicleParams
 
@@ -230,15 +231,15 @@ def _observe(i, state, gout, cfg, obs):
         return
     g = gout[i]
     c, kmax = cfg[_C.corridor], cfg[_C.kappa_max]
-    e = state[i, 2] - g[_GO.psi_f]
-    u = _clip(state[i, 3], -V_MAX, V_MAX)
+    e = state[i, _X.psi] - g[_GO.psi_f]
+    u = _clip(state[i, _X.u], -V_MAX, V_MAX)
     o[_OB.s1] = _clip(g[_GO.s1], -c, c)
     o[_OB.y1] = _clip(g[_GO.y1], -c, c)
     o[_OB.sin_heading_error] = math.sin(e)
     o[_OB.cos_heading_error] = math.cos(e)
     o[_OB.u] = u
-    o[_OB.v] = _clip(state[i, 4], -V_MAX, V_MAX)
-    o[_OB.r] = _clip(state[i, 5], -R_MAX, R_MAX)
+    o[_OB.v] = _clip(state[i, _X.v], -V_MAX, V_MAX)
+    o[_OB.r] = _clip(state[i, _X.r], -R_MAX, R_MAX)
     o[_OB.kappa] = _clip(g[_GO.kappa], -kmax, kmax)
     o[_OB.speed_error] = u - cfg[_C.speed]
 

@@ -73,8 +73,10 @@ from auv_mj.errors import ConfigError
 from auv_mj.guidance.path_table import COLUMNS, WAYPOINT_LEG, PathTable, lookup_at, path_frame
 from auv_mj.guidance.tracking_reference import MODES, TIME_LAWS, reference_timing, tracking_frame, tracking_speed
 from auv_mj.layout import Layout
-from auv_mj.physics.dynamics import P, param_vector
+from auv_mj.physics.dynamics import STATE, P, param_vector
 from auv_mj.physics.vehicle import VehicleParams
+
+_X = STATE.index   # the measured state (x, y, psi, u, v, r) by name
 
 __all__ = ["GuidanceConfig", "GuidanceOutput", "Guidance", "LAWS", "wrap", "wrap_angle", "OUTPUTS",
            "SETTINGS", "STATE", "OUTPUT", "SWITCHING", "guidance_update", "path_update", "waypoint_update",
@@ -376,7 +378,7 @@ def tracking_update(meas, surge_force, st, first, path, prm, nom, period, out):
     reference that closes the along-track error. s is not advanced (the caller sets the next
     update's reference, `set_reference`)."""
     law = int(prm[_S.law])
-    x, y, psi = meas[0], meas[1], meas[2]
+    x, y, psi = meas[_X.x], meas[_X.y], meas[_X.psi]
     s = st[_G.s]
     pt = lookup_at(path, s)
     px, py = pt[_PT.x], pt[_PT.y]
@@ -400,7 +402,7 @@ def _sideslip(meas, surge_force, nom, slip_rate):
     """(U, beta, beta_dot): speed over ground in the body frame [m/s], sideslip [rad] (paper eq. 12
     typo: atan2(v, u)), and its rate from the nominal model (paper eqs. 4-5) if `slip_rate`."""
     m11, m22, X_u, X_uu, Y_v, Y_vv = nom[P.m11], nom[P.m22], nom[P.X_u], nom[P.X_uu], nom[P.Y_v], nom[P.Y_vv]
-    u, v, r = meas[3], meas[4], meas[5]
+    u, v, r = meas[_X.u], meas[_X.v], meas[_X.r]
     U = math.hypot(u, v)
     moving = U > MIN_SPEED
     beta = math.atan2(v, u) if moving else 0.0
@@ -459,7 +461,7 @@ def path_update(meas, surge_force, st, first, path, prm, nom, period, out):
     """`guidance_update` with the virtual target (docs/model.md §2.1-2.2): the path-frame errors at
     the target p(s), the law's heading, and the target advanced by s_dot."""
     law = int(prm[_S.law])
-    x, y, psi = meas[0], meas[1], meas[2]
+    x, y, psi = meas[_X.x], meas[_X.y], meas[_X.psi]
     s = st[_G.s]
     pt = lookup_at(path, s)
     px, py, psi_f, kappa = pt[_PT.x], pt[_PT.y], pt[_PT.psi], pt[_PT.kappa]
@@ -508,7 +510,7 @@ def waypoint_update(meas, surge_force, st, first, path, prm, nom, period, out):
     m = legs.shape[0]
     closed = path.legs_closed
     law, mode, radius = int(prm[_S.law]), int(prm[_S.switching]), prm[_S.switch_radius]
-    x, y, psi = meas[0], meas[1], meas[2]
+    x, y, psi = meas[_X.x], meas[_X.y], meas[_X.psi]
     k = int(st[_G.leg])
     for _ in range(m + 1):   # several legs may be passed in one sample (short legs)
         if not closed and k >= m:

@@ -43,8 +43,10 @@ from auv_mj.guidance.path_table import PathTable
 from auv_mj.layout import Layout
 from auv_mj.loop import allocation
 from auv_mj.loop.allocation import allocate_one
-from auv_mj.physics.dynamics import P, param_vector
+from auv_mj.physics.dynamics import STATE, P, param_vector
 from auv_mj.physics.vehicle import VehicleParams
+
+_X = STATE.index   # the measured state by name
 
 __all__ = ["Autopilot", "AutopilotOutput", "AutopilotConfig", "AutopilotState", "COMMAND", "OUTPUT", "MEMORY",
            "autopilot_update", "update_run"]
@@ -82,7 +84,7 @@ def _update_run(meas, cfg, gains, surge_gains, gst, law_state, law_rate, mem, in
     nom = cfg.nominal
     f_u = law_inputs(meas, out, nom, inp)
     N, sigma = law_output(cfg.law, inp, gains, law_state, law_rate)
-    F_u, surge_rate = surge_force(meas[3], out, f_u, nom[P.m11], surge_gains, mem[_M.surge_integral])
+    F_u, surge_rate = surge_force(meas[_X.u], out, f_u, nom[P.m11], surge_gains, mem[_M.surge_integral])
     tp, ts, F_a, N_a, sat = allocate_one(F_u, N, nom[P.lever_arm], nom[P.thrust_min], nom[P.thrust_max],
                                          cfg.yaw_priority)
     if not sat:   # anti-windup: conditional integration

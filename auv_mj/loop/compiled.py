@@ -66,7 +66,7 @@ from auv_mj.loop.run_log import LOG, record_row
 from auv_mj.navigation.runtime import nav_command, nav_record, nav_step
 from auv_mj.physics import hydro
 from auv_mj.physics import model as mjmodel
-from auv_mj.physics.dynamics import PARAMS, rk4_step
+from auv_mj.physics.dynamics import MEASURED, PARAMS, S, rk4_step
 
 __all__ = ["run", "PlantArrays", "Environment", "LoopSettings", "RunState", "ANALYTIC", "MUJOCO", "REASONS"]
 
@@ -147,16 +147,16 @@ def mj_step_address() -> int:
 def _read_state(plant, i, out):
     """The true state (x, y, psi, u, v, r) of run i into out (6,)."""
     if plant.kind == ANALYTIC:
-        for j in range(6):
+        for j in range(MEASURED):
             out[j] = plant.x[i, j]
     else:
         q = carray(_f64_ptr(plant.qpos[i]), (3,))  # pyright: ignore[reportCallIssue]
         qd = carray(_f64_ptr(plant.qvel[i]), (3,))
         c, s = math.cos(q[2]), math.sin(q[2])
-        out[0], out[1], out[2] = q[0], q[1], q[2]
-        out[3] = c * qd[0] + s * qd[1]
-        out[4] = -s * qd[0] + c * qd[1]
-        out[5] = qd[2]
+        out[S.x], out[S.y], out[S.psi] = q[0], q[1], q[2]
+        out[S.u] = c * qd[0] + s * qd[1]
+        out[S.v] = -s * qd[0] + c * qd[1]
+        out[S.r] = qd[2]
 
 
 @njit(cache=True)
@@ -184,9 +184,9 @@ def _divergence(state, s1, y1, ls):
     for j in range(6):
         if not math.isfinite(state[j]):
             return 1
-    if math.hypot(state[3], state[4]) > ls.max_speed:
+    if math.hypot(state[S.u], state[S.v]) > ls.max_speed:
         return 2
-    if abs(state[5]) > ls.max_rate:
+    if abs(state[S.r]) > ls.max_rate:
         return 3
     if not abs(s1) <= ls.limit or not abs(y1) <= ls.limit:
         return 4
@@ -224,7 +224,7 @@ def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs, lg):
         if env.nav.on:
             nav_command(env.nav, i, out[_A.thrust_port], out[_A.thrust_stbd])
         if env.has_noise or env.nav.on:   # metrics and logs use the true errors, the autopilot the measured ones
-            s1, y1 = path_frame(state[0], state[1], out[_A.x_t], out[_A.y_t], out[_A.psi_f])
+            s1, y1 = path_frame(state[S.x], state[S.y], out[_A.x_t], out[_A.y_t], out[_A.psi_f])
         else:
             s1, y1 = out[_A.s1], out[_A.y1]
         code = _divergence(state, s1, y1, ls)
@@ -324,9 +324,9 @@ class _MujocoRuns:
         lag = params[0].thruster_tau > 0
         for d, m, s in zip(self.datas, self.models, state0, strict=False):
             mujoco.mj_resetData(m, d)
-            c, sn = math.cos(s[2]), math.sin(s[2])
-            d.qpos[0:3] = s[0:3]
-            d.qvel[0:3] = (c * s[3] - sn * s[4], sn * s[3] + c * s[4], s[5])
+            c, sn = math.cos(s[S.psi]), math.sin(s[S.psi])
+            d.qpos[0:3] = s[S.x:S.psi + 1]
+            d.qvel[0:3] = (c * s[S.u] - sn * s[S.v], sn * s[S.u] + c * s[S.v], s[S.r])
             d.ctrl[:] = 0.0
             d.userdata[:] = 0.0
             m.opt.wind[:] = 0.0

@@ -11,6 +11,9 @@ from numba import njit
 
 from auv_mj.layout import Layout
 from auv_mj.loop.autopilot import OUTPUT
+from auv_mj.physics.dynamics import STATE
+
+_X = STATE.index   # the plant state by name
 
 __all__ = ["LOG", "NAV_COLUMNS", "record_row"]
 
@@ -33,8 +36,8 @@ def record_row(row, t, state, a, thrust_port, thrust_stbd, s1, y1, tau_e, curren
     """One `LOG` row: time, true state (6,), autopilot output `a` (OUTPUT), the thrusts delivered to
     the plant [N] (the commanded ones unless a thruster is impaired), true errors, environment."""
     row[_L.t] = t
-    row[_L.x], row[_L.y], row[_L.psi] = state[0], state[1], state[2]
-    row[_L.u], row[_L.v], row[_L.r] = state[3], state[4], state[5]
+    row[_L.x], row[_L.y], row[_L.psi] = state[_X.x], state[_X.y], state[_X.psi]
+    row[_L.u], row[_L.v], row[_L.r] = state[_X.u], state[_X.v], state[_X.r]
     row[_L.thrust_port], row[_L.thrust_stbd] = thrust_port, thrust_stbd
     row[_L.s], row[_L.x_e], row[_L.y_e], row[_L.psi_d], row[_L.u_d] = a[_A.s], s1, y1, a[_A.psi_d], a[_A.u_d]
     row[_L.F_u], row[_L.N], row[_L.sigma], row[_L.e_psi] = a[_A.F_u], a[_A.N], a[_A.sigma], a[_A.e]

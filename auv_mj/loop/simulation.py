@@ -47,7 +47,10 @@ from auv_mj.loop.metrics import MetricsAccumulator
 from auv_mj.loop.run_log import LOG, record_row
 from auv_mj.loop.scenario import Scenario, batch_key
 from auv_mj.navigation.runtime import NavigationRuns, nav_record
+from auv_mj.physics.dynamics import STATE
 from auv_mj.physics.plants import PLANTS, make_plant
+
+_X = STATE.index   # the plant state by name
 
 __all__ = ["RunResult", "simulate", "LOG", "LOG_COLUMNS", "MAX_SPEED", "MAX_YAW_RATE", "ENGINES"]
 
@@ -265,7 +268,7 @@ def _true_errors(state, g):
     n = state.shape[0]
     s1, y1 = np.empty(n), np.empty(n)
     for i in range(n):
-        s1[i], y1[i] = path_frame(state[i, 0], state[i, 1], g[i, _A.x_t], g[i, _A.y_t], g[i, _A.psi_f])
+        s1[i], y1[i] = path_frame(state[i, _X.x], state[i, _X.y], g[i, _A.x_t], g[i, _A.y_t], g[i, _A.psi_f])
     return s1, y1
 
 
@@ -280,9 +283,9 @@ def _record(log, ids, k, t, state, a, thrust, s1, y1, tau_e, current):
 def _reason(state, s1, y1, limit) -> str:
     if not np.isfinite(state).all():
         return "non-finite state"
-    if np.hypot(state[3], state[4]) > MAX_SPEED:
+    if np.hypot(state[_X.u], state[_X.v]) > MAX_SPEED:
         return f"speed above {MAX_SPEED} m/s"
-    if abs(state[5]) > MAX_YAW_RATE:
+    if abs(state[_X.r]) > MAX_YAW_RATE:
         return f"yaw rate above {MAX_YAW_RATE} rad/s"
     if not (abs(s1) <= limit and abs(y1) <= limit):
         return f"path error beyond {limit} m"

@@ -42,10 +42,18 @@ from auv_mj.layout import Layout
 from auv_mj.physics.vehicle import VehicleParams
 
 __all__ = [
-    "PARAMS", "P", "NPARAM", "param_vector", "mass_matrix", "coriolis_matrix", "damping_matrix", "rotation",
+    "STATE", "S", "MEASURED", "PARAMS", "P", "NPARAM", "param_vector", "mass_matrix", "coriolis_matrix",
+    "damping_matrix", "rotation",
     "thrust_to_tau", "saturate", "derivative", "rk4_step", "state_derivative", "batch_state_derivative",
     "batch_rk4",
 ]
+
+#: the plant state, one row per run: the pose in the inertial frame x, y [m], psi [rad]; the body-frame
+#: velocities u, v [m/s], r [rad/s]; with a thruster lag, the two applied thrusts T_port, T_stbd [N]
+#: (docs/model.md §1.1, §1.4). The measured state of the loop (x .. r) is its first `MEASURED` fields.
+STATE = Layout("plant_state", ("x", "y", "psi", "u", "v", "r", "T_port", "T_stbd"))
+S = STATE.index
+MEASURED = 6   # x, y, psi, u, v, r: what the plants report and the autopilot measures
 
 #: the packed model parameters: M = diag(m11, m22, m33) [kg, kg, kg m^2], damping X_u ... N_rr,
 #: thruster lever arm b [m], per-thruster limits [N] and lag time constant [s] (VehicleParams names)
@@ -194,9 +202,9 @@ def state_derivative(t, x, thrust_cmd, prm, current, tau_e):
     current : (2,) inertial-frame current [m/s]
     tau_e : (3,) body-frame disturbance (X, Y, N) [N, N, N m]
     """
-    lag = x.shape[0] == 8
-    a_p, a_s = (x[6], x[7]) if lag else (0.0, 0.0)
-    d = derivative(prm, lag, x[2], x[3], x[4], x[5], a_p, a_s, thrust_cmd[0], thrust_cmd[1], current[0],
+    lag = x.shape[0] == STATE.size
+    a_p, a_s = (x[S.T_port], x[S.T_stbd]) if lag else (0.0, 0.0)
+    d = derivative(prm, lag, x[S.psi], x[S.u], x[S.v], x[S.r], a_p, a_s, thrust_cmd[0], thrust_cmd[1], current[0],
                    current[1], tau_e[0], tau_e[1], tau_e[2])
     out = np.empty(x.shape[0])
     for j in range(x.shape[0]):

@@ -47,6 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from auv_mj.errors import ConfigError
+from auv_mj.physics.dynamics import S
 from auv_mj.physics.plants import Plant
 
 __all__ = ["MANEUVERS", "ManeuverResult", "ManeuverInputs", "run_maneuver", "STATE_COLUMNS",
@@ -308,12 +309,12 @@ def run_maneuver(name: str, plant: Plant, duration: float | None = None, inputs:
     sign = first
     for k in range(nsteps + 1):
         s = plant.state[0]
-        if name == "zigzag" and sign * (s[2] - origin[2]) >= zigzag_angle:   # the rule of zigzag_switches
+        if name == "zigzag" and sign * (s[S.psi] - origin[S.psi]) >= zigzag_angle:   # the rule of zigzag_switches
             sign = -sign
         cmd = np.array([[T0, T0]]) if name == "surge-step" else np.array([[T0 - sign * dT, T0 + sign * dT]])
         # thrust applied from t_k on: the lag state at t_k, or the saturated command
         applied = plant.thrust[0] if plant.lag else plant.saturate(cmd)[0]
-        log[k] = (k * plant.dt, s[0] - origin[0], s[1] - origin[1], *s[2:], *applied)
+        log[k] = (k * plant.dt, s[S.x] - origin[S.x], s[S.y] - origin[S.y], *s[S.psi:], *applied)
         if k < nsteps:
             plant.step(cmd)
     cols = {c: log[:, i] for i, c in enumerate(STATE_COLUMNS)}

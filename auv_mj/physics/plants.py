@@ -24,6 +24,7 @@ from scipy.integrate import solve_ivp
 
 from auv_mj.physics import dynamics, hydro
 from auv_mj.physics import model as mjmodel
+from auv_mj.physics.dynamics import MEASURED, STATE, S
 from auv_mj.physics.vehicle import VehicleParams
 
 __all__ = ["Plant", "MujocoPlant", "AnalyticPlant", "make_plant", "PLANTS"]
@@ -157,12 +158,12 @@ class MujocoPlant(Plant):
 
     def reset(self, state=None) -> None:
         self.batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
-        s = np.zeros((self.n, 6)) if state is None else _rows(state, self.n, 6, "state")
-        c, sn = np.cos(s[:, 2]), np.sin(s[:, 2])
-        self._qpos[:] = s[:, 0:3]
-        self._qvel[:, 0] = c * s[:, 3] - sn * s[:, 4]
-        self._qvel[:, 1] = sn * s[:, 3] + c * s[:, 4]
-        self._qvel[:, 2] = s[:, 5]
+        s = np.zeros((self.n, MEASURED)) if state is None else _rows(state, self.n, MEASURED, "state")
+        c, sn = np.cos(s[:, S.psi]), np.sin(s[:, S.psi])
+        self._qpos[:] = s[:, S.x:S.psi + 1]
+        self._qvel[:, 0] = c * s[:, S.u] - sn * s[:, S.v]
+        self._qvel[:, 1] = sn * s[:, S.u] + c * s[:, S.v]
+        self._qvel[:, 2] = s[:, S.r]
         self._ctrl[:] = 0.0
         self._userdata[:] = 0.0
         if self._wind is not None:
@@ -200,13 +201,13 @@ class MujocoPlant(Plant):
 def _body_state(qpos, qvel):
     """(x, y, psi, u, v, r) from MuJoCo's (x, y, psi) and world-frame velocities."""
     n = qpos.shape[0]
-    out = np.empty((n, 6))
+    out = np.empty((n, MEASURED))
     for i in range(n):
         c, s = math.cos(qpos[i, 2]), math.sin(qpos[i, 2])
-        out[i, 0], out[i, 1], out[i, 2] = qpos[i, 0], qpos[i, 1], qpos[i, 2]
-        out[i, 3] = c * qvel[i, 0] + s * qvel[i, 1]
-        out[i, 4] = -s * qvel[i, 0] + c * qvel[i, 1]
-        out[i, 5] = qvel[i, 2]
+        out[i, S.x], out[i, S.y], out[i, S.psi] = qpos[i, 0], qpos[i, 1], qpos[i, 2]
+        out[i, S.u] = c * qvel[i, 0] + s * qvel[i, 1]
+        out[i, S.v] = -s * qvel[i, 0] + c * qvel[i, 1]
+        out[i, S.r] = qvel[i, 2]
     return out
 
 
@@ -234,7 +235,7 @@ class AnalyticPlant(Plant):
         if method not in ("rk4", "solve_ivp"):
             raise ValueError("method must be 'rk4' or 'solve_ivp'")
         self.method, self.rtol, self.atol = method, rtol, atol
-        self._x = np.zeros((self.n, 8 if self.lag else 6))
+        self._x = np.zeros((self.n, STATE.size if self.lag else MEASURED))
         self._t = np.zeros(self.n)
         self._cmd = np.zeros((self.n, 2))
         self._current = np.zeros((self.n, 2))
@@ -243,7 +244,7 @@ class AnalyticPlant(Plant):
     def reset(self, state=None) -> None:
         self._x[:] = 0.0
         if state is not None:
-            self._x[:, :6] = _rows(state, self.n, 6, "state")
+            self._x[:, :MEASURED] = _rows(state, self.n, MEASURED, "state")
         self._t[:] = 0.0
         self._cmd[:] = 0.0
         self._current[:] = 0.0
@@ -269,12 +270,12 @@ class AnalyticPlant(Plant):
 
     @property
     def state(self) -> np.ndarray:
-        return self._x[:, :6].copy()
+        return self._x[:, :MEASURED].copy()
 
     @property
     def thrust(self) -> np.ndarray:
         if self.lag:
-            return self._x[:, 6:8].copy()
+            return self._x[:, S.T_port:S.T_stbd + 1].copy()
         return self.saturate(self._cmd)
 
     @property
