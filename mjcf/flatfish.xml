@@ -23,7 +23,7 @@
   <size nuserdata="3"/>
 
   <custom>
-    <!-- Parameters of the hydrodynamics callback; layout in auv_mj/physics/_hydro.c. Must stay the first
+    <!-- Parameters of the hydrodynamics callback; layout HYDRO_NUMERIC in auv_mj/physics/model.py. Must stay the first
          numeric field. Filled by auv_mj/physics/model.py. -->
     <numeric name="auv_mj_hydro" size="11"/>
   </custom>

@@ -222,3 +222,35 @@ def test_pip_install_in_a_fresh_venv_of_another_python(tmp_path, version):
 
         assert res.returncode == 1, res.stderr[-3000:]
         assert res.stderr.strip().splitlines()[-1] == f"ModuleNotFoundError: {DM_CONTROL_MISSING}"
+
+
+# -- the callback's parameter header is generated from the Python declaration --------------------------
+
+def _setup_module():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("auv_mj_setup", ROOT / "setup.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)   # not __main__: defines the helpers, builds nothing
+    return module
+
+
+def test_hydro_header_is_generated_from_hydro_numeric():
+    from auv_mj.physics import _hydro
+    from auv_mj.physics.model import HYDRO_MAGIC, HYDRO_NUMERIC
+
+    setup = _setup_module()
+    magic, fields = setup.hydro_declaration()
+    assert (magic, fields) == (HYDRO_MAGIC, HYDRO_NUMERIC.fields)
+    header = (ROOT / "auv_mj" / "physics" / "_hydro_params.h").read_text()
+    assert header == setup.hydro_header(magic, fields)    # the built header is the current declaration
+    for k, f in enumerate(HYDRO_NUMERIC.fields):
+        assert f"#define AUV_MJ_P_{f} {k}\n" in header
+    assert (_hydro.MAGIC, _hydro.NPARAM) == (HYDRO_MAGIC, HYDRO_NUMERIC.size)   # the compiled callback agrees
+    # the C source reads its parameters by name only
+    import re
+
+    source = (ROOT / "auv_mj" / "physics" / "_hydro.c").read_text()
+    assert not re.search(r"\bp\[\d+\]", source) and '#include "_hydro_params.h"' in source
+    # a reordered declaration gives other indices (the header follows the Python side)
+    assert "#define AUV_MJ_P_enable 0" in setup.hydro_header(magic, ("enable", *fields[:1], *fields[2:]))
