@@ -59,7 +59,7 @@ from auv_mj.guidance.laws import set_reference_one
 from auv_mj.guidance.path_table import path_frame
 from auv_mj.loop import autopilot as _autopilot
 from auv_mj.loop.autopilot import OUTPUT, update_run
-from auv_mj.loop.disturbances import BLOCK
+from auv_mj.loop.disturbances import BLOCK, delivered_thrust, gauss_markov_step, thrust_effectiveness
 from auv_mj.loop.leg_metrics import LEG_ACCUMULATOR, LEG_TABLE, leg_accumulate_one
 from auv_mj.loop.metrics import ACCUMULATOR, LAST_OUT, LAST_OUT_XY, accumulate
 from auv_mj.loop.run_log import LOG, record_row
@@ -241,24 +241,18 @@ def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs, lg):
                 tau[j] += d
         if env.has_gm:
             sg, a = env.current_sigma[i], env.current_a[i]
-            for j in range(2):
-                if k == 0:      # start in the stationary distribution
-                    gm[j] = sg * env.gm_noise[kb, i, j]
-                else:
-                    gm[j] = a * gm[j] + sg * math.sqrt(1.0 - a * a) * env.gm_noise[kb, i, j]
+            for j in range(2):   # from the stationary distribution at k = 0
+                gm[j] = gauss_markov_step(gm[j], sg, a, env.gm_noise[kb, i, j], k == 0)
                 cur[j] = env.current0[i, j] + gm[j]
         elif env.has_current:
             cur[0], cur[1] = env.current0[i, 0], env.current0[i, 1]
         t_p, t_s = out[_A.thrust_port], out[_A.thrust_stbd]
         if env.has_thrust_change:   # thruster effectiveness and fault: what the plant receives
-            g_p, g_s = env.thrust_gain[i, 0], env.thrust_gain[i, 1]
-            if t >= env.fault_time[i] - 1e-9:
-                if env.fault_thruster[i] == 0:
-                    g_p *= 1.0 - env.fault_fraction[i]
-                elif env.fault_thruster[i] == 1:
-                    g_s *= 1.0 - env.fault_fraction[i]
-            t_p = min(max(g_p * t_p, env.t_min), env.t_max)
-            t_s = min(max(g_s * t_s, env.t_min), env.t_max)
+            ft, tf, ff = env.fault_thruster[i], env.fault_time[i], env.fault_fraction[i]
+            t_p = delivered_thrust(thrust_effectiveness(0, t, env.thrust_gain[i, 0], ft, tf, ff), t_p, env.t_min,
+                                   env.t_max)
+            t_s = delivered_thrust(thrust_effectiveness(1, t, env.thrust_gain[i, 1], ft, tf, ff), t_s, env.t_min,
+                                   env.t_max)
         sat = out[_A.saturated] > 0.5
         accumulate(acc, t, s1, y1, out[_A.N], out[_A.sigma], sat, T, ls.transient, ls.band)
         if lg.on:

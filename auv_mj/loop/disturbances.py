@@ -266,17 +266,53 @@ def _check_true(p: VehicleParams) -> None:
                           f"{p.m22:.4g}, {p.m33:.4g}); reduce the width", key="disturbance.uncertainty")
 
 
+# -- the per-update kernels both engines call (the reference loop through the batched wrappers
+#    below, the compiled loop, auv_mj/loop/compiled.py, per run): one implementation of each -----------
+
+@njit(cache=True)
+def thrust_effectiveness(j, t, gain, fault_thruster, fault_time, fault_fraction):
+    """Delivered / commanded thrust of thruster `j` (0 port, 1 starboard) of one run at time `t`:
+    its effectiveness `gain`, times 1 - `fault_fraction` from `fault_time` on if it is the run's
+    `fault_thruster` (-1: none)."""
+    g = gain
+    if j == fault_thruster and t >= fault_time - 1e-9:
+        g *= 1.0 - fault_fraction
+    return g
+
+
+@njit(cache=True)
+def delivered_thrust(g, thrust, t_min, t_max):
+    """`thrust` [N] times the effectiveness `g`, within the thruster limits [t_min, t_max] (a thruster
+    cannot deliver more than its rated thrust)."""
+    return min(max(g * thrust, t_min), t_max)
+
+
+@njit(cache=True)
+def gauss_markov_step(x, sigma, a, w, start):
+    """The next value of one axis of the Gauss-Markov current (docs/model.md §6): from the stationary
+    distribution N(0, sigma^2) when `start`, else x' = a x + sigma sqrt(1 - a^2) w, with `w` a unit
+    normal and a = exp(-T / tau) for the control period T."""
+    if start:
+        return sigma * w
+    return a * x + sigma * math.sqrt(1.0 - a * a) * w
+
+
 @njit(cache=True)
 def effective_thrust(thrust, t, gain, fault_thruster, fault_time, fault_fraction, t_min, t_max, out):
-    """Delivered thrust (n, 2): the commanded (saturated) `thrust` times each thruster's effectiveness
-    `gain` and, from `fault_time` on, times 1 - `fault_fraction` on `fault_thruster`; kept within
-    the thruster limits [t_min, t_max] (a thruster cannot deliver more than its rated thrust)."""
+    """Delivered thrust (n, 2) of the commanded (saturated) `thrust` (`thrust_effectiveness`,
+    `delivered_thrust` of every run and thruster)."""
     for i in range(thrust.shape[0]):
         for j in range(2):
-            g = gain[i, j]
-            if j == fault_thruster[i] and t >= fault_time[i] - 1e-9:
-                g *= 1.0 - fault_fraction[i]
-            out[i, j] = min(max(g * thrust[i, j], t_min), t_max)
+            g = thrust_effectiveness(j, t, gain[i, j], fault_thruster[i], fault_time[i], fault_fraction[i])
+            out[i, j] = delivered_thrust(g, thrust[i, j], t_min, t_max)
+
+
+@njit(cache=True)
+def gauss_markov_update(x, sigma, a, w, start):
+    """`gauss_markov_step` of every run (n) and axis (2) of `x` (n, 2), in place."""
+    for i in range(x.shape[0]):
+        for j in range(2):
+            x[i, j] = gauss_markov_step(x[i, j], sigma[i], a[i], w[i, j], start)
 
 
 class _Blocks:
@@ -378,12 +414,9 @@ class Disturbances:
         if self._current is None:
             return self.current0
         n = self._current.next()
-        if not self._gm_started:  # start in the stationary distribution
-            self._gm = self.current_sigma[:, None] * n
-            self._gm_started = True
-        else:
-            a = self.current_a[:, None]
-            self._gm = a * self._gm + self.current_sigma[:, None] * np.sqrt(1.0 - a**2) * n
+        # starts in the stationary distribution
+        gauss_markov_update(self._gm, self.current_sigma, self.current_a, n, not self._gm_started)
+        self._gm_started = True
         return self.current0 + self._gm
 
     def block_draws(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
