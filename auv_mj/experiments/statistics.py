@@ -302,7 +302,7 @@ def _signed_rank_p(d: np.ndarray) -> float:
 
     if d.size == 0:
         return 1.0
-    return float(wilcoxon(d).pvalue)
+    return float(wilcoxon(d).pvalue)  # pyright: ignore[reportAttributeAccessIssue]
 
 
 def failure_aware_median(values: Sequence[float], failed: Sequence[bool]) -> float:
