@@ -74,7 +74,7 @@ def _positive_float(text: str) -> float:
 
 
 def _check_controller(name: str, option: str) -> str:
-    from auv_mj import controllers
+    import auv_mj.controllers as controllers
 
     try:
         controllers.get_law(name)
@@ -226,7 +226,7 @@ def _run_defaults_line(args, scenario) -> str:
     """The first line of ``auv-mj run``: which disturbance set and gains the run uses, against the
     study's (``auv-mj reproduce``: preset paper for Tables 1-2, robust for the robustness study,
     the shipped tuned gains)."""
-    from auv_mj import controllers
+    import auv_mj.controllers as controllers
 
     d = scenario.disturbance
     sets = [s for s in (getattr(args, "set", None) or []) if s.startswith("controller.gains.")]
@@ -253,7 +253,7 @@ def _print_legs(legs) -> None:
 
 
 def _controllers_arg(text: str | None) -> list[str]:
-    from auv_mj import controllers
+    import auv_mj.controllers as controllers
 
     names = [c.strip() for c in (text or ",".join(controllers.CONTROLLERS)).split(",") if c.strip()]
     for n in names:
@@ -290,7 +290,7 @@ def cmd_compare(args) -> int:
     for name in names:
         for ctrl in ctrls:
             for seed in range(args.seeds):
-                labelled = [(f"controller.name={ctrl}", "--controllers"),
+                labelled: list[tuple[str, str | None]] = [(f"controller.name={ctrl}", "--controllers"),
                             *((o, f"--gains {args.gains}") for o in tuned.gain_overrides(ctrl, gains)),
                             (f"seed={seed}", "--seeds")]
                 if args.duration is not None:
@@ -498,6 +498,7 @@ def cmd_hil(args) -> int:
               f"reordered {st['reordered']}, rejected {sum(st['rejected'].values())}, foreign {st['foreign']}")
         return 0
     controller_command = functools.partial(_controller_command, args, cfg.controller_port, bind_host) if both else None
+    assert folder is not None   # every role but the controller writes a folder
     with folder.open(f"hil-{scenario.name}-{scenario.controller.name}") as out:
         res = hil_session.run_plant_session(scenario, cfg, out, controller_command=controller_command,
                                             realtime_factor=args.realtime_factor, timeout=args.timeout)
@@ -549,7 +550,7 @@ def _optional_registry(what: str) -> dict[str, str]:
         from auv_mj.loop import scenario
         return scenario.describe_builtin()
     if what == "controllers":
-        from auv_mj import controllers
+        import auv_mj.controllers as controllers
         return controllers.describe()
     raise ConfigError(f"unknown list '{what}'")
 
@@ -627,8 +628,8 @@ def cmd_verify(args) -> int:
             print(f"auv-mj verify: {f}: {'; '.join(problems)}", file=sys.stderr)
         else:
             doc = manifests.read_manifest(f)
-            print(f"{f}: complete ({len(doc['files'])} files, written by '{doc.get('command', '?')}' "
-                  f"in {doc.get('wall_s', float('nan')):.1f} s)")
+            print(f"{f}: complete ({len(doc['files'])} files, written by '{doc.get('command', '?')}' "  # pyright: ignore[reportOptionalSubscript, reportOptionalMemberAccess]
+                  f"in {doc.get('wall_s', float('nan')):.1f} s)")  # pyright: ignore[reportOptionalMemberAccess]
     return 1 if bad else 0
 
 
@@ -919,7 +920,7 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
     if issubclass(category, ConfigWarning):
         print(f"auv-mj: warning: {' '.join(str(message).split())}", file=sys.stderr)
     else:
-        _python_showwarning(message, category, filename, lineno, file, line)
+        _python_showwarning(message, category, filename, lineno, file, line)  # pyright: ignore[reportOptionalCall]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -79,7 +79,7 @@ def metric_value(metrics: dict, name: str) -> float:
     node = metrics
     for k in METRICS[name][0]:
         node = node[k]
-    return float(node)
+    return float(node)  # pyright: ignore[reportArgumentType]  # the leaf of a metrics path
 
 
 @dataclass(frozen=True)
@@ -188,7 +188,7 @@ def wilcoxon_p(a: np.ndarray, b: np.ndarray) -> float:
         nz = d[d != 0]
         if nz.size < d.size or np.unique(np.abs(nz)).size < nz.size:   # zeros or ties
             return _signflip_p(nz)
-    return float(wilcoxon(d).pvalue)
+    return float(wilcoxon(d).pvalue)  # pyright: ignore[reportAttributeAccessIssue]
 
 
 def _signflip_p(d: np.ndarray) -> float:
@@ -208,9 +208,9 @@ def _signflip_p(d: np.ndarray) -> float:
     return float(min(1.0, 2.0 * min(less, greater)))
 
 
-def holm(p: Sequence[float]) -> np.ndarray:
+def holm(p: Sequence[float] | np.ndarray) -> np.ndarray:
     """Holm-Bonferroni adjusted p-values (step-down; monotone, capped at 1)."""
-    p = np.asarray(p, dtype=float)
+    p = np.asarray(p, dtype=float)  # pyright: ignore[reportAssignmentType]
     m = p.size
     order = np.argsort(p)
     adj = np.empty(m)
