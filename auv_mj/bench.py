@@ -14,7 +14,9 @@ closed_loop
     the 630 s paper-ellipse mission with the PD controller, single and batched (64 seeds), as
     ratios to bare stepping on the same model.
 memory
-    peak resident memory of a metrics-only batch of 1000 runs, at two horizons.
+    peak resident memory of a metrics-only batch of 1000 runs, at two horizons, and of a streamed
+    compare-like study of 1,000 and 10,000 seeds (``peak_rss_mb_by_seeds``); every subprocess
+    imports the installed package whatever the working directory.
 tuning
     two iterations of the salp-swarm tuning of STA-SOSMC at population 30, projected to 50, as a
     ratio to bare batched stepping and as a speed-up over one run at a time.
@@ -188,23 +190,71 @@ def closed_loop_benchmark(duration: float = 630.0, batch: int = 64, batch_durati
     }
 
 
-def memory_benchmark(runs: int = 1000, durations: tuple[float, ...] = (30.0, 60.0)) -> dict:
-    """Peak resident memory of a metrics-only batch of `runs` runs, in fresh processes, for two
-    horizons (metrics-only memory must not depend on the horizon)."""
+def _fresh_python(code: str, *args: str) -> str:
+    """stdout of ``python -c code args`` in a fresh interpreter that imports the *installed* auv_mj
+    whatever the working directory (safe path: the current directory is not put on sys.path, so a
+    source checkout there, without its native callback built, does not shadow the package)."""
     import subprocess
     import sys
+    import tempfile
 
+    env = dict(os.environ, PYTHONSAFEPATH="1")
+    res = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, check=False,
+                         env=env, cwd=tempfile.gettempdir())
+    if res.returncode != 0:
+        tail = (res.stderr.strip().splitlines() or ["(no message)"])[-1]
+        raise RuntimeError(f"bench subprocess failed: {tail}")
+    return res.stdout
+
+
+#: a compare-like study in a fresh process: `n` seeds of one cell, analytic plant, metrics only, the
+#: results streamed (each run reduced to its statistics sample as its job returns), then the
+#: statistics; prints the peak resident memory [MB]
+_STREAM_CODE = """
+import resource, sys
+from dataclasses import replace
+from auv_mj.experiments import statistics as stx, study
+from auv_mj.loop.scenario import load_scenario
+n, d = int(sys.argv[1]), float(sys.argv[2])
+base = load_scenario('paper-ellipse', [f'duration={d}', 'disturbance.preset=robust'])
+samples = []
+def keep(i, r):
+    samples.append(stx.Sample('bench', r.scenario.name, r.scenario.controller.name, r.scenario.seed,
+                              {k: r.metrics[k] for k in ('rmse', 'iae', 'ise', 'after_transient',
+                               'reaching_time', 'control_tv', 'saturation_fraction')}, r.status != 'ok'))
+def scenarios():
+    for k in range(n):
+        yield replace(base, seed=k)
+study.run_stream(scenarios(), plant='analytic', executor='serial', on_result=keep, chunk=500)
+stx.summarize(samples)
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
+"""
+
+
+def memory_benchmark(runs: int = 1000, durations: tuple[float, ...] = (30.0, 60.0),
+                     seeds: tuple[int, ...] = (1_000, 10_000), seed_duration: float = 5.0) -> dict:
+    """Peak resident memory, in fresh processes:
+
+    - ``peak_rss_mb_<d>s``: a metrics-only batch of `runs` runs for two horizons (metrics-only
+      memory must not depend on the horizon);
+    - ``peak_rss_mb_by_seeds``: {seeds: MB} of a compare-like study of one cell over 1,000 and
+      10,000 seeds (`_STREAM_CODE`: scenarios generated lazily, run in chunks through
+      `auv_mj.experiments.study.run_stream`, each result reduced to its statistics sample), so the
+      only memory that grows with the seeds is the samples themselves (~1 kB a run).
+    """
     code = ("import resource, sys; from auv_mj.loop.scenario import load_scenario; "
             "from auv_mj.loop.simulation import simulate;"
             "n, d = int(sys.argv[1]), float(sys.argv[2]);"
             "simulate([load_scenario('paper-ellipse', [f'duration={d}', f'seed={k}']) for k in range(n)],"
             " record=False, nthread=0);"
             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)")
-    out = {"runs": runs}
+    out: dict = {"runs": runs}
     for d in durations:
-        res = subprocess.run([sys.executable, "-c", code, str(runs), str(d)], capture_output=True, text=True,
-                             check=True)
-        out[f"peak_rss_mb_{d:g}s"] = float(res.stdout.split()[-1])
+        out[f"peak_rss_mb_{d:g}s"] = float(_fresh_python(code, str(runs), str(d)).split()[-1])
+    out["peak_rss_mb_by_seeds"] = {str(n): float(_fresh_python(_STREAM_CODE, str(n), str(seed_duration)).split()[-1])
+                                   for n in seeds}
+    mb = list(out["peak_rss_mb_by_seeds"].values())
+    out["rss_ratio_most_to_fewest_seeds"] = mb[-1] / mb[0]
     return out
 
 
@@ -303,6 +353,15 @@ def rl_benchmark(num_envs: int = 1000, steps: int = 200, single_steps: int = 100
     cfg = venv.task.config
     vec = num_envs * steps / t_vec
     single = single_steps / t_single
+    # the compiled closed loop on the same plant and step, per CPU second of one thread
+    from auv_mj.loop.scenario import load_scenario
+    from auv_mj.loop.simulation import simulate
+
+    runs = [load_scenario("paper-ellipse", ["duration=20", f"dt={cfg.control_period / cfg.substeps}", f"seed={k}"])
+            for k in range(16)]
+    simulate(runs[:2], plant="analytic", record=False, nthread=1)
+    loop_cpu = 16 * runs[0].updates * runs[0].substeps / _cpu_timed(
+        lambda: simulate(runs, plant="analytic", record=False, nthread=1))
     return {
         "num_envs": num_envs,
         "control_period_s": cfg.control_period,
@@ -314,6 +373,9 @@ def rl_benchmark(num_envs: int = 1000, steps: int = 200, single_steps: int = 100
         "vector_env_steps_per_cpu_s": num_envs * steps / min(cpu),
         "single_mujoco_env_steps_per_s": single,
         "speedup_vector_over_single": vec / single,
+        "compiled_loop_physics_steps_per_cpu_s": loop_cpu,
+        # physics steps per CPU second of the vector env over the compiled closed loop's
+        "ratio_to_compiled_loop": num_envs * steps * cfg.substeps / min(cpu) / loop_cpu,
     }
 
 
@@ -346,6 +408,9 @@ def compiled_benchmark(duration: float = 630.0, batch: int = 64, batch_duration:
     core = _timed(lambda: simulate(core_runs, plant="analytic", record=False, nthread=1))
     core_cpu = _cpu_timed(lambda: simulate(core_runs, plant="analytic", record=False, nthread=1))
     mission_cpu = _cpu_timed(lambda: simulate([s], plant="analytic", record=False))
+    plant_only = _plant_only_rate(core_runs[0], runs_per_core, core_runs[0].updates * core_runs[0].substeps)
+    plant_only_cpu = _plant_only_rate(core_runs[0], runs_per_core, core_runs[0].updates * core_runs[0].substeps,
+                                      time.process_time)
     mj_core_runs = core_runs[: max(2, runs_per_core // 4)]
     steps_mj_core = len(mj_core_runs) * core_runs[0].updates * core_runs[0].substeps
     mj_core_cpu = _cpu_timed(lambda: simulate(mj_core_runs, plant="mujoco", record=False, nthread=1))
@@ -366,6 +431,9 @@ def compiled_benchmark(duration: float = 630.0, batch: int = 64, batch_duration:
     return {
         "mission": f"paper-ellipse, PD, dt {s.dt:g} s, control period {s.control_period:g} s",
         "analytic_steps_per_s_per_core": steps_core / core,
+        "plant_only_steps_per_s_per_core": plant_only,
+        "ratio_closed_loop_to_plant_only": steps_core / core / plant_only,
+        "ratio_closed_loop_to_plant_only_cpu": steps_core / core_cpu / plant_only_cpu,
         "mission_630s_ms": 1e3 * mission * 630.0 / duration,
         "reference_mission_630s_ms": 1e3 * mission_ref * 630.0 / duration,
         "mujoco_batch_runs": batch,
@@ -381,6 +449,25 @@ def compiled_benchmark(duration: float = 630.0, batch: int = 64, batch_duration:
         "mujoco_closed_loop_steps_per_cpu_s": steps_mj_core / mj_core_cpu,
         "mujoco_bare_mj_step_steps_per_cpu_s": _bare_cpu_rate(model, 20_000),
     }
+
+
+def _plant_only_rate(scenario, n: int, steps: int, clock=time.perf_counter) -> float:
+    """Physics steps per second (by `clock`) of the compiled plant-only RK4 (`dynamics.batch_rk4`,
+    the step the closed loop calls) on `n` vehicles of `scenario`'s plant, one thread, thrusts held:
+    the closed loop's rate without guidance, law, disturbances, metrics or Python."""
+    from auv_mj.physics.dynamics import batch_rk4, param_vector
+
+    p = scenario.vehicle_params()
+    prm = np.ascontiguousarray(param_vector([p] * n))
+    x = np.zeros((n, 8))
+    cmd = np.tile((90.0, 80.0), (n, 1))
+    cur, tau, active = np.zeros((n, 2)), np.zeros((n, 3)), np.ones(n, dtype=bool)
+
+    def run():
+        x[:] = 0.0
+        batch_rk4(x, cmd, prm, cur, tau, scenario.dt, steps, active)
+    run()
+    return n * steps / _best_of_3(run, clock)
 
 
 def _bare_cpu_rate(model, steps: int) -> float:
@@ -416,7 +503,9 @@ def run_benchmarks(quick: bool = False, sections: tuple[str, ...] = SECTIONS) ->
                                                 batch_duration=100.0 * scale, runs_per_core=16 if not quick else 2,
                                                 core_duration=100.0 * scale)
     if "memory" in sections:
-        report["memory"] = memory_benchmark(runs=1000 if not quick else 50, durations=(30.0 * scale, 60.0 * scale))
+        report["memory"] = memory_benchmark(runs=1000 if not quick else 50, durations=(30.0 * scale, 60.0 * scale),
+                                            seeds=(1_000, 10_000) if not quick else (100, 1_000),
+                                            seed_duration=5.0 if not quick else 1.0)
     if "tuning" in sections:
         report["tuning"] = tuning_benchmark(population=30 if not quick else 4, iterations=2,
                                             duration=630.0 * scale)

@@ -24,7 +24,7 @@ import numpy as np
 
 from auv_mj.io import outputs
 
-__all__ = ["COLORS", "color", "write_study_figures", "draw_scenario"]
+__all__ = ["COLORS", "color", "write_study_figures", "draw_scenario", "draw_figure", "KINDS"]
 
 COLORS = {"pd": "#1f77b4", "smc": "#ff7f0e", "tsmc": "#2ca02c", "sta-sosmc": "#d62728"}
 _EXTRA = ("#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf")
@@ -54,8 +54,9 @@ def write_study_figures(out: Path, parts, executor="serial") -> list[Path]:
     from auv_mj.tuning.executors import map_ordered, running
 
     jobs = [j for name, pairs, results in parts for j in _jobs(name, pairs, results)]
+    tasks = [(kind, job) for job in jobs for kind in KINDS]   # one figure per task: balanced over the workers
     with running(executor) as pool:
-        parts = map_ordered(draw_scenario, jobs, pool, desc=None)
+        parts = map_ordered(draw_figure, tasks, pool, desc=None)
     written = []
     figdir = Path(out) / "figures"
     for files in parts:
@@ -121,18 +122,31 @@ def _zoom_point(path, grid: np.ndarray, seed0: dict) -> tuple[str, float, float]
     return "largest cross-track error", *where
 
 
+KINDS = ("tracks", "signals", "metrics")
+
+
 def draw_scenario(job: dict) -> dict[str, bytes]:
     """The three figures of one scenario as {file name: bytes} (PNG and PDF)."""
+    files = {}
+    for kind in KINDS:
+        files.update(draw_figure((kind, job)))
+    return files
+
+
+def draw_figure(task: tuple[str, dict]) -> dict[str, bytes]:
+    """One figure (`task` = (kind in `KINDS`, scenario job)) as {file name: bytes} (PNG and PDF); a
+    top-level function of picklable data, so that a pool's workers draw the figures in parallel."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    kind, job = task
     stem = f"{job['study']}_{job['label'].replace('/', '_')}"
     files = {}
     ctrls = sorted(set(job["metrics"]), key=lambda c: list(COLORS).index(c) if c in COLORS else 99)
-    for kind, fig in (("tracks", _tracks(plt, job, ctrls)), ("signals", _signals(plt, job, ctrls)),
-                      ("metrics", _boxes(plt, job, ctrls))):
+    draw = {"tracks": _tracks, "signals": _signals, "metrics": _boxes}[kind]
+    for fig in (draw(plt, job, ctrls),):
         if fig is None:
             continue
         for fmt in ("png", "pdf"):

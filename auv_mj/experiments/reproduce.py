@@ -21,10 +21,15 @@ to ``table.md`` and ``table.csv``; figures (`auv_mj.experiments.figures`) to ``f
 and PDF; every run's ``metrics.json`` (with its draws) to ``runs/<study>/<scenario>/<controller>/
 seed<k>/``, plus ``trajectory.csv`` and ``run.rrd`` for seed 0.
 
-Plant and step: the study runs on `StudyConfig.plant` at physics step `StudyConfig.dt`. With the
-analytic plant, part (a) is re-run on MuJoCo at the same step and the largest metric difference
-is reported (``checks.json``); seed 0 of part (a) is also re-run at dt = 0.01 s to measure the
-error of the step (the bound stated in ``table.md``).
+Plant and step: the study runs on `StudyConfig.plant` at physics step `StudyConfig.dt`. The lowest
+seed of every cell (scenario x controller, both parts) is re-run on the other plant at the same
+step and the largest metric difference is reported (``checks.json``); seed 0 of part (a) is also
+re-run at dt = 0.01 s to measure the error of the step (the bound stated in ``table.md``).
+
+Timing (``timing.json``): before simulating, every worker loads the compiled kernels (compiling
+them on a cold cache: ``compile_or_load_s``, not simulation time) and measures the bare rate of
+the plant on the same workers (`auv_mj.experiments.throughput`); ``physics_bound_s`` is the
+study's physics steps over that rate, beside ``simulation_s`` and the other phases.
 """
 
 from __future__ import annotations
@@ -217,6 +222,16 @@ def _metric_diffs(a_results, b_results) -> dict:
     return {"max_abs": worst_abs, "max_rel": worst_rel, "runs": len(a_results)}
 
 
+def _cross_plant_sample(pairs) -> list[int]:
+    """Indices of the lowest seed of every (study label, controller) cell (input order)."""
+    first: dict[tuple[str, str], int] = {}
+    for i, (label, s) in enumerate(pairs):
+        k = (label, s.controller.name)
+        if k not in first or s.seed < pairs[first[k]][1].seed:
+            first[k] = i
+    return sorted(first.values())
+
+
 def _folder(out: Path, study_name: str, label: str, ctrl: str, seed: int) -> Path:
     return out / "runs" / study_name / label.replace("/", "_") / ctrl / f"seed{seed}"
 
@@ -242,7 +257,13 @@ def run_study(out: Path, cfg: StudyConfig = FULL, executor="local", gains_file: 
 
 def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_pairs, robust_pairs, resume) -> dict:
     from auv_mj.experiments import figures as figs
+    from auv_mj.experiments import throughput
 
+    # start-up apart from simulation: every worker loads (or compiles) the kernels, then measures the
+    # bare rate of the plant on the same workers (the physics bound of timing.json)
+    t_up = time.perf_counter()
+    rates = throughput.worker_rates(executor, cfg.plant, cfg.dt, kernel=cfg.plant == "analytic")
+    startup_wall = time.perf_counter() - t_up
     t0 = time.perf_counter()
     paper_res, reused_a = study.run_into_folders(
         [s for _, s in paper_pairs], [_folder(out, "paper", lab, s.controller.name, s.seed) for lab, s in paper_pairs],
@@ -261,13 +282,18 @@ def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_p
 
     checks = {"plant": cfg.plant, "dt": cfg.dt}
     t1 = time.perf_counter()
-    if cfg.check_plant and cfg.plant != "mujoco":
-        mj = study.run_many([s for _, s in paper_pairs], plant="mujoco", executor=executor,
-                            desc="reproduce: MuJoCo re-run of (a)")
-        checks["mujoco_vs_" + cfg.plant] = _metric_diffs(paper_res, mj)
+    if cfg.check_plant:
+        # the other plant integrates the same equations: their difference is a deterministic
+        # integration error (~1e-9 relative), so the lowest seed of every cell (scenario x
+        # controller, both parts) bounds it; the full sample would only repeat the same number
+        other = "analytic" if cfg.plant == "mujoco" else "mujoco"
+        ids = _cross_plant_sample(all_pairs)
+        again = study.run_many([all_pairs[i][1] for i in ids], plant=other, executor=executor,
+                               desc=f"reproduce: {other} re-run, one seed per cell")
+        checks[other + "_vs_" + cfg.plant] = _metric_diffs([(paper_res + robust_res)[i] for i in ids], again)
     if cfg.check_step and cfg.dt != 0.01:
         fine_pairs = paper_scenarios(cfg, gains, extra, dt=0.01, seeds=(0,))
-        fine = study.run_many([s for _, s in fine_pairs], plant="mujoco", executor=executor,
+        fine = study.run_many([s for _, s in fine_pairs], plant=cfg.plant, executor=executor,
                               desc="reproduce: dt = 0.01 s re-run of (a), seed 0")
         coarse = {(label, s.controller.name): r
                   for (label, s), r in zip(paper_pairs, paper_res, strict=False) if s.seed == 0}
@@ -299,12 +325,21 @@ def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_p
                                                  ("robust", robust_pairs, robust_res)], executor)
     figures_wall = time.perf_counter() - t3
     total = time.perf_counter() - t_start
-    outputs.write_json(out / "timing.json", {"simulation_s": sim_wall, "checks_s": check_wall, "stats_s": stats_wall,
-                                             "writing_s": write_wall, "figures_s": figures_wall, "total_s": total,
-                                             "physics_steps": steps, "steps_per_s": steps / sim_wall,
-                                             "control_updates": updates, "runs": len(all_pairs)})
+    timing = {"plant": cfg.plant, "workers": rates["workers"],
+              "physics_bound_s": steps / rates["bare_steps_per_s"], "simulation_s": sim_wall,
+              "startup_s": startup_wall, "compile_or_load_s": rates["startup_s"], "checks_s": check_wall,
+              "stats_s": stats_wall, "writing_s": write_wall, "figures_s": figures_wall, "total_s": total,
+              "physics_steps": steps, "steps_per_s": steps / sim_wall,
+              "bare_steps_per_s": rates["bare_steps_per_s"],
+              "ratio_to_physics_bound": steps / rates["bare_steps_per_s"] / sim_wall,
+              "control_updates": updates, "runs": len(all_pairs)}
+    if "closed_loop_steps_per_s" in rates:   # analytic: the compiled closed loop's rate x workers
+        timing["kernel_bound_s"] = steps / rates["closed_loop_steps_per_s"]
+        timing["ratio_to_kernel_bound"] = timing["kernel_bound_s"] / sim_wall
+    outputs.write_json(out / "timing.json", timing)
     return {"stats": stats, "comparisons": comparisons, "rankings": rankings, "agreement": agreement,
-            "checks": checks, "wall_s": sim_wall, "total_s": total, "markdown": md, "steps_per_s": steps / sim_wall,
+            "checks": checks, "wall_s": sim_wall, "timing": timing, "total_s": total, "markdown": md,
+            "steps_per_s": steps / sim_wall,
             "runs": len(all_pairs), "diverged": sum(r.status != "ok" for r in paper_res + robust_res),
             "figures": written, "reused": reused_a + reused_b}
 
@@ -319,10 +354,12 @@ def _gains_status(gains_file) -> str:
 
 def _report(cfg, gains_file, stats, rankings, md_rank, checks, wall, steps, updates, nruns) -> str:
     check_lines = []
-    if "mujoco_vs_" + cfg.plant in checks:
-        c = checks["mujoco_vs_" + cfg.plant]
-        check_lines.append(f"- MuJoCo re-run of part (a) ({c['runs']} runs, same step): largest difference of an "
-                           f"error metric {c['max_abs']:.2g} m (relative {c['max_rel']:.2g}).")
+    for other in ("mujoco", "analytic"):
+        if other + "_vs_" + cfg.plant in checks:
+            c = checks[other + "_vs_" + cfg.plant]
+            check_lines.append(f"- Re-run on the {other} plant of the lowest seed of every cell ({c['runs']} runs, "
+                               f"same step): largest difference of an error metric {c['max_abs']:.2g} m "
+                               f"(relative {c['max_rel']:.2g}).")
     if "step_dt_vs_0.01" in checks:
         c = checks["step_dt_vs_0.01"]
         check_lines.append(f"- Step error: part (a) seed 0 at dt = {cfg.dt:g} s against dt = 0.01 s "

@@ -15,8 +15,9 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from itertools import islice
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +27,7 @@ from auv_mj.loop.scenario import Scenario, batch_key
 from auv_mj.loop.simulation import RunResult, simulate
 from auv_mj.tuning.executors import Pool, available_cores, map_ordered, running
 
-__all__ = ["Job", "run_job", "run_many", "summarize", "write_table", "METRIC_COLUMNS", "format_markdown"]
+__all__ = ["Job", "run_job", "run_many", "run_stream", "summarize", "write_table", "METRIC_COLUMNS", "format_markdown"]
 
 #: table columns: (column name, metrics key, error) -- mean and std over seeds of each
 METRIC_COLUMNS = (("ise_x", "ise", "x_e"), ("ise_y", "ise", "y_e"), ("iae_x", "iae", "x_e"),
@@ -106,6 +107,28 @@ def run_many(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
         for i, r in zip(ids, results, strict=False):
             out[i] = r
     return out
+
+
+def run_stream(scenarios: Iterable[Scenario], plant: str = "mujoco", executor: str | Pool = "local",
+               on_result=None, chunk: int = 1024, record: bool = False, desc: str | None = None) -> int:
+    """`run_many` over an iterable of scenarios, `chunk` runs at a time, keeping nothing: each run's
+    result goes to ``on_result(i, result)`` (``i``: its position in the iterable) as its job returns,
+    so memory is that of one chunk whatever the number of runs (the seeds of a cell still share
+    batches: a chunk is split by `batch_key` as in `run_many`). Returns the number of runs."""
+    done = 0
+    with running(executor) as pool:
+        it = iter(scenarios)
+        while True:
+            part = list(islice(it, max(int(chunk), 1)))
+            if not part:
+                return done
+
+            def hand(i, r, base=done):
+                if on_result is not None:
+                    on_result(base + i, r)
+
+            run_many(part, plant=plant, record=record, executor=pool, desc=desc, on_result=hand)
+            done += len(part)
 
 
 def run_into_folders(scenarios: Sequence[Scenario], folders: Sequence[Path], plant: str = "mujoco",

@@ -9,6 +9,9 @@ reads such a run back (for a resumed study) only when that manifest is complete 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
+from collections import OrderedDict
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -92,8 +95,45 @@ _IDENTITY = ("scenario", "controller", "plant", "seed", "status", "diverged_at",
 
 def run_key(scenario, plant: str, record: bool, decimate: int = 1) -> str:
     """The identity of a run's results: resolved configuration, plant, what is logged, auv-mj version."""
-    return outputs.content_key({"config": scenario.to_dict(), "plant": plant, "record": bool(record),
-                                "decimate": int(decimate), "auv_mj": outputs.versions()["auv-mj"]})
+    text = json.dumps({"config": _CONFIG, "plant": plant, "record": bool(record), "decimate": int(decimate),
+                       "auv_mj": outputs.versions()["auv-mj"]}, sort_keys=True, separators=(",", ":"),
+                      allow_nan=True)
+    text = text.replace(json.dumps(_CONFIG), _config_texts(scenario)[1], 1)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+# The configuration of a study's runs differs between the seeds of one cell only in `seed` (the
+# scenarios are ``dataclasses.replace(base, seed=k)`` of one base, sharing its field objects), so its
+# JSON is made once per cell with a placeholder for the seed and then only the seed is substituted:
+# the text is the same, byte for byte, as dumping each run's ``Scenario.to_dict()`` (tested), at a
+# fraction of the cost (a study writes thousands of runs).
+_SEED, _CONFIG = "\x00seed\x00", "\x00config\x00"
+_TEXTS: OrderedDict[tuple, tuple] = OrderedDict()
+
+
+def _config_texts(scenario) -> tuple[str, str]:
+    """(indented text as nested in metrics.json, canonical compact text with sorted keys) of the
+    scenario's ``to_dict()``."""
+    names = [f.name for f in dataclasses.fields(scenario) if f.name != "seed"]
+    key = tuple(id(getattr(scenario, n)) for n in names)
+    hit = _TEXTS.get(key)
+    if hit is None or any(getattr(hit[0], n) is not getattr(scenario, n) for n in names):
+        d = outputs.to_jsonable(scenario.to_dict())
+        d["seed"] = _SEED
+        pretty = json.dumps(d, indent=2, allow_nan=True).replace("\n", "\n  ")
+        compact = json.dumps(d, sort_keys=True, separators=(",", ":"), allow_nan=True)
+        hit = (scenario, pretty, compact)
+        _TEXTS[key] = hit
+        if len(_TEXTS) > 512:
+            _TEXTS.popitem(last=False)
+    seed, placeholder = json.dumps(int(scenario.seed)), json.dumps(_SEED)
+    return hit[1].replace(placeholder, seed, 1), hit[2].replace(placeholder, seed, 1)
+
+
+def metrics_text(result: RunResult) -> str:
+    """``metrics.json`` of a run (``RunResult.metrics_document`` as indented JSON)."""
+    text = json.dumps(outputs.to_jsonable(result.metrics_document(config=_CONFIG)), indent=2, allow_nan=True)
+    return text.replace(json.dumps(_CONFIG), _config_texts(result.scenario)[0], 1) + "\n"
 
 
 def load_run(folder: Path, scenario, plant: str, key: str) -> RunResult | None:
@@ -124,7 +164,7 @@ def write_run(result: RunResult, out: Path, *, recording_id: str | None = None, 
         (out / outputs.MANIFEST).unlink(missing_ok=True)
     if result.log is not None:
         outputs.write_csv(out / "trajectory.csv", {k: result.log[k] for k in TRAJECTORY_COLUMNS})
-    outputs.write_json(out / "metrics.json", result.metrics_document())
+    outputs.atomic_write_bytes(out / "metrics.json", metrics_text(result).encode())
     if rrd and result.log is not None:
         run_recording(result, recording_id, decimate).save(out / "run.rrd")
     if key is not None:

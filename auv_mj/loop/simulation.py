@@ -85,13 +85,14 @@ class RunResult:
     reason: str = ""
     draws: dict | None = None
 
-    def metrics_document(self) -> dict:
-        """``metrics.json`` content (contracts): identification, status, metrics, configuration."""
+    def metrics_document(self, config=None) -> dict:
+        """``metrics.json`` content (contracts): identification, status, metrics, configuration
+        (`config`: what to store as the configuration, default the scenario's ``to_dict()``)."""
         s = self.scenario
         return {"scenario": s.name, "controller": s.controller.name, "plant": self.plant, "seed": s.seed,
                 "status": self.status, "diverged_at": self.diverged_at, "reason": self.reason,
                 "duration": s.duration, "dt": s.dt, "control_period": s.control_period,
-                **self.metrics, "draws": self.draws, "config": s.to_dict()}
+                **self.metrics, "draws": self.draws, "config": s.to_dict() if config is None else config}
 
 
 def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool | Sequence[bool] = True,

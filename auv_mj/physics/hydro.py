@@ -9,6 +9,7 @@ simulated in the same process are untouched. It is a C function, so it also runs
 from __future__ import annotations
 
 import ctypes
+from pathlib import Path
 
 import mujoco
 
@@ -18,10 +19,32 @@ _CALLBACK_TYPE = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
 _callback = None  # keeps the ctypes function object alive while MuJoCo holds its address
 
 
+def _built_elsewhere(here: Path) -> Path | None:
+    """Another ``auv_mj`` package on ``sys.path`` (not the one at `here`) whose callback is built."""
+    import sys
+    from importlib.machinery import EXTENSION_SUFFIXES
+
+    for entry in sys.path:
+        cand = Path(entry or ".").resolve() / "auv_mj"
+        if cand == here.parent or not cand.is_dir():
+            continue
+        if any((cand / "physics" / f"_hydro{suffix}").is_file() for suffix in EXTENSION_SUFFIXES):
+            return cand
+    return None
+
+
 def _load():
     try:
         from auv_mj.physics import _hydro
     except ImportError as exc:  # pragma: no cover - only without a compiled build
+        here = Path(__file__).resolve().parent
+        other = _built_elsewhere(here)
+        if other is not None:
+            raise ImportError(
+                f"auv_mj was imported from {here.parent} (a source tree, where the native hydrodynamics "
+                f"callback auv_mj.physics._hydro is not built), which shadows the installed package at "
+                f"{other.parent} (built): run from another directory (the current one or sys.path[0] puts the "
+                "source tree first), or build it in place with `pip install -e .`") from exc
         raise ImportError(
             "auv_mj.physics._hydro (the native hydrodynamics callback) is not built: install auv-mj with "
             "`pip install .` or `pip install -e .` on a machine with a C compiler"
