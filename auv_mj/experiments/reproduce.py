@@ -211,15 +211,18 @@ def ranking_report(stats: list[dict], paper: dict) -> tuple[str, list[dict]]:
 
 def _metric_diffs(a_results, b_results) -> dict:
     """Largest absolute and relative differences of the error metrics between two sets of runs."""
-    worst_abs, worst_rel = 0.0, 0.0
+    worst_abs, worst_rel, where = 0.0, 0.0, ""
     for a, b in zip(a_results, b_results, strict=False):
         if a.status != "ok" or b.status != "ok":
             continue
         for m in ("rmse_x", "rmse_y", "iae_x", "iae_y", "rmse_x_after", "rmse_y_after"):
             x, y = stx.metric_value(a.metrics, m), stx.metric_value(b.metrics, m)
+            if abs(x - y) > worst_abs:
+                s = a.scenario
+                where = f"{s.name} {s.guidance.mode} {s.controller.name} seed {s.seed} {m}"
             worst_abs = max(worst_abs, abs(x - y))
             worst_rel = max(worst_rel, abs(x - y) / max(abs(y), 1e-12))
-    return {"max_abs": worst_abs, "max_rel": worst_rel, "runs": len(a_results)}
+    return {"max_abs": worst_abs, "max_rel": worst_rel, "runs": len(a_results), "worst": where}
 
 
 def _cross_plant_sample(pairs) -> list[int]:
