@@ -213,7 +213,8 @@ def _fresh_python(code: str, *args: str) -> str:
 _STREAM_CODE = """
 import resource, sys
 from dataclasses import replace
-from auv_mj.experiments import statistics as stx, study
+from auv_mj.experiments import statistics as stx
+from auv_mj.batch import runs as study
 from auv_mj.loop.scenario import load_scenario
 n, d = int(sys.argv[1]), float(sys.argv[2])
 base = load_scenario('paper-ellipse', [f'duration={d}', 'disturbance.preset=robust'])
@@ -239,7 +240,7 @@ def memory_benchmark(runs: int = 1000, durations: tuple[float, ...] = (30.0, 60.
       memory must not depend on the horizon);
     - ``peak_rss_mb_by_seeds``: {seeds: MB} of a compare-like study of one cell over 1,000 and
       10,000 seeds (`_STREAM_CODE`: scenarios generated lazily, run in chunks through
-      `auv_mj.experiments.study.run_stream`, each result reduced to its statistics sample), so the
+      `auv_mj.batch.runs.run_stream`, each result reduced to its statistics sample), so the
       only memory that grows with the seeds is the samples themselves (~1 kB a run).
     """
     code = ("import resource, sys; from auv_mj.loop.scenario import load_scenario; "
@@ -260,8 +261,8 @@ def memory_benchmark(runs: int = 1000, durations: tuple[float, ...] = (30.0, 60.
 
 def _tuning_iterations(problem, population: int, iterations: int) -> tuple[list[float], list[float]]:
     """Wall time and parent resident memory of `iterations` salp-swarm iterations of `problem`."""
-    from auv_mj.tuning.baselines import make_optimizer
-    from auv_mj.tuning.executors import parse_executor
+    from auv_mj.batch.executors import parse_executor
+    from auv_mj.tuning.optimizers import make_optimizer
 
     opt = make_optimizer("ssa", problem.bounds, population=population, iterations=max(iterations, 2), seed=0)
     walls, rss = [], []
@@ -483,7 +484,32 @@ def _bare_cpu_rate(model, steps: int) -> float:
     return steps / _cpu_timed(loop)
 
 
-SECTIONS = ("plant", "closed_loop", "compiled", "memory", "tuning", "rl")
+def navigation_benchmark(duration: float = 630.0, runs: int = 16, updates: int = 20_000) -> dict:
+    """The navigation filter's cost (docs/model.md §8):
+
+    - ``filter_us_per_update``: one control update of the sensors + EKF (`nav_step` and
+      `nav_command`, default sensors, the fix delayed), one run, best of 3 [us];
+    - ``mission_ms_with_filter`` / ``mission_ms_without_filter``: `runs` robust 630 s missions on the
+      analytic plant, one thread, metrics only, per mission [ms], with ``navigation.filter`` ekf
+      and none, and their ratio ``ratio_with_to_without`` (same run, same machine).
+    """
+    from auv_mj.loop.scenario import load_scenario
+    from auv_mj.loop.simulation import simulate
+    from auv_mj.navigation.runtime import filter_cost_us
+
+    out = {"filter_us_per_update": filter_cost_us(updates)}
+    for f in ("ekf", "none"):
+        scen = [load_scenario("paper-ellipse", ["disturbance.preset=robust", f"navigation.filter={f}",
+                                                f"duration={duration}", f"seed={k}"]) for k in range(runs)]
+        simulate(scen[:1], plant="analytic", record=False)   # load the kernels first
+        key = "with" if f == "ekf" else "without"
+        out[f"mission_ms_{key}_filter"] = 1e3 * _timed(lambda s=scen: simulate(s, plant="analytic", record=False,
+                                                                                 nthread=1)) / runs
+    out["ratio_with_to_without"] = out["mission_ms_with_filter"] / out["mission_ms_without_filter"]
+    return out
+
+
+SECTIONS = ("plant", "closed_loop", "compiled", "memory", "tuning", "rl", "navigation")
 
 
 def run_benchmarks(quick: bool = False, sections: tuple[str, ...] = SECTIONS) -> dict:
@@ -511,6 +537,9 @@ def run_benchmarks(quick: bool = False, sections: tuple[str, ...] = SECTIONS) ->
                                             duration=630.0 * scale)
     if "rl" in sections:
         report["rl"] = rl_benchmark(steps=200 if not quick else 20, single_steps=1000 if not quick else 100)
+    if "navigation" in sections:
+        report["navigation"] = navigation_benchmark(duration=630.0 * scale, runs=16 if not quick else 2,
+                                                    updates=20_000 if not quick else 2_000)
     report["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return report
 

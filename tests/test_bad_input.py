@@ -21,7 +21,8 @@ from pathlib import Path
 import pytest
 
 from auv_mj import cli
-from auv_mj.io.outputs import LOCK, OutputFolder
+from auv_mj.io.folder_lock import LOCK
+from auv_mj.io.outputs import OutputFolder
 from auv_mj.physics.vehicle import VEHICLE_DIR
 from auv_mj.tuning import session
 
@@ -177,6 +178,12 @@ CASES = [
     _c("lawnmower-radius-negative", "run lawnmower --set path.turn_radius=-1", "path.turn_radius: must be a finite"),
     _c("lawnmower-first-turn", "run lawnmower --set path.first_turn=up", "path.first_turn: must be 'left' or"),
     _c("lawnmower-unknown", "run lawnmower --set path.colour=1", "unknown parameter 'colour' for path 'lawnmower'"),
+    _c("random-length", "run random --set path.length=0", "--set path.length=0: path.length: must be in (0, 100000]"),
+    _c("random-segment", "run random --set path.segment=500", "path.segment: must be in (0, length = 300]"),
+    _c("random-seed", "run random --set path.seed=-1", "path.seed: must be an integer in [0, 2^63)"),
+    _c("random-min-radius", "run random --set path.min_radius=1.0",
+       "path.min_radius: must be >= 1.611 m, the steady turning radius of flatfish-185"),
+    _c("random-unknown", "run random --set path.radius=3", "unknown parameter 'radius' for path 'random'"),
     _c("lawnmower-clothoid", "run lawnmower --set path.clothoid_length=-2", "path.clothoid_length: must be"),
     _c("racetrack-direction", "run racetrack --set path.direction=up", "path.direction: must be 'left' or 'right'"),
     _c("waypoints-shape", "run {d}/bad.toml", "bad.toml: path.shape: must be one of legs, spline (got 'zigzag')",
@@ -264,6 +271,8 @@ CASES = [
     _c("reproduce-extra", "reproduce circle", "unrecognized arguments: circle"),
     # -- tune ------------------------------------------------------------------------------
     _c("tune-no-controller", "tune circle", "the following arguments are required: --controller"),
+    _c("tune-max-saturation", "tune circle --controller pd --max-saturation 1", "--max-saturation must be in [0, 1)"),
+    _c("tune-preset", "tune circle --controller pd --preset stormy", "argument --preset: invalid choice: 'stormy'"),
     _c("tune-controller", "tune circle --controller lqr", "--controller: unknown controller 'lqr'"),
     _c("tune-weights-count", "tune circle --controller pd --weights 1,2", "--weights expects three numbers"),
     _c("tune-weights-negative", "tune circle --controller pd --weights -1,10,0", "--weights: W1 must be a finite"),

@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from auv_mj.batch import runs as study
 from auv_mj.experiments import statistics as stx
-from auv_mj.experiments import study
-from auv_mj.io import artifacts, outputs
+from auv_mj.io import artifacts, atomic_files, manifests
 from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import simulate
 
@@ -77,7 +77,7 @@ def test_streamed_statistics_equal_in_memory():
                            r.status != "ok") for r in rs]
     a = stx.summarize(samples(results))
     b = stx.summarize(samples(kept[i] for i in range(len(cells))))
-    assert json.dumps(outputs.to_jsonable(a[:2]), allow_nan=True) == json.dumps(outputs.to_jsonable(b[:2]),
+    assert json.dumps(atomic_files.to_jsonable(a[:2]), allow_nan=True) == json.dumps(atomic_files.to_jsonable(b[:2]),
                                                                                  allow_nan=True)
     assert a[2] == b[2]
 
@@ -113,10 +113,10 @@ def test_cached_config_text_equals_plain_dumps():
     r = simulate(cell[:1], plant="analytic", record=False)[0]
     for s in cell:
         res = replace(r, scenario=s)
-        plain = json.dumps(outputs.to_jsonable(res.metrics_document()), indent=2, allow_nan=True) + "\n"
+        plain = json.dumps(atomic_files.to_jsonable(res.metrics_document()), indent=2, allow_nan=True) + "\n"
         assert artifacts.metrics_text(res) == plain
-        key = outputs.content_key({"config": s.to_dict(), "plant": "mujoco", "record": False, "decimate": 4,
-                                   "auv_mj": outputs.versions()["auv-mj"]})
+        key = manifests.content_key({"config": s.to_dict(), "plant": "mujoco", "record": False, "decimate": 4,
+                                   "auv_mj": manifests.versions()["auv-mj"]})
         assert artifacts.run_key(s, "mujoco", False, 4) == key
 
 

@@ -95,7 +95,7 @@ def worker_rates(pool, plant: str, dt: float, integrator: str = "RK4", kernel: b
     """Summed rates of all the pool's workers, measured at once (one `measure` job each), and the
     longest start-up; on a serial pool, one job (its rate times the usable cores: the serial engine's
     compiled loop threads over all of them)."""
-    from auv_mj.tuning.executors import available_cores, map_ordered
+    from auv_mj.batch.executors import available_cores, map_ordered
 
     serial = pool.kind == "serial"
     workers = 1 if serial else max(int(pool.workers or available_cores()), 1)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auv_mj.io import outputs, recording
+from auv_mj.io import atomic_files, manifests, recording
 from auv_mj.loop.simulation import LOG_COLUMNS, RunResult
 
 __all__ = ["write_run", "load_run", "run_key", "run_recording", "run_recording_id", "write_combined",
@@ -31,7 +31,11 @@ LOG_UNITS = {"t": "s", "x": "m", "y": "m", "psi": "rad", "u": "m/s", "v": "m/s",
              "thrust_port": "N", "thrust_stbd": "N", "s": "m", "x_e": "m", "y_e": "m", "psi_d": "rad",
              "u_d": "m/s", "F_u": "N", "N": "N·m", "N_applied": "N·m", "sigma": "rad/s", "x_t": "m", "y_t": "m",
              "e_psi": "rad", "r_d": "rad/s", "F_u_applied": "N", "saturated": "-", "tau_x": "N", "tau_y": "N",
-             "tau_n": "N·m", "current_x": "m/s", "current_y": "m/s", "command_age_ms": "ms"}
+             "tau_n": "N·m", "current_x": "m/s", "current_y": "m/s", "command_age_ms": "ms",
+             "x_hat": "m", "y_hat": "m", "psi_hat": "rad", "u_hat": "m/s", "v_hat": "m/s", "r_hat": "rad/s",
+             "x_hat_sd": "m", "y_hat_sd": "m", "psi_hat_sd": "rad", "xy_hat_cov": "m^2", "current_x_hat": "m/s",
+             "current_y_hat": "m/s", "gyro_bias_hat": "rad/s", "nees": "-", "fix_x": "m", "fix_y": "m",
+             "fix_nis": "-", "fix_rejected": "-", "position_error": "m"}
 
 
 def vehicle_config(params) -> dict:
@@ -85,7 +89,25 @@ def run_recording(result: RunResult, recording_id: str | None = None, decimate: 
     rec.series("yaw_moment", t, {"N": c["N"], "N_applied": c["N_applied"]}, u)
     if np.isfinite(c["sigma"]).any():
         rec.series("sigma", t, {"sigma": c["sigma"]}, u)
+    if np.isfinite(c.get("nees", np.array([np.nan]))).any():   # the navigation filter ran
+        _estimate(rec, c, u)
     return rec
+
+
+def _estimate(rec: recording.RunRecording, c: dict, u: dict) -> None:
+    """The filter's estimate track with its covariance ellipse at each fix, the position error
+    against its 1-sigma, and the fixes' innovations (NIS) (docs/model.md §8.6)."""
+    t = c["t"]
+    cov = np.empty((len(t), 2, 2))
+    cov[:, 0, 0], cov[:, 1, 1] = c["x_hat_sd"] ** 2, c["y_hat_sd"] ** 2
+    cov[:, 0, 1] = cov[:, 1, 0] = c["xy_hat_cov"]
+    rec.estimate(t, c["x_hat"], c["y_hat"], cov, np.column_stack([c["fix_x"], c["fix_y"]]), c["fix_rejected"])
+    err = np.hypot(c["x"] - c["x_hat"], c["y"] - c["y_hat"])
+    rec.series("navigation_error", t, {"position_error": err, "x_hat_sd": c["x_hat_sd"], "y_hat_sd": c["y_hat_sd"]},
+               u)
+    at = np.isfinite(c["fix_nis"])
+    if at.any():
+        rec.series("fix_innovation", t[at], {"fix_nis": c["fix_nis"][at]}, u)
 
 
 #: metrics.json keys that identify the run rather than measure it (see RunResult.metrics_document)
@@ -96,7 +118,7 @@ _IDENTITY = ("scenario", "controller", "plant", "seed", "status", "diverged_at",
 def run_key(scenario, plant: str, record: bool, decimate: int = 1) -> str:
     """The identity of a run's results: resolved configuration, plant, what is logged, auv-mj version."""
     text = json.dumps({"config": _CONFIG, "plant": plant, "record": bool(record), "decimate": int(decimate),
-                       "auv_mj": outputs.versions()["auv-mj"]}, sort_keys=True, separators=(",", ":"),
+                       "auv_mj": manifests.versions()["auv-mj"]}, sort_keys=True, separators=(",", ":"),
                       allow_nan=True)
     text = text.replace(json.dumps(_CONFIG), _config_texts(scenario)[1], 1)
     return hashlib.sha256(text.encode()).hexdigest()
@@ -118,7 +140,7 @@ def _config_texts(scenario) -> tuple[str, str]:
     key = tuple(id(getattr(scenario, n)) for n in names)
     hit = _TEXTS.get(key)
     if hit is None or any(getattr(hit[0], n) is not getattr(scenario, n) for n in names):
-        d = outputs.to_jsonable(scenario.to_dict())
+        d = atomic_files.to_jsonable(scenario.to_dict())
         d["seed"] = _SEED
         pretty = json.dumps(d, indent=2, allow_nan=True).replace("\n", "\n  ")
         compact = json.dumps(d, sort_keys=True, separators=(",", ":"), allow_nan=True)
@@ -132,7 +154,7 @@ def _config_texts(scenario) -> tuple[str, str]:
 
 def metrics_text(result: RunResult) -> str:
     """``metrics.json`` of a run (``RunResult.metrics_document`` as indented JSON)."""
-    text = json.dumps(outputs.to_jsonable(result.metrics_document(config=_CONFIG)), indent=2, allow_nan=True)
+    text = json.dumps(atomic_files.to_jsonable(result.metrics_document(config=_CONFIG)), indent=2, allow_nan=True)
     return text.replace(json.dumps(_CONFIG), _config_texts(result.scenario)[0], 1) + "\n"
 
 
@@ -141,11 +163,11 @@ def load_run(folder: Path, scenario, plant: str, key: str) -> RunResult | None:
     import json
 
     folder = Path(folder)
-    if outputs.complete_manifest(folder, key) is None:
+    if manifests.complete_manifest(folder, key) is None:
         return None
     try:
         doc = json.loads((folder / "metrics.json").read_text(encoding="utf-8"))
-        log = outputs.read_csv(folder / "trajectory.csv") if (folder / "trajectory.csv").is_file() else None
+        log = atomic_files.read_csv(folder / "trajectory.csv") if (folder / "trajectory.csv").is_file() else None
     except (OSError, ValueError):
         return None
     metrics = {k: v for k, v in doc.items() if k not in _IDENTITY}
@@ -161,15 +183,15 @@ def write_run(result: RunResult, out: Path, *, recording_id: str | None = None, 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if key is not None:
-        (out / outputs.MANIFEST).unlink(missing_ok=True)
+        (out / manifests.MANIFEST).unlink(missing_ok=True)
     if result.log is not None:
-        outputs.write_csv(out / "trajectory.csv", {k: result.log[k] for k in TRAJECTORY_COLUMNS})
-    outputs.atomic_write_bytes(out / "metrics.json", metrics_text(result).encode())
+        atomic_files.write_csv(out / "trajectory.csv", {k: result.log[k] for k in TRAJECTORY_COLUMNS})
+    atomic_files.atomic_write_bytes(out / "metrics.json", metrics_text(result).encode())
     if rrd and result.log is not None:
         run_recording(result, recording_id, decimate).save(out / "run.rrd")
     if key is not None:
         s = result.scenario
-        outputs.write_manifest(out, key=key, scenario=s.name, controller=s.controller.name, seed=s.seed,
+        manifests.write_manifest(out, key=key, scenario=s.name, controller=s.controller.name, seed=s.seed,
                                plant=result.plant)
     return out
 
