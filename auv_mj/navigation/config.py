@@ -9,7 +9,7 @@
     initial_velocity_sd = 0.05  # [m/s]
     initial_yaw_rate_sd_deg = 0.5
     initial_current_sd = 0.2  # [m/s]   prior of each current component (the estimate starts at 0)
-    initial_offset = [0, 0, 0]  # [m, m, deg] a deterministic error added to the drawn one (tests, studies)
+    initial_error = [dx, dy, dpsi_deg]  # optional: this initial error of (x, y, psi) instead of a drawn one
     q_position = 0.01         # process-noise densities of the filter's model (docs/model.md §8.5)
     q_heading_deg = 0.01      # [deg/sqrt(s)]
     q_velocity = 0.03         # [m/s/sqrt(s)]
@@ -146,7 +146,7 @@ class NavigationConfig:
     initial_velocity_sd: float = 0.05
     initial_yaw_rate_sd_deg: float = 0.5
     initial_current_sd: float = 0.2
-    initial_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    initial_error: tuple[float, float, float] | None = None
     q_position: float = 0.01
     q_heading_deg: float = 0.01
     q_velocity: float = 0.03
@@ -162,8 +162,8 @@ class NavigationConfig:
                          ("initial_velocity_sd", 10.0), ("initial_yaw_rate_sd_deg", 100.0),
                          ("initial_current_sd", 5.0)):
             check_range(f"navigation.{name}", getattr(self, name), 0.0, hi, lo_open=True)
-        for i, (v, hi) in enumerate(zip(self.initial_offset, (1e4, 1e4, 180.0), strict=True)):
-            check_range(f"navigation.initial_offset[{i}]", v, -hi, hi)
+        for i, (v, hi) in enumerate(zip(self.initial_error or (), (1e4, 1e4, 180.0), strict=False)):
+            check_range(f"navigation.initial_error[{i}]", v, -hi, hi)
         for name in ("q_position", "q_heading_deg", "q_velocity", "q_yaw_rate_deg", "q_current"):
             check_range(f"navigation.{name}", getattr(self, name), 0.0, 1e3)
 

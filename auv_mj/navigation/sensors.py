@@ -57,9 +57,9 @@ def sensor_row(c: NavigationConfig, seed: int, period: float) -> tuple[np.ndarra
     compass_bias = math.radians(s.compass.bias_deg) * n[1]
     p0 = (c.initial_position_sd, math.radians(c.initial_heading_sd_deg), c.initial_velocity_sd,
           math.radians(c.initial_yaw_rate_sd_deg))
-    off = c.initial_offset
-    e0 = (off[0] + p0[0] * n[2], off[1] + p0[0] * n[3], math.radians(off[2]) + p0[1] * n[4], p0[2] * n[5],
-          p0[2] * n[6], p0[3] * n[7])
+    e0 = [p0[0] * n[2], p0[0] * n[3], p0[1] * n[4], p0[2] * n[5], p0[2] * n[6], p0[3] * n[7]]
+    if c.initial_error is not None:   # a given error of (x, y, psi) instead of the drawn one
+        e0[0], e0[1], e0[2] = c.initial_error[0], c.initial_error[1], math.radians(c.initial_error[2])
     fix_every = updates_per_sample(s.fix.rate, period, "navigation.sensors.fix.rate")
     dvl_every = updates_per_sample(s.dvl.rate, period, "navigation.sensors.dvl.rate")
     row = {
