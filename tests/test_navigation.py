@@ -50,7 +50,7 @@ def test_jacobian_matches_central_differences_of_the_model():
         ekf.jacobian(prm, xh, A)
         tp, ts = rng.uniform(-50, 150, 2)
 
-        def f(x):
+        def f(x, tp=tp, ts=ts):
             return np.array(derivative(prm, False, x[2], x[3], x[4], x[5], 0.0, 0.0, tp, ts, x[6], x[7], 0, 0, 0)[:6])
 
         num = np.zeros((6, 6))
