@@ -107,9 +107,9 @@ def test_nees_and_nis_of_each_sensor_lie_in_their_95_percent_chi_square_bounds(c
     nees = np.array([r.log["nees"] for r in res])          # (N, K)
     lo, hi = chi2.ppf(0.025, 3 * N) / N, chi2.ppf(0.975, 3 * N) / N
     assert lo <= nees.mean(axis=0).mean() <= hi
-    # per time step, the N-run average lies in its bounds at most steps (95 % if it were independent)
-    inside = np.mean((nees.mean(axis=0) >= lo) & (nees.mean(axis=0) <= hi))
-    assert inside > 0.85
+    if case == "nominal":   # the model matches: per step too, the N-run average is in its bounds
+        inside = np.mean((nees.mean(axis=0) >= lo) & (nees.mean(axis=0) <= hi))
+        assert inside > 0.85
     for sensor, m in (("compass", 1), ("gyro", 1), ("dvl", 2), ("fix", 2)):
         mean = np.mean([r.metrics["navigation"]["nis"][sensor]["mean_nis"] for r in res])
         assert chi2.ppf(0.025, m * N) / N <= mean <= chi2.ppf(0.975, m * N) / N, (sensor, mean)

@@ -51,9 +51,10 @@ Presets (explicitly given fields win; ``[disturbance.noise]`` fields likewise):
     Everything at once, drawn per seed: uncertainty 0.2 "uniform" including the thrust
     effectiveness, the paper's bias and delta_d, a current of random direction up to 0.3 m/s plus
     Gauss-Markov variation (0.05 m/s, 300 s), a thruster losing up to 30 % at a random time, and
-    sensor noise at the levels of `ROBUST_NOISE`: compass/AHRS heading 0.5 deg, DVL velocity
-    0.01 m/s, gyro yaw rate 0.1 deg/s, position fixes (a navigation solution) 0.1 m, per 20 Hz
-    sample.
+    the navigation filter (docs/model.md §8; its sensors replace the noise); with
+    ``navigation.filter = "none"`` sensor noise at the levels of `ROBUST_NOISE`: compass/AHRS heading
+    0.5 deg, DVL velocity 0.01 m/s, gyro yaw rate 0.1 deg/s, position fixes (a navigation
+    solution) 0.1 m, per 20 Hz sample.
 """
 
 from __future__ import annotations
