@@ -36,7 +36,10 @@ the fast option) at physics step `StudyConfig.dt`. Every study cell (scenario x 
 parts) re-runs its first `StudyConfig.cross_seeds` seeds on the other plant and the largest metric
 difference is reported (``checks.json``, ``table.md``); seed 0 of part (a) is also re-run at
 dt = 0.01 s to measure the error of the step. ``timing.json`` has the phases, the plant and the
-physics bound (`auv_mj.experiments.physics_bound`).
+physics bound: before simulating, every worker loads the compiled kernels (compiling them on a
+cold cache: ``compile_or_load_s``, not simulation time) and measures the bare rate of the plant on
+the same workers (`auv_mj.experiments.throughput`); ``physics_bound_s`` is the study's physics
+steps over that rate.
 """
 
 from __future__ import annotations
@@ -232,15 +235,18 @@ def ranking_report(stats: list[dict], paper: dict) -> tuple[str, list[dict]]:
 
 def _metric_diffs(a_results, b_results) -> dict:
     """Largest absolute and relative differences of the error metrics between two sets of runs."""
-    worst_abs, worst_rel = 0.0, 0.0
+    worst_abs, worst_rel, where = 0.0, 0.0, ""
     for a, b in zip(a_results, b_results, strict=False):
         if a.status != "ok" or b.status != "ok":
             continue
         for m in ("rmse_x", "rmse_y", "iae_x", "iae_y", "rmse_x_after", "rmse_y_after"):
             x, y = stx.metric_value(a.metrics, m), stx.metric_value(b.metrics, m)
+            if abs(x - y) > worst_abs:
+                s = a.scenario
+                where = f"{s.name} {s.guidance.mode} {s.controller.name} seed {s.seed} {m}"
             worst_abs = max(worst_abs, abs(x - y))
             worst_rel = max(worst_rel, abs(x - y) / max(abs(y), 1e-12))
-    return {"max_abs": worst_abs, "max_rel": worst_rel, "runs": len(a_results)}
+    return {"max_abs": worst_abs, "max_rel": worst_rel, "runs": len(a_results), "worst": where}
 
 
 def _folder(out: Path, study_name: str, label: str, ctrl: str, seed: int) -> Path:
@@ -290,7 +296,13 @@ def _cross_sample(pairs_by_study: dict[str, list], k: int) -> list[tuple[str, in
 
 def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust_pairs, held, prov, resume) -> dict:
     from auv_mj.experiments import figures as figs
+    from auv_mj.experiments import throughput
 
+    # start-up apart from simulation: every worker loads (or compiles) the kernels, then measures the
+    # bare rate of the plant on the same workers (the physics bound of timing.json)
+    t_up = time.perf_counter()
+    rates = throughput.worker_rates(executor, cfg.plant, cfg.dt, kernel=cfg.plant == "analytic")
+    startup_wall = time.perf_counter() - t_up
     t0 = time.perf_counter()
     paper_res, reused_a = runs.run_into_folders(
         [s for _, s in paper_pairs], [_folder(out, "paper", lab, s.controller.name, s.seed) for lab, s in paper_pairs],
@@ -376,16 +388,18 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
         written = figs.write_study_figures(out, [("paper", paper_pairs, paper_res),
                                                  ("robust", robust_pairs, robust_res)], executor)
     figures_wall = time.perf_counter() - t3
-    from auv_mj.experiments.physics_bound import physics_bound
-
-    params = paper_pairs[0][1].vehicle_params()
-    bound = physics_bound(cfg.plant, params, cfg.dt, steps)
+    # the bare rate of the plant measured on the study's own workers before the simulation
+    bound = {"physics_bound_s": steps / rates["bare_steps_per_s"], "bare_batch_steps_per_s": rates["bare_steps_per_s"]}
     total = time.perf_counter() - t_start
     timing = {"plant": cfg.plant, "physics_bound_s": bound["physics_bound_s"],
-              "bare_batch_steps_per_s": bound["bare_batch_steps_per_s"], "simulation_s": sim_wall,
+              "bare_batch_steps_per_s": bound["bare_batch_steps_per_s"], "workers": rates["workers"],
+              "simulation_s": sim_wall, "startup_s": startup_wall, "compile_or_load_s": rates["startup_s"],
               "checks_s": check_wall, "stats_s": stats_wall, "figures_s": figures_wall, "total_s": total,
               "physics_steps": steps, "steps_per_s": steps / sim_wall, "control_updates": updates,
               "runs": len(all_pairs), "simulation_over_physics_bound": sim_wall / bound["physics_bound_s"]}
+    if "closed_loop_steps_per_s" in rates:   # analytic: the compiled closed loop's rate x workers
+        timing["kernel_bound_s"] = steps / rates["closed_loop_steps_per_s"]
+        timing["simulation_over_kernel_bound"] = sim_wall / timing["kernel_bound_s"]
     md = _report(cfg, names, stats, rankings, md_rank, checks, timing, held_md, side, prov)
     rows = [{k: r[k] for k in stx.STATS_COLUMNS} for r in stats]
     tables.write_table(rows, out, markdown=md)
