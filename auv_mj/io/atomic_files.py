@@ -14,6 +14,7 @@ import os
 import tempfile
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import tomli_w
@@ -57,7 +58,7 @@ def read_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
     return {n: data[:, i] for i, n in enumerate(names)}
 
 
-def to_jsonable(obj):
+def to_jsonable(obj) -> Any:
     """Numpy scalars/arrays, paths and dataclass-like values to JSON types (inf stays a float)."""
     if isinstance(obj, Mapping):
         return {str(k): to_jsonable(v) for k, v in obj.items()}
