@@ -30,9 +30,15 @@ def _source_digest(*folders) -> str:
     return h.hexdigest()[:16]
 
 
+#: cached kernel trees kept besides the current one: several checkouts or virtual environments of
+#: auv-mj on one machine each have their own tree, and pruning one that is still in use would make
+#: its next command recompile everything (minutes)
+KEEP_TREES = 12
+
+
 def _numba_cache() -> None:
     """Point Numba's cache at ``~/.cache/auv-mj/numba/<digest of the auv_mj and controllers sources>``
-    (the three most recent other trees are kept, older ones pruned), unless the user set
+    (the `KEEP_TREES` most recent other trees are kept, older ones pruned), unless the user set
     ``NUMBA_CACHE_DIR``. Costs a stat of ~100 files."""
     if "NUMBA_CACHE_DIR" in _os.environ:
         return
@@ -47,7 +53,7 @@ def _numba_cache() -> None:
     try:
         target.mkdir(parents=True, exist_ok=True)
         others = sorted((d for d in base.iterdir() if d != target), key=lambda d: d.stat().st_mtime)
-        for old in others[:-3]:
+        for old in others[:-KEEP_TREES]:
             shutil.rmtree(old, ignore_errors=True)
     except OSError:
         return   # unwritable home: Numba keeps its own default locations

@@ -204,7 +204,10 @@ def cmd_run(args) -> int:
     folder = _output_folder(args)
     scenario = _scenario_from_args(args)
     print(_run_defaults_line(args, scenario))
+    from auv_mj.experiments.throughput import load_kernels
+
     with folder.open(f"{scenario.name}-{scenario.controller.name}-{args.plant}") as out:
+        startup = load_kernels(scenario, args.plant)   # compile (cold cache) or load: not simulation time
         t0 = time.perf_counter()
         (result,) = simulate([scenario], plant=args.plant)
         wall = time.perf_counter() - t0
@@ -212,7 +215,8 @@ def cmd_run(args) -> int:
     m = result.metrics
     print(f"{scenario.name} / {scenario.controller.name} / {args.plant} / seed {scenario.seed}: "
           f"{result.status}{' (' + result.reason + f' at t = {result.diverged_at:g} s)' if result.reason else ''}"
-          f"  [{wall:.2f} s wall for {scenario.duration:g} s simulated]")
+          f"  [{wall:.2f} s wall for {scenario.duration:g} s simulated; start-up (compiled kernels "
+          f"{'loaded' if startup < 5.0 else 'compiled'}) {startup:.1f} s]")
     for key in ("ise", "iae", "rmse"):
         print(f"  {key.upper():<5s} x_e {m[key]['x_e']:10.4g}   y_e {m[key]['y_e']:10.4g}")
     print(f"  control TV {m['control_tv']:.4g} N m, saturation {100 * m['saturation_fraction']:.3g} %, "

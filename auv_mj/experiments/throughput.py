@@ -26,7 +26,7 @@ import time
 
 import numpy as np
 
-__all__ = ["measure", "worker_rates", "BATCH"]
+__all__ = ["measure", "worker_rates", "load_kernels", "BATCH"]
 
 BATCH = 16
 #: physics steps per timed repetition of one job (about 0.3 s on MuJoCo at ~50 k steps/s)
@@ -40,6 +40,19 @@ def _best(fn, repeats: int = 3) -> float:
         fn()
         best = min(best, time.perf_counter() - t0)
     return best
+
+
+def load_kernels(scenario, plant: str) -> float:
+    """Seconds to load (warm cache) or compile (cold) the compiled kernels `scenario` needs on
+    `plant`: one control update of it, metrics only (so a command can report start-up apart from
+    simulation wall time)."""
+    from dataclasses import replace
+
+    from auv_mj.loop.simulation import simulate
+
+    t0 = time.perf_counter()
+    simulate([replace(scenario, duration=scenario.control_period)], plant=plant, record=False)
+    return time.perf_counter() - t0
 
 
 def measure(job: tuple[str, float, str, bool]) -> dict:
