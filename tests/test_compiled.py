@@ -28,7 +28,7 @@ def assert_same(ref, new):
         ma, mb = dict(_flat(a.metrics)), dict(_flat(b.metrics))
         assert ma.keys() == mb.keys()
         for k, x in ma.items():
-            if x is None or not np.isfinite(x):
+            if x is None or isinstance(x, str) or not np.isfinite(x):
                 assert x == mb[k], k
             else:
                 assert mb[k] == pytest.approx(x, rel=TOL, abs=TOL), k

@@ -194,8 +194,10 @@ class AutopilotPolicy:
 
     The autopilot (`auv_mj.loop.autopilot`, the one of ``auv-mj run``) measures the true body state
     from ``env.physics`` and restarts at every first time step of an episode; the thrusts it commands
-    (``last.thrust``, [N]) are returned as the action in [-1, 1]. For the Gymnasium environments see
-    `auv_mj.envs.scripted_policies.AutopilotPolicy`.
+    (``last.thrust``, [N]) are returned as the action in [-1, 1]. With the scenario's navigation
+    filter on (docs/model.md §8) it flies on the filter's estimate instead: the sensors sample the
+    true state and the same `nav_step` as ``auv-mj run`` fuses them (restarted with the episode).
+    For the Gymnasium environments see `auv_mj.envs.scripted_policies.AutopilotPolicy`.
     """
 
     def __init__(self, env: control.Environment, scenario):
@@ -205,13 +207,29 @@ class AutopilotPolicy:
             raise ValueError(f"the scenario's control period {scenario.control_period} s is not the task's "
                              f"{env.control_timestep()} s")
         self.env = env
+        self.scenario = scenario
         self.autopilot = Autopilot.from_scenarios([scenario])
         self.last = None
+        self._nav_start()
+
+    def _nav_start(self) -> None:
+        from auv_mj.navigation.runtime import NavigationRuns
+
+        s = self.scenario
+        self.nav = NavigationRuns([s.navigation], [s.seed], self.autopilot.config.nominal, s.control_period)
+        self._k = 0
 
     def __call__(self, time_step) -> np.ndarray:
         if time_step.first():
             self.autopilot.reset()
-        self.last = self.autopilot.command(self.env.physics.body_state()[None, :])
+            self._nav_start()
+        meas = self.env.physics.body_state()[None, :]
+        if self.nav.on:
+            meas = self.nav.estimate(self._k, meas)
+            self._k += 1
+        self.last = self.autopilot.command(meas)
+        if self.nav.on:
+            self.nav.command(self.last.thrust)
         p = self.autopilot.nominal
         return thrust_to_action(self.last.thrust[0], p.thrust_min, p.thrust_max)
 
