@@ -87,7 +87,23 @@ def _output_folder(args, resumable: bool = False):
     from auv_mj.io import outputs
 
     return outputs.OutputFolder(args.out, overwrite=args.overwrite, resume=resumable and args.resume,
-                                command=getattr(args, "argv_list", None), resumable=resumable)
+                                command=getattr(args, "argv_list", None), resumable=resumable,
+                                identity=_identity(args))
+
+
+#: parsed options that do not change what a command computes (where it runs, where it writes)
+_NOT_IDENTITY = {"out", "overwrite", "resume", "executor", "func", "argv_list", "command"}
+
+
+def _identity(args) -> dict:
+    """The command and the options that shape its results, stored in the folder's marker and manifest so
+    that ``--resume`` refuses a folder another command or configuration wrote. tune's options are left out:
+    its checkpoint compares the tuning's configuration itself and names what differs."""
+    command = getattr(args, "command", None)
+    if command == "tune":
+        return {"command": command}
+    return {"command": command, "options": {k: v for k, v in sorted(vars(args).items())
+                                            if k not in _NOT_IDENTITY and not callable(v)}}
 
 
 # -- commands -------------------------------------------------------------------------------------

@@ -304,6 +304,19 @@ def test_a_jumped_sequence_number_does_not_drop_the_commands_after_it():
     _assert_degraded(res, "unsolicited")
 
 
+def test_a_jumped_state_sequence_number_costs_one_control_period_at_most():
+    # the case in the state direction: state 50 arrives as seq 90 with a valid CRC; before the guard
+    # the controller took 90 as the newest state and discarded states 51..89 as reordered (39 periods unanswered)
+    res, proxy, ctl = _hil(Fault(rewrite_seq={50: 90}), None)
+    st, cmd = ctl[0]["states"], res["hil"]["commands"]
+    assert proxy.injected["state"]["rewritten"] == 1
+    assert ctl[0]["answered"] == K - 1, st              # every genuine state but the rewritten one
+    assert st["rejected"]["inconsistent"] == 1 and st["reordered"] == 0 and st["forward_jumps"] == 1
+    assert cmd["lost"] == 1 and cmd["valid"] == K - 1
+    assert res["hil"]["states_at_controller"]["corrupt"] == 1
+    _assert_degraded(res, "rejected")
+
+
 def test_garbage_never_crashes_either_side():
     picks = set(WINDOW[::6])
     res, proxy, ctl = _hil(Fault(garbage=picks), Fault(garbage=picks))

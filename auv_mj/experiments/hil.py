@@ -17,6 +17,10 @@ Faults and what the plant does about them (all counted in ``metrics.json``, key 
 
 - a damaged, truncated, non-finite or unsolicited datagram is rejected and never applied; one of
   another session is ignored (``foreign``); duplicates and reordered commands are not applied;
+- the controller, which cannot know which states were sent, rejects a state whose sequence number
+  disagrees with its own sample time (state k is sampled at t = k T; counted ``inconsistent``, as
+  damage): one state with a valid CRC but a seq 40 ahead would otherwise make it discard the next 39
+  genuine states as reordered; the plant guards the other direction (``unsolicited``);
 - the last good command is held while it is at most `HILConfig.stale_limit` seconds (simulated) old,
   measured from the sample time of the state it answers; after that the plant applies the **fallback**,
   zero thrust, until a fresh command arrives (counted as fallback episodes and time);
@@ -209,7 +213,8 @@ def run_controller(scenario: Scenario, cfg: HILConfig, *, sock: socket.socket | 
     sock.settimeout(0.05)
     session = cfg.session or None
     track = proto.SequenceTracker()
-    counts = dict.fromkeys(proto.REJECT_REASONS, 0)
+    counts = dict.fromkeys((*proto.REJECT_REASONS, "inconsistent"), 0)
+    period = scenario.control_period
     answered, compute, idle_since = 0, [], time.perf_counter()
     stopped = False
     try:
@@ -234,6 +239,9 @@ def run_controller(scenario: Scenario, cfg: HILConfig, *, sock: socket.socket | 
             if pkt.layout is not proto.STATE:
                 counts["header"] += 1
                 continue
+            if not abs(pkt["t"] - pkt.seq * period) <= 0.5 * period:
+                counts["inconsistent"] += 1                # a seq that is not its sample's: never let it through
+                continue
             idle_since = time.perf_counter()
             if session is None:
                 session = pkt.session                      # adopt the first plant heard
@@ -244,7 +252,8 @@ def run_controller(scenario: Scenario, cfg: HILConfig, *, sock: socket.socket | 
             t0 = time.perf_counter()
             cmd = law([pkt[name] for name in _STATE_VALUES])
             rx = (track.valid, track.lost(), track.duplicated, track.reordered,
-                  counts["length"] + counts["crc"] + counts["header"], counts["nonfinite"], counts["foreign"])
+                  counts["length"] + counts["crc"] + counts["header"] + counts["inconsistent"], counts["nonfinite"],
+                  counts["foreign"])
             peer = (cfg.host, cfg.plant_port) if cfg.plant_port else src
             _send(sock, proto.encode(proto.COMMAND, session, pkt.seq, (*cmd, *rx)), peer)
             compute.append(time.perf_counter() - t0)
@@ -256,7 +265,7 @@ def run_controller(scenario: Scenario, cfg: HILConfig, *, sock: socket.socket | 
             "compute_ms_p50": 1e3 * float(np.median(compute)) if compute else math.nan,
             "states": {"valid": track.valid, "lost": track.lost(), "duplicated": track.duplicated,
                        "reordered": track.reordered, "forward_jumps": track.forward_jumps,
-                       "rejected": {k: counts[k] for k in ("length", "crc", "header", "nonfinite")},
+                       "rejected": {k: counts[k] for k in ("length", "crc", "header", "nonfinite", "inconsistent")},
                        "foreign": counts["foreign"]}}
 
 

@@ -53,7 +53,7 @@ from auv_mj.errors import ConfigError
 
 __all__ = ["OutputFolder", "atomic_write_bytes", "write_csv", "read_csv", "write_json", "write_toml",
            "to_jsonable", "write_manifest", "read_manifest", "complete_manifest", "verify", "versions",
-           "content_key", "MANIFEST", "INCOMPLETE", "LOCK"]
+           "content_key", "identity_mismatch", "MANIFEST", "INCOMPLETE", "LOCK"]
 
 RUNS_DIR = "runs"
 MANIFEST = "manifest.json"
@@ -308,6 +308,62 @@ def _lock_holder(lock: Path) -> str | None:
     return None
 
 
+def _subcommand(doc: Mapping) -> str | None:
+    """The subcommand a marker or manifest names (its identity, else its argv or command line)."""
+    import shlex
+
+    ident = doc.get("identity")
+    if isinstance(ident, Mapping) and isinstance(ident.get("command"), str):
+        return ident["command"]
+    argv = doc.get("argv")
+    if not isinstance(argv, list):
+        try:
+            argv = shlex.split(str(doc.get("command", "")))
+        except ValueError:
+            return None
+    words = [str(a) for a in argv[1:] if not str(a).startswith("-")]
+    return words[0] if words else None
+
+
+def identity_mismatch(folder: str | os.PathLike, identity: Mapping | None, command: list[str] | None = None) -> str:
+    """Why `folder` (with a marker or a manifest) was written by another computation than `identity`
+    (see `OutputFolder`), or "" when it was not, or when neither file says (nothing to compare).
+
+    The subcommand is compared always (from `identity`, else `command`, an argv); the options when both
+    sides record them, the first differing one named.
+    """
+    folder = Path(folder)
+    doc = None
+    for name in (INCOMPLETE, MANIFEST):
+        try:
+            doc = json.loads((folder / name).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        if isinstance(doc, dict):
+            break
+        doc = None
+    if doc is None:
+        return ""
+    here = None
+    if identity is not None:
+        here = identity.get("command")
+    elif command:
+        here = _subcommand({"argv": list(command)})
+    there = _subcommand(doc)
+    if here and there and here != there:
+        return f"the folder holds the output of 'auv-mj {there}', not of 'auv-mj {here}'"
+    theirs = doc.get("identity")
+    if identity is None or not isinstance(theirs, Mapping):
+        return ""
+    mine, old = dict(identity.get("options") or {}), dict(theirs.get("options") or {})
+    for key in sorted(set(mine) | set(old)):
+        if mine.get(key) != old.get(key):
+            opt = "--" + key.replace("_", "-")
+            return (f"the folder was written with other options ({opt} {json.dumps(old.get(key))} there, "
+                    f"{json.dumps(mine.get(key))} here)")
+    return ""
+
+
 def _is_auv_mj_folder(path: Path) -> bool:
     return (path / MANIFEST).is_file() or (path / INCOMPLETE).is_file()
 
@@ -329,6 +385,10 @@ class OutputFolder:
         The command line, for the marker and the manifest (default: ``sys.argv``).
     option : str
         The option's name in messages.
+    identity : mapping, optional
+        What the command computes: ``{"command": name, "options": {...}}`` (the parsed options that
+        shape its results). Stored in the marker and the manifest; ``--resume`` into a folder whose
+        marker or manifest names another command, or other options, is refused (`identity_mismatch`).
 
     Raises
     ------
@@ -338,8 +398,10 @@ class OutputFolder:
     """
 
     def __init__(self, out: str | os.PathLike | None, *, overwrite: bool = False, resume: bool = False,
-                 command: list[str] | None = None, option: str = "--out", resumable: bool = False):
+                 command: list[str] | None = None, option: str = "--out", resumable: bool = False,
+                 identity: Mapping | None = None):
         self.given = None if out is None else str(out)
+        self.identity = None if identity is None else to_jsonable(dict(identity))
         self.overwrite, self.resume, self.option, self.resumable = overwrite, resume, option, resumable
         self.command = list(sys.argv) if command is None else list(command)
         self.path: Path | None = None
@@ -380,6 +442,11 @@ class OutputFolder:
                 n = len(contents)
                 self._fail(f"the folder exists and is not empty ({n} entr{'y' if n == 1 else 'ies'}); pass {hint}, "
                            "or choose another folder")
+            if contents and self.resume:
+                why = identity_mismatch(path, self.identity, self.command)
+                if why:
+                    self._fail(f"--resume refused: {why}; resume with the same command and options, or choose "
+                               "another folder")
             if contents and self.overwrite and not self.resume and not _is_auv_mj_folder(path):
                 self._fail(f"--overwrite refused: the folder is not an auv-mj output folder (no {MANIFEST} "
                            f"or {INCOMPLETE}); empty it yourself or choose another folder")
@@ -516,7 +583,7 @@ class OutputFolder:
                     p.unlink()
         (path / MANIFEST).unlink(missing_ok=True)  # a resumed folder is incomplete again
         write_json(path / INCOMPLETE, {"status": "running", "command": self.command_line, "pid": os.getpid(),
-                                       "started": self._started})
+                                       "started": self._started, "argv": self.command, "identity": self.identity})
 
     @property
     def command_line(self) -> str:
@@ -526,7 +593,8 @@ class OutputFolder:
         return "auv-mj " + " ".join(shlex.quote(a) for a in args)
 
     def _finish(self, path: Path) -> None:
-        write_manifest(path, command=self.command_line, argv=self.command, versions=versions(),
+        write_manifest(path, command=self.command_line, argv=self.command, identity=self.identity,
+                       versions=versions(),
                        started=self._started,
                        finished=_dt.datetime.now().astimezone().isoformat(timespec="seconds"),
                        wall_s=round(time.perf_counter() - self._t0, 3))
@@ -539,7 +607,7 @@ class OutputFolder:
         reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"failed ({type(exc).__name__})"
         with contextlib.suppress(OSError):
             write_json(marker, {"status": reason, "command": self.command_line, "pid": os.getpid(),
-                                "started": self._started})
+                                "started": self._started, "argv": self.command, "identity": self.identity})
 
     def _unlock(self, path: Path) -> None:
         if self._fd is None:
