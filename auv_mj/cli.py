@@ -334,7 +334,7 @@ def cmd_compare(args) -> int:
             stats, rankings, "compare", ("rmse_y", "rmse_x", "rmse_y_after", "reaching_time", "control_tv"))
         study.write_table(rows, out, markdown=md)
         figures.write_study_figures(out, [("compare", [(r.scenario.name, r.scenario) for r in results], results)],
-                                    pool)
+                                    pool, stats=stats)
         combined = artifacts.write_combined(results, out)
         check = None
         if args.plant == "analytic":   # the fast path: re-run a sample on MuJoCo and report the difference

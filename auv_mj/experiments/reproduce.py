@@ -296,7 +296,7 @@ def _run(out, cfg, executor, gains_file, gains, extra, figures, t_start, paper_p
     written = []
     if figures:
         written = figs.write_study_figures(out, [("paper", paper_pairs, paper_res),
-                                                 ("robust", robust_pairs, robust_res)], executor)
+                                                 ("robust", robust_pairs, robust_res)], executor, stats=stats)
     figures_wall = time.perf_counter() - t3
     total = time.perf_counter() - t_start
     outputs.write_json(out / "timing.json", {"simulation_s": sim_wall, "checks_s": check_wall, "stats_s": stats_wall,
