@@ -133,7 +133,7 @@ def cmd_maneuver(args) -> int:
     with folder.open(f"{args.name}-{args.plant}") as out:
         plant = plants.make_plant(args.plant, params, dt=args.dt)
         result = maneuvers.run_maneuver(args.name, plant, duration=duration, inputs=inputs)
-        outputs.write_csv(out / "trajectory.csv", result.columns)
+        artifacts.write_trajectory(out, result.columns, dt=args.dt, source="auv-mj maneuver")
         outputs.write_json(out / "summary.json", result.summary)
         c = result.columns
         rid = recording.recording_id("maneuver", {"maneuver": args.name, "vehicle": artifacts.vehicle_config(params),
@@ -228,12 +228,20 @@ def cmd_run(args) -> int:
     print(f"{scenario.name} / {scenario.controller.name} / {args.plant} / seed {scenario.seed}: "
           f"{result.status}{' (' + result.reason + f' at t = {result.diverged_at:g} s)' if result.reason else ''}"
           f"  [{wall:.2f} s wall for {scenario.duration:g} s simulated]")
-    for key in ("ise", "iae", "rmse"):
-        print(f"  {key.upper():<5s} x_e {m[key]['x_e']:10.4g}   y_e {m[key]['y_e']:10.4g}")
-    print(f"  control TV {m['control_tv']:.4g} N m, saturation {100 * m['saturation_fraction']:.3g} %, "
-          f"settling {m['settling_time']:.4g} s")
+    for key, unit in (("ise", "m²·s"), ("iae", "m·s"), ("rmse", "m")):
+        print(f"  {key.upper():<5s} x_e {m[key]['x_e']:10.4g}   y_e {m[key]['y_e']:10.4g}   [{unit}]")
+    after = m.get("after_transient") or {}
+    if after.get("from_s") and not after.get("whole_run"):
+        print(f"  RMSE after the transient (t >= {after['from_s']:g} s): x_e {after['rmse']['x_e']:.4g} m, "
+              f"y_e {after['rmse']['y_e']:.4g} m")
+    else:
+        print("  (no transient configured, metrics.transient = 0: the after-transient metrics repeat these)")
+    print(f"  control TV {m['control_tv']:.4g} N·m, saturation {100 * m['saturation_fraction']:.3g} % of the "
+          f"periods, settling {m['settling_time']:.4g} s, reaching {m['reaching_time']:.4g} s")
     _print_legs(m.get("legs"))
-    print(f"wrote {out}/trajectory.csv, metrics.json, run.rrd, manifest.json")
+    print(f"  log: one row per control period ({scenario.control_period:g} s, {1 / scenario.control_period:g} Hz; "
+          f"physics step {scenario.dt:g} s); units in trajectory.csv.schema.json, metrics.json.schema.json")
+    print(f"wrote {out}/trajectory.csv, metrics.json (each with its .schema.json), run.rrd, manifest.json")
     return 0
 
 
@@ -459,7 +467,7 @@ def cmd_hil(args) -> int:
     import subprocess
 
     from auv_mj.experiments import hil, hil_protocol
-    from auv_mj.io import artifacts, outputs, recording
+    from auv_mj.io import artifacts, recording
 
     folder = _output_folder(args) if args.role != "controller" else None
     if not 0 < args.realtime_factor <= 1000:
@@ -523,12 +531,12 @@ def cmd_hil(args) -> int:
                 except subprocess.TimeoutExpired:
                     child.kill()
                     child.communicate()
-        outputs.write_csv(out / "trajectory.csv", res["columns"])
-        outputs.write_json(out / "metrics.json", {
+        artifacts.write_trajectory(out, res["columns"], dt=scenario.dt, source="auv-mj hil")
+        artifacts.write_metrics(out, {
             "scenario": scenario.name, "controller": scenario.controller.name, "plant": "mujoco-hil",
             "seed": scenario.seed, "status": res["status"], "reason": "; ".join(res["reasons"]),
             "reasons": res["reasons"], "duration": scenario.duration, "dt": scenario.dt, **res["metrics"],
-            "hil": res["hil"], "config": scenario.to_dict()})
+            "hil": res["hil"], "config": scenario.to_dict()}, source="auv-mj hil")
         c = res["columns"]
         params = scenario.vehicle_params()
         rid = recording.recording_id("hil", {"scenario": scenario.to_dict(),

@@ -18,7 +18,7 @@ def test_maneuver_writes_trajectory_summary_and_recording(tmp_path):
     out = tmp_path / "tc"
     assert cli.main(["maneuver", "turning-circle", "--plant", "analytic", "--duration", "40", "--out", str(out)]) == 0
     traj = read_csv(out / "trajectory.csv")
-    assert list(traj) == COLUMNS
+    assert list(traj) == [*COLUMNS, "psi_wrapped"]            # the heading wrapped to (-pi, pi], appended
     assert traj["t"][-1] == pytest.approx(40.0) and len(traj["t"]) == 4001
     summary = json.loads((out / "summary.json").read_text())
     assert summary["plant"] == "analytic" and summary["tactical_diameter_m"] > 0

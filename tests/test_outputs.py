@@ -36,7 +36,8 @@ def test_manifest_lists_every_file_and_verify_detects_changes(tmp_path, capsys):
     out = tmp_path / "r"
     assert cli.main(["run", "circle", *FAST, "--out", str(out)]) == 0
     names = sorted(p.name for p in out.iterdir())
-    assert names == sorted(["trajectory.csv", "metrics.json", "run.rrd", MANIFEST])   # no marker, no lock left
+    assert names == sorted(["trajectory.csv", "metrics.json", "trajectory.csv.schema.json", "metrics.json.schema.json",
+                            "run.rrd", MANIFEST])   # no marker, no lock left
     doc = json.loads((out / MANIFEST).read_text())
     assert doc["status"] == "complete" and doc["argv"][1:3] == ["run", "circle"]
     assert doc["command"].startswith("auv-mj run circle") and doc["wall_s"] > 0
@@ -46,10 +47,11 @@ def test_manifest_lists_every_file_and_verify_detects_changes(tmp_path, capsys):
     for f in doc["files"]:
         data = (out / f["path"]).read_bytes()
         assert f["size"] == len(data) and f["sha256"] == hashlib.sha256(data).hexdigest()
-    assert {f["path"] for f in doc["files"]} == {"trajectory.csv", "metrics.json", "run.rrd"}
+    assert {f["path"] for f in doc["files"]} == {"trajectory.csv", "metrics.json", "run.rrd",
+                                                 "trajectory.csv.schema.json", "metrics.json.schema.json"}
     capsys.readouterr()
     assert cli.main(["verify", str(out)]) == 0
-    assert "complete (3 files" in capsys.readouterr().out
+    assert "complete (5 files" in capsys.readouterr().out
     # one changed byte, same size: only the hash can tell
     raw = bytearray((out / "metrics.json").read_bytes())
     raw[-3] = ord("7") if raw[-3] != ord("7") else ord("8")
@@ -158,9 +160,10 @@ def test_a_killed_study_resumes_skipping_complete_runs(tmp_path, capsys):
         for run in (ref / "runs").rglob(f):
             assert (out / run.relative_to(ref)).read_bytes() == run.read_bytes()
     assert outputs.verify(out) == []
-    # a run whose configuration differs is not reused: another horizon reruns everything
-    assert cli.main([*args[:-4], "--duration", "20", "--executor", "serial", "--resume", "--out", str(out)]) == 0
-    assert "resumed: 0 of 4 runs" in capsys.readouterr().out
+    # another configuration is refused (it would leave a mixture of both that verify calls complete)
+    assert cli.main([*args[:-4], "--duration", "20", "--executor", "serial", "--resume", "--out", str(out)]) == 2
+    assert "other options (--duration 30.0 there, 20.0 here)" in capsys.readouterr().err
+    assert outputs.verify(out) == []
 
 
 def test_out_under_proc_and_files_are_refused_before_any_simulation(tmp_path):

@@ -14,21 +14,42 @@ from pathlib import Path
 
 import numpy as np
 
-from auv_mj.io import outputs, recording
+from auv_mj.io import outputs, recording, schema
 from auv_mj.loop.simulation import LOG_COLUMNS, RunResult
 
-__all__ = ["write_run", "load_run", "run_key", "run_recording", "run_recording_id", "write_combined",
+__all__ = ["write_run", "write_trajectory", "write_metrics",
+           "load_run", "run_key", "run_recording", "run_recording_id", "write_combined",
            "combined_recording", "TRAJECTORY_COLUMNS", "LOG_UNITS"]
 
 #: trajectory.csv columns: the contract's base and closed-loop columns first, then extras
 TRAJECTORY_COLUMNS = LOG_COLUMNS
 
-#: unit of each logged quantity (docs/conventions.md); every recorded series name carries it
-LOG_UNITS = {"t": "s", "x": "m", "y": "m", "psi": "rad", "u": "m/s", "v": "m/s", "r": "rad/s",
-             "thrust_port": "N", "thrust_stbd": "N", "s": "m", "x_e": "m", "y_e": "m", "psi_d": "rad",
-             "u_d": "m/s", "F_u": "N", "N": "N·m", "N_applied": "N·m", "sigma": "rad/s", "x_t": "m", "y_t": "m",
-             "e_psi": "rad", "r_d": "rad/s", "F_u_applied": "N", "saturated": "-", "tau_x": "N", "tau_y": "N",
-             "tau_n": "N·m", "current_x": "m/s", "current_y": "m/s", "command_age_ms": "ms"}
+#: unit of each logged quantity (declared once, with its meaning, in `auv_mj.io.schema.COLUMNS`); every
+#: recorded series name carries it
+LOG_UNITS = schema.UNITS
+
+
+def write_trajectory(out: Path, columns, *, dt: float | None = None, source: str = "auv-mj run") -> Path:
+    """``trajectory.csv`` (the given columns, in order, then ``psi_wrapped``: the heading in (-pi, pi],
+    appended so that every other column keeps its place; ``psi`` itself stays continuous) and
+    ``trajectory.csv.schema.json`` beside it (units, meanings, the sample period read off the time
+    column, the physics step `dt`)."""
+    cols = dict(columns)
+    if "psi" in cols and "psi_wrapped" not in cols:
+        cols["psi_wrapped"] = _wrap(cols["psi"])
+    t = np.asarray(cols.get("t", ()), float)
+    period = round(float(np.median(np.diff(t))), 9) if t.size > 1 else None
+    path = outputs.write_csv(Path(out) / "trajectory.csv", cols)
+    outputs.write_json(Path(out) / ("trajectory.csv" + schema.SCHEMA_SUFFIX),
+                       schema.trajectory_schema(list(cols), sample_period=period, dt=dt, source=source))
+    return path
+
+
+def write_metrics(out: Path, doc: dict, source: str = "auv-mj run") -> Path:
+    """``metrics.json`` and ``metrics.json.schema.json`` beside it (every key with its unit)."""
+    path = outputs.write_json(Path(out) / "metrics.json", doc)
+    outputs.write_json(Path(out) / ("metrics.json" + schema.SCHEMA_SUFFIX), schema.metrics_schema(doc, source))
+    return path
 
 
 def vehicle_config(params) -> dict:
@@ -52,7 +73,8 @@ def _name(result: RunResult) -> str:
 
 
 def _wrap(a: np.ndarray) -> np.ndarray:
-    return (np.asarray(a, float) + np.pi) % (2.0 * np.pi) - np.pi
+    """Angles wrapped to (-pi, pi] (docs/conventions.md)."""
+    return np.pi - np.mod(np.pi - np.asarray(a, float), 2.0 * np.pi)
 
 
 def run_recording(result: RunResult, recording_id: str | None = None, decimate: int = 1) -> recording.RunRecording:
@@ -123,8 +145,8 @@ def write_run(result: RunResult, out: Path, *, recording_id: str | None = None, 
     if key is not None:
         (out / outputs.MANIFEST).unlink(missing_ok=True)
     if result.log is not None:
-        outputs.write_csv(out / "trajectory.csv", {k: result.log[k] for k in TRAJECTORY_COLUMNS})
-    outputs.write_json(out / "metrics.json", result.metrics_document())
+        write_trajectory(out, {k: result.log[k] for k in TRAJECTORY_COLUMNS}, dt=result.scenario.dt)
+    write_metrics(out, result.metrics_document())
     if rrd and result.log is not None:
         run_recording(result, recording_id, decimate).save(out / "run.rrd")
     if key is not None:

@@ -135,6 +135,7 @@ class MetricsAccumulator:
             "rmse": {"x_e": rms(a[SQ_X], K), "y_e": rms(a[SQ_Y], K)},
             "after_transient": {
                 "from_s": self.cfg.transient,
+                "whole_run": self.cfg.transient <= 0.0,   # no transient configured: repeats the whole run
                 "ise": {"x_e": float(a[SQA_X]), "y_e": float(a[SQA_Y])},
                 "iae": {"x_e": float(a[ABA_X]), "y_e": float(a[ABA_Y])},
                 "rmse": {"x_e": rms(a[SQA_X], Ka), "y_e": rms(a[SQA_Y], Ka)},
@@ -173,6 +174,7 @@ def from_log(t: np.ndarray, x_e: np.ndarray, y_e: np.ndarray, N: np.ndarray, sat
     T = period
     after = t >= config.transient - 1e-12
     out = {"ise": {}, "iae": {}, "rmse": {}, "after_transient": {"from_s": config.transient,
+                                                                   "whole_run": config.transient <= 0.0,
                                                                    "ise": {}, "iae": {}, "rmse": {}}}
     for name, e in (("x_e", x_e), ("y_e", y_e)):
         out["ise"][name] = float(np.sum(e**2) * T)
