@@ -3,10 +3,11 @@
 import numpy as np
 import pytest
 
+from auv_mj.controllers.registry import BUILTIN_NAMES
 from auv_mj.loop.scenario import builtin_scenarios, load_scenario
 from auv_mj.loop.simulation import simulate
 
-CONTROLLERS = ("pd", "smc", "tsmc", "sta-sosmc")
+CONTROLLERS = BUILTIN_NAMES   # every built-in law (auv_mj.controllers.registry)
 DISTURBED = ["disturbance.preset=paper", "disturbance.current=[0.1, -0.05]", "disturbance.current_sigma=0.05",
              "disturbance.current_tau=30", "disturbance.noise.position=0.1", "disturbance.noise.heading=0.01",
              "disturbance.noise.yaw_rate=0.001"]
@@ -44,7 +45,8 @@ def test_compiled_loop_equals_the_reference_loop(name):
     """Every controller on both plants, undisturbed and with every disturbance source on."""
     for controller in CONTROLLERS:
         for extra in ([], DISTURBED):
-            runs = [load_scenario(name, ["duration=6", f"controller.name={controller}", f"seed={k}", *extra])
+            fixed = ["path.seed=3"] if name == "random" else []   # a random path is drawn per seed: one batch
+            runs = [load_scenario(name, ["duration=6", f"controller.name={controller}", f"seed={k}", *fixed, *extra])
                     for k in range(2)]
             for plant in ("analytic", "mujoco"):
                 assert_same(simulate(runs, plant=plant, engine="reference"), simulate(runs, plant=plant))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 from auv_mj.cli import main
-from auv_mj.io import outputs
+from auv_mj.io import manifests as outputs
 
 FAST = ["--duration", "2", "--set", "dt=0.05"]
 

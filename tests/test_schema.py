@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from auv_mj.experiments import hil
-from auv_mj.io import artifacts, outputs, schema
+from auv_mj.io import artifacts, atomic_files, schema
 from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import LOG_COLUMNS, simulate
 from auv_mj.physics.maneuvers import STATE_COLUMNS
@@ -44,7 +44,7 @@ def test_trajectory_schema_lists_the_file_columns_with_units_and_the_log_rate(ru
     s = r.scenario
     assert doc["x-sample-period-s"] == pytest.approx(s.control_period) and doc["x-physics-step-s"] == s.dt
     assert doc["x-sample-rate-hz"] == pytest.approx(1.0 / s.control_period)
-    c = outputs.read_csv(out / "trajectory.csv")
+    c = atomic_files.read_csv(out / "trajectory.csv")
     assert np.ptp(c["psi"]) > 2 * np.pi                                       # continuous through the laps
     w = c["psi_wrapped"]
     assert np.all((w > -np.pi) & (w <= np.pi))

@@ -38,7 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
-from auv_mj.io import outputs
+from auv_mj.batch.executors import Pool, map_ordered, running
+from auv_mj.io import atomic_files
 
 __all__ = ["COLORS", "KINDS", "color", "write_study_figures", "figure_jobs", "draw_figure", "draw_scenario",
            "build_figure", "envelope", "thin_track"]
@@ -150,16 +151,14 @@ def thin_track(x: np.ndarray, y: np.ndarray, tol: float, boxes=(), box_tol=()) -
 
 # -- jobs (parent side) ----------------------------------------------------------------------------
 
-def write_study_figures(out: Path, parts, executor="serial", stats=None) -> list[Path]:
+def write_study_figures(out: Path, parts, executor: str | Pool = "serial", stats=None) -> list[Path]:
     """Draw the figures of every scenario into ``out/figures``; returns the files.
 
     `parts` is a list of (study name, [(label, scenario)], results); `executor` a spec or a running
-    pool (`auv_mj.tuning.executors.running`): the figures are drawn in parallel. `stats` (the rows of
-    `auv_mj.experiments.statistics.summarize`) gives the medians' CIs drawn; without it they are
-    bootstrapped here the same way.
+    pool (`auv_mj.batch.executors.running`): the figures are drawn in parallel, one figure per task.
+    `stats` (the rows of `auv_mj.experiments.statistics.summarize`) gives the medians' CIs drawn;
+    without it they are bootstrapped here the same way.
     """
-    from auv_mj.tuning.executors import map_ordered, running
-
     tasks = figure_jobs(parts, stats)
     with running(executor) as pool:
         drawn = map_ordered(_draw_task, tasks, pool, desc=None)
@@ -167,7 +166,7 @@ def write_study_figures(out: Path, parts, executor="serial", stats=None) -> list
     figdir = Path(out) / "figures"
     for files in drawn:
         for name, data in files.items():
-            written.append(outputs.atomic_write_bytes(figdir / name, data))
+            written.append(atomic_files.atomic_write_bytes(figdir / name, data))
     return written
 
 

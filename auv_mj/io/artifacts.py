@@ -9,15 +9,18 @@ reads such a run back (for a resumed study) only when that manifest is complete 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
+from collections import OrderedDict
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from auv_mj.io import outputs, recording, schema
+from auv_mj.io import atomic_files, manifests, recording, schema
 from auv_mj.loop.simulation import LOG_COLUMNS, RunResult
 
-__all__ = ["write_run", "write_trajectory", "write_metrics",
+__all__ = ["write_run", "write_trajectory", "write_metrics", "write_metrics_schema",
            "load_run", "run_key", "run_recording", "run_recording_id", "write_combined",
            "combined_recording", "TRAJECTORY_COLUMNS", "LOG_UNITS"]
 
@@ -39,16 +42,22 @@ def write_trajectory(out: Path, columns, *, dt: float | None = None, source: str
         cols["psi_wrapped"] = _wrap(cols["psi"])
     t = np.asarray(cols.get("t", ()), float)
     period = round(float(np.median(np.diff(t))), 9) if t.size > 1 else None
-    path = outputs.write_csv(Path(out) / "trajectory.csv", cols)
-    outputs.write_json(Path(out) / ("trajectory.csv" + schema.SCHEMA_SUFFIX),
-                       schema.trajectory_schema(list(cols), sample_period=period, dt=dt, source=source))
+    path = atomic_files.write_csv(Path(out) / "trajectory.csv", cols)
+    atomic_files.write_json(Path(out) / ("trajectory.csv" + schema.SCHEMA_SUFFIX),
+                            schema.trajectory_schema(list(cols), sample_period=period, dt=dt, source=source))
     return path
 
 
+def write_metrics_schema(out: Path, doc: dict, source: str = "auv-mj run") -> Path:
+    """``metrics.json.schema.json`` for the metrics document `doc` (every key with its unit)."""
+    return atomic_files.write_json(Path(out) / ("metrics.json" + schema.SCHEMA_SUFFIX),
+                                   schema.metrics_schema(doc, source))
+
+
 def write_metrics(out: Path, doc: dict, source: str = "auv-mj run") -> Path:
-    """``metrics.json`` and ``metrics.json.schema.json`` beside it (every key with its unit)."""
-    path = outputs.write_json(Path(out) / "metrics.json", doc)
-    outputs.write_json(Path(out) / ("metrics.json" + schema.SCHEMA_SUFFIX), schema.metrics_schema(doc, source))
+    """``metrics.json`` and ``metrics.json.schema.json`` beside it."""
+    path = atomic_files.write_json(Path(out) / "metrics.json", doc)
+    write_metrics_schema(out, doc, source)
     return path
 
 
@@ -91,8 +100,8 @@ def run_recording(result: RunResult, recording_id: str | None = None, decimate: 
     path = s.make_path()
     rec.reference_path(path.sample(ds=1.0))
     if getattr(path, "turns", None) is not None:   # a survey path of legs: draw the plan too
-        turns = [path.evaluate(np.linspace(a, b, max(int((b - a) / 0.5), 2) + 1)).position for a, b in path.turn_s]
-        rec.survey(path.points, turns, path.closed)
+        turns = [path.evaluate(np.linspace(a, b, max(int((b - a) / 0.5), 2) + 1)).position for a, b in path.turn_s]  # pyright: ignore[reportAttributeAccessIssue]
+        rec.survey(path.points, turns, path.closed)  # pyright: ignore[reportAttributeAccessIssue]
     rec.vehicle(t, c["x"], c["y"], c["psi"], params.semi_axes)
     rec.thrusters(t, c["thrust_port"], c["thrust_stbd"], params.lever_arm, params.thruster_x, params.thrust_max)
     rec.target(t, c["x_t"], c["y_t"])
@@ -104,7 +113,25 @@ def run_recording(result: RunResult, recording_id: str | None = None, decimate: 
     rec.series("yaw_moment", t, {"N": c["N"], "N_applied": c["N_applied"]}, u)
     if np.isfinite(c["sigma"]).any():
         rec.series("sigma", t, {"sigma": c["sigma"]}, u)
+    if np.isfinite(c.get("nees", np.array([np.nan]))).any():   # the navigation filter ran
+        _estimate(rec, c, u)
     return rec
+
+
+def _estimate(rec: recording.RunRecording, c: dict, u: dict) -> None:
+    """The filter's estimate track with its covariance ellipse at each fix, the position error
+    against its 1-sigma, and the fixes' innovations (NIS) (docs/model.md §8.6)."""
+    t = c["t"]
+    cov = np.empty((len(t), 2, 2))
+    cov[:, 0, 0], cov[:, 1, 1] = c["x_hat_sd"] ** 2, c["y_hat_sd"] ** 2
+    cov[:, 0, 1] = cov[:, 1, 0] = c["xy_hat_cov"]
+    rec.estimate(t, c["x_hat"], c["y_hat"], cov, np.column_stack([c["fix_x"], c["fix_y"]]), c["fix_rejected"])
+    err = np.hypot(c["x"] - c["x_hat"], c["y"] - c["y_hat"])
+    rec.series("navigation_error", t, {"position_error": err, "x_hat_sd": c["x_hat_sd"], "y_hat_sd": c["y_hat_sd"]},
+               u)
+    at = np.isfinite(c["fix_nis"])
+    if at.any():
+        rec.series("fix_innovation", t[at], {"fix_nis": c["fix_nis"][at]}, u)
 
 
 #: metrics.json keys that identify the run rather than measure it (see RunResult.metrics_document)
@@ -114,8 +141,45 @@ _IDENTITY = ("scenario", "controller", "plant", "seed", "status", "diverged_at",
 
 def run_key(scenario, plant: str, record: bool, decimate: int = 1) -> str:
     """The identity of a run's results: resolved configuration, plant, what is logged, auv-mj version."""
-    return outputs.content_key({"config": scenario.to_dict(), "plant": plant, "record": bool(record),
-                                "decimate": int(decimate), "auv_mj": outputs.versions()["auv-mj"]})
+    text = json.dumps({"config": _CONFIG, "plant": plant, "record": bool(record), "decimate": int(decimate),
+                       "auv_mj": manifests.versions()["auv-mj"]}, sort_keys=True, separators=(",", ":"),
+                      allow_nan=True)
+    text = text.replace(json.dumps(_CONFIG), _config_texts(scenario)[1], 1)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+# The configuration of a study's runs differs between the seeds of one cell only in `seed` (the
+# scenarios are ``dataclasses.replace(base, seed=k)`` of one base, sharing its field objects), so its
+# JSON is made once per cell with a placeholder for the seed and then only the seed is substituted:
+# the text is the same, byte for byte, as dumping each run's ``Scenario.to_dict()`` (tested), at a
+# fraction of the cost (a study writes thousands of runs).
+_SEED, _CONFIG = "\x00seed\x00", "\x00config\x00"
+_TEXTS: OrderedDict[tuple, tuple] = OrderedDict()
+
+
+def _config_texts(scenario) -> tuple[str, str]:
+    """(indented text as nested in metrics.json, canonical compact text with sorted keys) of the
+    scenario's ``to_dict()``."""
+    names = [f.name for f in dataclasses.fields(scenario) if f.name != "seed"]
+    key = tuple(id(getattr(scenario, n)) for n in names)
+    hit = _TEXTS.get(key)
+    if hit is None or any(getattr(hit[0], n) is not getattr(scenario, n) for n in names):
+        d = atomic_files.to_jsonable(scenario.to_dict())
+        d["seed"] = _SEED
+        pretty = json.dumps(d, indent=2, allow_nan=True).replace("\n", "\n  ")
+        compact = json.dumps(d, sort_keys=True, separators=(",", ":"), allow_nan=True)
+        hit = (scenario, pretty, compact)
+        _TEXTS[key] = hit
+        if len(_TEXTS) > 512:
+            _TEXTS.popitem(last=False)
+    seed, placeholder = json.dumps(int(scenario.seed)), json.dumps(_SEED)
+    return hit[1].replace(placeholder, seed, 1), hit[2].replace(placeholder, seed, 1)
+
+
+def metrics_text(result: RunResult) -> str:
+    """``metrics.json`` of a run (``RunResult.metrics_document`` as indented JSON)."""
+    text = json.dumps(atomic_files.to_jsonable(result.metrics_document(config=_CONFIG)), indent=2, allow_nan=True)
+    return text.replace(json.dumps(_CONFIG), _config_texts(result.scenario)[0], 1) + "\n"
 
 
 def load_run(folder: Path, scenario, plant: str, key: str) -> RunResult | None:
@@ -123,11 +187,11 @@ def load_run(folder: Path, scenario, plant: str, key: str) -> RunResult | None:
     import json
 
     folder = Path(folder)
-    if outputs.complete_manifest(folder, key) is None:
+    if manifests.complete_manifest(folder, key) is None:
         return None
     try:
         doc = json.loads((folder / "metrics.json").read_text(encoding="utf-8"))
-        log = outputs.read_csv(folder / "trajectory.csv") if (folder / "trajectory.csv").is_file() else None
+        log = atomic_files.read_csv(folder / "trajectory.csv") if (folder / "trajectory.csv").is_file() else None
     except (OSError, ValueError):
         return None
     metrics = {k: v for k, v in doc.items() if k not in _IDENTITY}
@@ -143,15 +207,16 @@ def write_run(result: RunResult, out: Path, *, recording_id: str | None = None, 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if key is not None:
-        (out / outputs.MANIFEST).unlink(missing_ok=True)
+        (out / manifests.MANIFEST).unlink(missing_ok=True)
     if result.log is not None:
         write_trajectory(out, {k: result.log[k] for k in TRAJECTORY_COLUMNS}, dt=result.scenario.dt)
-    write_metrics(out, result.metrics_document())
+    atomic_files.atomic_write_bytes(out / "metrics.json", metrics_text(result).encode())
+    write_metrics_schema(out, result.metrics_document(config=_CONFIG))
     if rrd and result.log is not None:
         run_recording(result, recording_id, decimate).save(out / "run.rrd")
     if key is not None:
         s = result.scenario
-        outputs.write_manifest(out, key=key, scenario=s.name, controller=s.controller.name, seed=s.seed,
+        manifests.write_manifest(out, key=key, scenario=s.name, controller=s.controller.name, seed=s.seed,
                                plant=result.plant)
     return out
 
@@ -175,7 +240,7 @@ def combined_recording(results: Sequence[RunResult], decimate: int = 1) -> recor
     sl = slice(None, None, max(int(decimate), 1))
     runs, ids = [], []
     for r in first.values():
-        c = {k: v[sl] for k, v in r.log.items()}
+        c = {k: v[sl] for k, v in r.log.items()}  # pyright: ignore[reportOptionalMemberAccess]
         s = r.scenario
         runs.append(recording.ComparedRun(
             scenario=s.name, controller=s.controller.name, path_xy=s.make_path().sample(ds=1.0), t=c["t"],

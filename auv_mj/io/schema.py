@@ -75,6 +75,16 @@ COLUMNS: dict[str, tuple[str, str]] = {
     "x_hat_sd": ("m", "1-sigma of the estimated x"),
     "y_hat_sd": ("m", "1-sigma of the estimated y"),
     "psi_hat_sd": ("rad", "1-sigma of the estimated heading"),
+    "xy_hat_cov": ("m^2", "covariance of the estimated x and y"),
+    "current_x_hat": ("m/s", "estimated ocean current, inertial x"),
+    "current_y_hat": ("m/s", "estimated ocean current, inertial y"),
+    "gyro_bias_hat": ("rad/s", "estimated gyro bias"),
+    "nees": ("-", "normalised estimation error squared of the position estimate"),
+    "fix_x": ("m", "position fix received in this period, inertial x (NaN: none)"),
+    "fix_y": ("m", "position fix received in this period, inertial y (NaN: none)"),
+    "fix_nis": ("-", "normalised innovation squared of the fix"),
+    "fix_rejected": ("-", "flag: the fix was rejected by the innovation gate"),
+    "position_error": ("m", "distance between the estimated and the true position"),
 }
 
 #: unit of each column (what the recordings name their series with)

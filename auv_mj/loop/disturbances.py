@@ -51,9 +51,10 @@ Presets (explicitly given fields win; ``[disturbance.noise]`` fields likewise):
     Everything at once, drawn per seed: uncertainty 0.2 "uniform" including the thrust
     effectiveness, the paper's bias and delta_d, a current of random direction up to 0.3 m/s plus
     Gauss-Markov variation (0.05 m/s, 300 s), a thruster losing up to 30 % at a random time, and
-    sensor noise at the levels of `ROBUST_NOISE`: compass/AHRS heading 0.5 deg, DVL velocity
-    0.01 m/s, gyro yaw rate 0.1 deg/s, position fixes (a navigation solution) 0.1 m, per 20 Hz
-    sample.
+    the navigation filter (docs/model.md §8; its sensors replace the noise); with
+    ``navigation.filter = "none"`` sensor noise at the levels of `ROBUST_NOISE`: compass/AHRS heading
+    0.5 deg, DVL velocity 0.01 m/s, gyro yaw rate 0.1 deg/s, position fixes (a navigation
+    solution) 0.1 m, per 20 Hz sample.
 """
 
 from __future__ import annotations
@@ -229,6 +230,9 @@ def _factors(g: np.random.Generator, distribution: str, width: float, k: int) ->
 def draw(config: DisturbanceConfig, seed: int, nominal: VehicleParams, duration: float) -> Draws:
     """The once-per-run draws of `config` for `seed` (module docstring; duration [s] for the fault)."""
     c = config
+    # a resolved configuration (presets applied) has every draw's setting
+    assert (c.uncertainty is not None and c.uncertainty_distribution is not None and c.current_max is not None
+            and c.fault_fraction is not None)
     k = len(COEFFICIENTS)
     if c.uncertainty == 0:
         factors, gain = np.ones(k), np.ones(2)
@@ -282,7 +286,7 @@ class _Blocks:
     def __init__(self, generators: list[np.random.Generator], k: int, draw):
         self.gens, self.k, self.draw = generators, k, draw
         self.pos = BLOCK
-        self.buf = None
+        self.buf = np.empty((0, 0, 0))
 
     def block(self) -> np.ndarray:
         """The next `BLOCK` periods at once, (BLOCK, n, k) (the same draws `next` would hand out)."""

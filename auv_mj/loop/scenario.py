@@ -24,6 +24,7 @@ A scenario file (or a built-in one, ``auv_mj/scenarios/<name>.toml``)::
     [disturbance]  preset, uncertainty, bias, random_amplitude, current, ... (auv_mj.loop.disturbances)
     [disturbance.noise]  position, heading, velocity, yaw_rate
     [metrics]      transient, settling_band, divergence_distance
+    [navigation]   filter = "ekf" | "none" and the sensors (auv_mj.navigation.config)
 
 Unknown keys and bad values are `ConfigError`s naming the file (or the ``--set`` option) and the
 key. ``--set KEY=VALUE`` overrides use dotted keys, e.g. ``--set controller.gains.k_p=80``.
@@ -38,13 +39,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import auv_mj.controllers as controllers
 from auv_mj import config as cfg
 from auv_mj.config import check_range
+from auv_mj.controllers.base import SurgeConfig
 from auv_mj.errors import ConfigError
+from auv_mj.guidance import paths
 from auv_mj.guidance.laws import GuidanceConfig
 from auv_mj.loop import allocation
 from auv_mj.loop.disturbances import DisturbanceConfig
 from auv_mj.loop.metrics import MetricsConfig
+from auv_mj.navigation.config import NavigationConfig
 from auv_mj.physics.model import INTEGRATORS
 
 __all__ = ["Scenario", "ControllerConfig", "StartConfig", "load_scenario", "builtin_scenarios", "describe_builtin",
@@ -63,9 +68,6 @@ class ControllerConfig:
     allocation: str = "yaw-priority"
 
     def __post_init__(self):
-        import controllers
-        from controllers.base import SurgeConfig
-
         law = controllers.get_law(self.name)
         object.__setattr__(self, "gains", law.validate_gains(self.gains))
         surge = self.surge
@@ -123,6 +125,7 @@ class Scenario:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
+    navigation: NavigationConfig = field(default_factory=NavigationConfig)
     base_dir: str = ""   # folder of the scenario file (relative vehicle and CSV paths); not a TOML key
 
     def __post_init__(self):
@@ -149,6 +152,10 @@ class Scenario:
             raise ConfigError("give either initial_state or a [start] table, not both", key="start")
         if not isinstance(self.path, (str, dict)):
             raise ConfigError("must be a built-in path name or a table with a 'type' key", key="path")
+        # the filter follows the disturbance preset unless given (robust: "ekf"); docs/model.md §8
+        object.__setattr__(self, "navigation", self.navigation.resolved(self.disturbance.preset))
+        if self.navigation.on:
+            self.navigation.check_timing(self.control_period)
 
     @property
     def substeps(self) -> int:
@@ -180,8 +187,26 @@ class Scenario:
             v = str(Path(self.base_dir) / v)
         return load_vehicle(v)
 
+    def path_spec(self):
+        """The ``path`` entry as built: a random path (docs/model.md §2.6) gets the scenario's seed
+        and a ``min_radius`` from the vehicle's turning ability unless its table gives them (one
+        given below the vehicle's steady turning radius is an error)."""
+        p = self.path
+        if not (isinstance(p, dict) and p.get("type") == "random"):
+            return p
+        from auv_mj.guidance import random_path
+
+        extra: dict[str, Any] = {}
+        if "seed" not in p:
+            extra["seed"] = self.seed
+        if "min_radius" in p:
+            random_path.check_min_radius(p["min_radius"], self.vehicle, self.base_dir, self.guidance.speed)
+        else:
+            extra["min_radius"] = random_path.vehicle_min_radius(self.vehicle, self.base_dir, self.guidance.speed)
+        return {**p, **extra}
+
     def make_path(self):
-        return resolve_path(_freeze(self.path), self.base_dir)
+        return resolve_path(_freeze(self.path_spec()), self.base_dir)
 
 
 def _freeze(obj):
@@ -191,8 +216,6 @@ def _freeze(obj):
 @functools.lru_cache(maxsize=32)
 def resolve_path(path_spec: str, base_dir: str = ""):
     """Build (and cache) the Path object of a scenario's ``path`` entry."""
-    from auv_mj.guidance import paths
-
     if path_spec.startswith("{"):
         return paths.path_from_config(json.loads(path_spec), base_dir or None)
     return paths.make_path(path_spec)
@@ -201,8 +224,8 @@ def resolve_path(path_spec: str, base_dir: str = ""):
 def batch_key(s: Scenario) -> tuple:
     """Runs with equal keys can be stepped together in one batch: same structure and timing;
     they may differ in gains, seeds, disturbances, uncertainty and initial state."""
-    return (s.vehicle, s.base_dir, _freeze(s.path), s.duration, s.dt, s.control_period, s.integrator,
-            s.guidance, s.controller.name, s.controller.allocation, s.metrics)
+    return (s.vehicle, s.base_dir, _freeze(s.path_spec()), s.duration, s.dt, s.control_period, s.integrator,
+            s.guidance, s.controller.name, s.controller.allocation, s.metrics, s.navigation.filter)
 
 
 # -- loading ---------------------------------------------------------------------------------------
