@@ -386,7 +386,7 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
     written = []
     if figures:
         written = figs.write_study_figures(out, [("paper", paper_pairs, paper_res),
-                                                 ("robust", robust_pairs, robust_res)], executor)
+                                                 ("robust", robust_pairs, robust_res)], executor, stats=stats)
     figures_wall = time.perf_counter() - t3
     # the bare rate of the plant measured on the study's own workers before the simulation
     bound = {"physics_bound_s": steps / rates["bare_steps_per_s"], "bare_batch_steps_per_s": rates["bare_steps_per_s"]}
