@@ -16,7 +16,8 @@ import pytest
 from matplotlib.collections import Collection
 from matplotlib.lines import Line2D
 
-from auv_mj.experiments import figures, reproduce, study
+from auv_mj.batch import runs
+from auv_mj.experiments import figures, reproduce
 
 CTRLS = list(reproduce.CONTROLLERS)
 
@@ -28,8 +29,8 @@ def parts():
     gains = reproduce.tuned.load_gains(None)
     pa = [p for p in reproduce.paper_scenarios(cfg, gains, []) if p[0] == "paper-ellipse"]
     rb = [p for p in reproduce.robust_scenarios(cfg, gains, []) if p[0] == "sinusoid/PF/reach"]
-    ra = study.run_many([s for _, s in pa], plant="analytic", executor="serial", record=True)
-    rr = study.run_many([s for _, s in rb], plant="analytic", executor="serial", record=True)
+    ra = runs.run_many([s for _, s in pa], plant="analytic", executor="serial", record=True)
+    rr = runs.run_many([s for _, s in rb], plant="analytic", executor="serial", record=True)
     return [("paper", pa, ra), ("robust", rb, rr)]
 
 
