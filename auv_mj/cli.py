@@ -93,7 +93,23 @@ def _output_folder(args, resumable: bool = False):
     from auv_mj.io import outputs
 
     return outputs.OutputFolder(args.out, overwrite=args.overwrite, resume=resumable and args.resume,
-                                command=getattr(args, "argv_list", None), resumable=resumable)
+                                command=getattr(args, "argv_list", None), resumable=resumable,
+                                identity=_identity(args))
+
+
+#: parsed options that do not change what a command computes (where it runs, where it writes)
+_NOT_IDENTITY = {"out", "overwrite", "resume", "executor", "func", "argv_list", "command"}
+
+
+def _identity(args) -> dict:
+    """The command and the options that shape its results, stored in the folder's marker and manifest so
+    that ``--resume`` refuses a folder another command or configuration wrote. tune's options are left out:
+    its checkpoint compares the tuning's configuration itself and names what differs."""
+    command = getattr(args, "command", None)
+    if command == "tune":
+        return {"command": command}
+    return {"command": command, "options": {k: v for k, v in sorted(vars(args).items())
+                                            if k not in _NOT_IDENTITY and not callable(v)}}
 
 
 # -- commands -------------------------------------------------------------------------------------
@@ -123,7 +139,7 @@ def cmd_maneuver(args) -> int:
     with folder.open(f"{args.name}-{args.plant}") as out:
         plant = plants.make_plant(args.plant, params, dt=args.dt)
         result = maneuvers.run_maneuver(args.name, plant, duration=duration, inputs=inputs)
-        atomic_files.write_csv(out / "trajectory.csv", result.columns)
+        artifacts.write_trajectory(out, result.columns, dt=args.dt, source="auv-mj maneuver")
         atomic_files.write_json(out / "summary.json", result.summary)
         c = result.columns
         rid = recording.recording_id("maneuver", {"maneuver": args.name, "vehicle": artifacts.vehicle_config(params),
@@ -209,7 +225,10 @@ def cmd_run(args) -> int:
     folder = _output_folder(args)
     scenario = _scenario_from_args(args)
     print(_run_defaults_line(args, scenario))
+    from auv_mj.experiments.throughput import load_kernels
+
     with folder.open(f"{scenario.name}-{scenario.controller.name}-{args.plant}") as out:
+        startup = load_kernels(scenario, args.plant)   # compile (cold cache) or load: not simulation time
         t0 = time.perf_counter()
         (result,) = simulate([scenario], plant=args.plant)
         wall = time.perf_counter() - t0
@@ -217,13 +236,22 @@ def cmd_run(args) -> int:
     m = result.metrics
     print(f"{scenario.name} / {scenario.controller.name} / {args.plant} / seed {scenario.seed}: "
           f"{result.status}{' (' + result.reason + f' at t = {result.diverged_at:g} s)' if result.reason else ''}"
-          f"  [{wall:.2f} s wall for {scenario.duration:g} s simulated]")
-    for key in ("ise", "iae", "rmse"):
-        print(f"  {key.upper():<5s} x_e {m[key]['x_e']:10.4g}   y_e {m[key]['y_e']:10.4g}")
-    print(f"  control TV {m['control_tv']:.4g} N m, saturation {100 * m['saturation_fraction']:.3g} %, "
-          f"settling {m['settling_time']:.4g} s")
+          f"  [{wall:.2f} s wall for {scenario.duration:g} s simulated; start-up (compiled kernels "
+          f"{'loaded' if startup < 5.0 else 'compiled'}) {startup:.1f} s]")
+    for key, unit in (("ise", "m²·s"), ("iae", "m·s"), ("rmse", "m")):
+        print(f"  {key.upper():<5s} x_e {m[key]['x_e']:10.4g}   y_e {m[key]['y_e']:10.4g}   [{unit}]")
+    after = m.get("after_transient") or {}
+    if after.get("from_s") and not after.get("whole_run"):
+        print(f"  RMSE after the transient (t >= {after['from_s']:g} s): x_e {after['rmse']['x_e']:.4g} m, "
+              f"y_e {after['rmse']['y_e']:.4g} m")
+    else:
+        print("  (no transient configured, metrics.transient = 0: the after-transient metrics repeat these)")
+    print(f"  control TV {m['control_tv']:.4g} N·m, saturation {100 * m['saturation_fraction']:.3g} % of the "
+          f"periods, settling {m['settling_time']:.4g} s, reaching {m['reaching_time']:.4g} s")
     _print_legs(m.get("legs"))
-    print(f"wrote {out}/trajectory.csv, metrics.json, run.rrd, manifest.json")
+    print(f"  log: one row per control period ({scenario.control_period:g} s, {1 / scenario.control_period:g} Hz; "
+          f"physics step {scenario.dt:g} s); units in trajectory.csv.schema.json, metrics.json.schema.json")
+    print(f"wrote {out}/trajectory.csv, metrics.json (each with its .schema.json), run.rrd, manifest.json")
     return 0
 
 
