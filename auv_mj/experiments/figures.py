@@ -27,6 +27,9 @@ in the finest view they are drawn in, `thin_track`).
 Dense artists (signal traces, bands) are rasterised in the PDF. `draw_figure` is a plain call on a
 picklable job dict; `write_study_figures` maps it over (job, kind) pairs with the study's executor and
 writes the files atomically.
+
+Longer than 600 lines because it holds every figure kind of a study together with its shared
+layout helpers (colours, zoom windows, limits), which each kind uses.
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from auv_mj.batch.executors import Pool, map_ordered, running
+from auv_mj.data.paper import TABLES, load_paper_tables
 from auv_mj.io import atomic_files
 
 __all__ = ["COLORS", "KINDS", "color", "write_study_figures", "figure_jobs", "draw_figure", "draw_scenario",
@@ -187,8 +191,6 @@ def figure_jobs(parts, stats=None, decimate: bool = True) -> list[tuple[dict, st
 
 def _paper_values() -> dict:
     try:
-        from auv_mj.experiments.reproduce import TABLES, load_paper_tables
-
         tables = load_paper_tables()
     except Exception:   # pragma: no cover - the shipped file is tested elsewhere
         return {}

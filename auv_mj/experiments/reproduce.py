@@ -52,6 +52,7 @@ from auv_mj.batch import runs
 from auv_mj.batch.executors import running
 from auv_mj.config import read_toml
 from auv_mj.data import tuned
+from auv_mj.data.paper import PAPER_TABLES_FILE, TABLES, load_paper_tables
 from auv_mj.experiments import heldout, tables
 from auv_mj.experiments import statistics as stx
 from auv_mj.io import artifacts, atomic_files
@@ -60,9 +61,7 @@ from auv_mj.loop.scenario import load_scenario
 __all__ = ["StudyConfig", "FULL", "QUICK", "SMOKE", "run_study", "PAPER_TABLES_FILE", "load_paper_tables",
            "PAPER_CASES", "ROBUST_PATHS", "STARTS", "MODES", "CONTROLLERS"]
 
-PAPER_TABLES_FILE = Path(__file__).parent.parent / "data" / "paper_tables.toml"
 CONTROLLERS = ("pd", "smc", "tsmc", "sta-sosmc")
-TABLES = {"table1": ("paper-ellipse", "sinusoid"), "table2": ("bulb-turn",)}
 TT = ["guidance.mode=trajectory-tracking"]
 #: part (a): scenario -> overrides giving the paper's reference as a function of time
 PAPER_CASES = {
@@ -132,10 +131,6 @@ FULL = StudyConfig()
 QUICK = StudyConfig(seeds=10, paper_seeds=8, horizon=150.0, paper_horizon=150.0, record_seeds=10, heldout_seeds=20)
 SMOKE = StudyConfig(seeds=3, paper_seeds=2, horizon=30.0, paper_horizon=30.0, record_seeds=3, heldout_seeds=2,
                     heldout_horizon=30.0, cross_seeds=1)
-
-
-def load_paper_tables() -> dict:
-    return read_toml(PAPER_TABLES_FILE)
 
 
 def _horizon(name: str, cap: float | None) -> float:
