@@ -315,8 +315,8 @@ def _job(study_name: str, label: str, job: dict, paper: dict, ci: dict, decimate
                 q[name] = np.nanpercentile(a, [5, 50, 95], axis=0) if np.isfinite(a).any() else \
                     np.full((3, n), np.nan)
         t1 = float(t[-1]) if t.size else 0.0
-        bands[c] = {k: _band_env(t, *v, 0.0, t1, band_px) for k, v in q.items()}
-        bands_tr[c] = {"y_e": _band_env(t, *q["y_e"], 0.0, t_tr, band_px)}
+        bands[c] = {k: _band_env(t, *v, 0.0, t1, band_px) for k, v in q.items()}  # pyright: ignore[reportCallIssue]  (v: 3 rows)
+        bands_tr[c] = {"y_e": _band_env(t, *q["y_e"], 0.0, t_tr, band_px)}  # pyright: ignore[reportCallIssue]
 
     # signals: seed 0, decimated per panel; effective thrust limits from the draws
     tmin, tmax = p.thrust_min, p.thrust_max
