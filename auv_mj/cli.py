@@ -280,6 +280,8 @@ def _check_executor(text: str) -> str:
 
 
 def cmd_compare(args) -> int:
+    from dataclasses import replace
+
     from auv_mj.data import tuned
     from auv_mj.experiments import compare
 
@@ -291,9 +293,16 @@ def cmd_compare(args) -> int:
     _check_executor(args.executor)
     gains = _gains_table(args.gains)
     scenarios = []
+    # each (scenario, controller) is loaded and validated once and copied per seed (the seed is a plain
+    # field; a random path is drawn from it when built), unless --set overrides the seed itself
+    per_seed = any(o.split("=", 1)[0].strip() == "seed" for o in args.set)
     for name in names:
         for ctrl in ctrls:
+            base = None
             for seed in range(args.seeds):
+                if base is not None:
+                    scenarios.append(replace(base, seed=seed))
+                    continue
                 labelled = [(f"controller.name={ctrl}", "--controllers"),
                             *((o, f"--gains {args.gains}") for o in tuned.gain_overrides(ctrl, gains)),
                             (f"seed={seed}", "--seeds")]
@@ -301,6 +310,7 @@ def cmd_compare(args) -> int:
                     labelled.append((f"duration={args.duration}", "--duration"))
                 labelled.extend((o, None) for o in args.set)
                 scenarios.append(_load_labelled(name, labelled))
+                base = None if per_seed else scenarios[-1]
     record = [args.record == "all" or (args.record == "first" and i % args.seeds == 0)
               for i in range(len(scenarios))]
     from auv_mj.experiments import setup_line
