@@ -460,7 +460,7 @@ def _plant_only_rate(scenario, n: int, steps: int, clock=time.perf_counter) -> f
 
     p = scenario.vehicle_params()
     prm = np.ascontiguousarray(param_vector([p] * n))
-    x = np.zeros((n, 8))
+    x = np.zeros((n, 8 if p.thruster_tau > 0 else 6))   # 8 columns: thruster lag states (AnalyticPlant)
     cmd = np.tile((90.0, 80.0), (n, 1))
     cur, tau, active = np.zeros((n, 2)), np.zeros((n, 3)), np.ones(n, dtype=bool)
 

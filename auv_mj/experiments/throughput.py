@@ -89,7 +89,7 @@ def measure(job: tuple[str, float, str, bool]) -> dict:
         from auv_mj.physics.dynamics import batch_rk4, param_vector
 
         prm = np.ascontiguousarray(param_vector([params] * BATCH))
-        x = np.zeros((BATCH, 8))
+        x = np.zeros((BATCH, 8 if params.thruster_tau > 0 else 6))   # 8 columns: thruster lag states
         cmd = np.tile((90.0, 80.0), (BATCH, 1))
         zeros2, zeros3, active = np.zeros((BATCH, 2)), np.zeros((BATCH, 3)), np.ones(BATCH, dtype=bool)
 
