@@ -540,7 +540,7 @@ def run_benchmarks(quick: bool = False, sections: tuple[str, ...] = SECTIONS) ->
     if "navigation" in sections:
         report["navigation"] = navigation_benchmark(duration=630.0 * scale, runs=16 if not quick else 2,
                                                     updates=20_000 if not quick else 2_000)
-    report["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    report["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # pyright: ignore[reportArgumentType]
     return report
 
 

@@ -46,7 +46,7 @@ def run_compare(scenarios: Sequence[Scenario], out: Path, *, plant: str, seeds: 
             stats, rankings, "compare", STATS_METRICS)
         tables.write_table(rows, out, markdown=md)
         figures.write_study_figures(out, [("compare", [(r.scenario.name, r.scenario) for r in results], results)],
-                                    pool)
+                                    pool, stats=stats)
         combined = artifacts.write_combined(results, out)
         check = None
         if plant == "analytic":   # the fast path: re-run a sample on MuJoCo and report the difference

@@ -15,7 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from auv_mj.experiments import hil, hil_protocol
-from auv_mj.io import artifacts, atomic_files, recording
+from auv_mj.io import artifacts, recording
 from auv_mj.loop.scenario import Scenario
 
 __all__ = ["run_plant_session", "write_session"]
@@ -51,12 +51,12 @@ def run_plant_session(scenario: Scenario, cfg: hil.HILConfig, out: Path, *,
 
 def write_session(res: dict, scenario: Scenario, out: Path, *, realtime_factor: float, timeout: float) -> None:
     """``trajectory.csv``, ``metrics.json`` and ``run.rrd`` of a finished session."""
-    atomic_files.write_csv(out / "trajectory.csv", res["columns"])
-    atomic_files.write_json(out / "metrics.json", {
+    artifacts.write_trajectory(out, res["columns"], dt=scenario.dt, source="auv-mj hil")
+    artifacts.write_metrics(out, {
         "scenario": scenario.name, "controller": scenario.controller.name, "plant": "mujoco-hil",
         "seed": scenario.seed, "status": res["status"], "reason": "; ".join(res["reasons"]),
         "reasons": res["reasons"], "duration": scenario.duration, "dt": scenario.dt, **res["metrics"],
-        "hil": res["hil"], "config": scenario.to_dict()})
+        "hil": res["hil"], "config": scenario.to_dict()}, source="auv-mj hil")
     c = res["columns"]
     params = scenario.vehicle_params()
     rid = recording.recording_id("hil", {"scenario": scenario.to_dict(),

@@ -213,7 +213,7 @@ def ranking_report(stats: list[dict], paper: dict) -> tuple[str, list[dict]]:
                 theirs = {k: published[k][j] for k in mine}
                 a = sorted(mine, key=lambda k: mine[k])
                 b = sorted(theirs, key=lambda k: theirs[k])
-                tau = kendalltau([a.index(k) for k in mine], [b.index(k) for k in mine]).statistic
+                tau = kendalltau([a.index(k) for k in mine], [b.index(k) for k in mine]).statistic  # pyright: ignore[reportAttributeAccessIssue]
                 agreement.append({"table": table, "scenario": name, "column": c, "ours": a, "paper": b,
                                   "same_order": a == b, "same_best": a[0] == b[0], "kendall_tau": float(tau)})
         lines.append("")
@@ -386,7 +386,7 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
     written = []
     if figures:
         written = figs.write_study_figures(out, [("paper", paper_pairs, paper_res),
-                                                 ("robust", robust_pairs, robust_res)], executor)
+                                                 ("robust", robust_pairs, robust_res)], executor, stats=stats)
     figures_wall = time.perf_counter() - t3
     # the bare rate of the plant measured on the study's own workers before the simulation
     bound = {"physics_bound_s": steps / rates["bare_steps_per_s"], "bare_batch_steps_per_s": rates["bare_steps_per_s"]}

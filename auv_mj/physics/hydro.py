@@ -35,7 +35,7 @@ def _built_elsewhere(here: Path) -> Path | None:
 
 def _load():
     try:
-        from auv_mj.physics import _hydro
+        from auv_mj.physics import _hydro  # pyright: ignore[reportAttributeAccessIssue]
     except ImportError as exc:  # pragma: no cover - only without a compiled build
         here = Path(__file__).resolve().parent
         other = _built_elsewhere(here)
