@@ -45,7 +45,8 @@ class _Help(argparse.RawDescriptionHelpFormatter):
 
     def _get_help_string(self, action):
         text = action.help or ""
-        if "default" in text or action.default is argparse.SUPPRESS or not action.option_strings:
+        if ("default" in text or action.default is argparse.SUPPRESS or not action.option_strings
+                or action.required):   # a required option has no default to state
             return text
         if action.nargs == 0:
             return f"{text} (default: off)" if action.default is False else text
@@ -134,6 +135,12 @@ def cmd_maneuver(args) -> int:
     with folder.open(f"{args.name}-{args.plant}") as out:
         plant = plants.make_plant(args.plant, params, dt=args.dt)
         result = maneuvers.run_maneuver(args.name, plant, duration=duration, inputs=inputs)
+        import warnings
+
+        from auv_mj.errors import ConfigWarning
+
+        for w in result.summary.get("warnings", []):
+            warnings.warn(ConfigWarning(f"{args.name}: {w}"), stacklevel=1)
         artifacts.write_trajectory(out, result.columns, dt=args.dt, source="auv-mj maneuver")
         atomic_files.write_json(out / "summary.json", result.summary)
         c = result.columns
@@ -421,7 +428,8 @@ def cmd_tune(args) -> int:
     params = tuple(p.strip() for p in args.params.split(",") if p.strip()) if args.params else ()
     if args.resume and args.out is None:
         raise ConfigError("--resume needs the --out folder of the interrupted tuning")
-    overrides = tuple(([f"disturbance.preset={args.preset}"] if args.preset else []) + list(args.set))
+    overrides = tuple(([f"disturbance.preset={args.preset}"] if args.preset else [])
+                      + ([f"duration={args.duration}"] if args.duration is not None else []) + list(args.set))
     problem = TuningProblem(tuple([args.scenario, *args.also]), args.controller, params, args.seeds, weights,
                             args.plant, overrides, max_saturation=args.max_saturation)
     if args.resume:  # check the checkpoint before the folder is touched
@@ -544,6 +552,8 @@ def cmd_hil(args) -> int:
 
 def _print_summary(summary: dict) -> None:
     for key, value in summary.items():
+        if key == "warnings":   # printed as warnings when they arise
+            continue
         if isinstance(value, float):
             value = f"{value:.4g}"
         elif isinstance(value, list):
@@ -553,15 +563,31 @@ def _print_summary(summary: dict) -> None:
 
 def cmd_list(args) -> int:
     from auv_mj.physics import maneuvers
-    from auv_mj.physics.vehicle import list_vehicles
+    from auv_mj.physics.vehicle import list_vehicles, load_vehicle
 
     what = args.what
     if what == "vehicles":
+        print(f"{'name':<16s} {'mass':>8s} {'length':>7s} {'thrust per thruster':>21s} {'lever arm b':>11s}  "
+              "description")
         for name in list_vehicles():
-            print(name)
+            p = load_vehicle(name)
+            thrust = f"{p.thrust_min:g} .. {p.thrust_max:g} N"
+            print(f"{name:<16s} {p.mass:5.4g} kg {2 * p.semi_axes[0]:5.3g} m {thrust:>21s} {p.lever_arm:9.3g} m  "
+                  f"{p.description}".rstrip())
     elif what == "maneuvers":
         for m in maneuvers.MANEUVERS.values():
             print(f"{m.name:<16s} {m.description} (default {m.duration:g} s)")
+    elif what == "scenarios":
+        from auv_mj.loop.scenario import load_scenario
+
+        print(f"{'name':<18s} {'duration':>8s} {'speed':>9s} {'path':>11s}  mode; description")
+        for name, text in _optional_registry(what).items():
+            s = load_scenario(name)
+            path = s.make_path()
+            length = f"{path.length:.4g} m" + (" loop" if path.closed else "")
+            print(f"{name:<18s} {s.duration:6.4g} s {s.guidance.speed:5.3g} m/s {length:>11s}  "
+                  f"{s.guidance.mode}; {text}")
+        print("(speed: the guidance's reference speed; path: its length, 'loop' when it closes on itself)")
     else:
         registry = _optional_registry(what)
         for name, text in registry.items():
@@ -681,6 +707,8 @@ def cmd_bench(args) -> int:
 # and an example; `cmd_<name>(args)` runs it. A new subcommand is one pair and one line in SUBCOMMANDS.
 
 PLANTS = ["mujoco", "analytic"]
+#: auv-mj bench's sections (auv_mj.bench.SECTIONS; tests/test_cli_users.py keeps the two equal)
+BENCH_SECTIONS = ("plant", "closed_loop", "compiled", "memory", "tuning", "rl", "navigation")
 EXECUTOR_HELP = "where runs are evaluated: local (processes) | serial | dask-local | dask://HOST:PORT"
 
 
@@ -820,6 +848,8 @@ def _add_tune(sub):
     p.add_argument("--preset", default=None, choices=["none", "paper", "robust"],
                    help="disturbance preset of every training scenario (default: each scenario's own); "
                         "robust tuning: --preset robust --seeds N --max-saturation 0.05")
+    p.add_argument("--duration", type=_positive_float, default=None,
+                   help="simulated horizon of every training run [s] (default: each scenario's own)")
     p.add_argument("--max-saturation", type=float, default=0.95, metavar="FRACTION",
                    help="saturation constraint: runs saturated longer than this fraction are penalised "
                         "(default 0.95: only runs saturated throughout)")
@@ -893,7 +923,8 @@ def _add_bench(sub):
                    "auv-mj bench --quick --json")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--quick", action="store_true", help="shorter measurements (smoke test)")
-    p.add_argument("--only", default=None, help="comma-separated sections (default: all)")
+    p.add_argument("--only", default=None, metavar="SECTIONS",
+                   help=f"comma-separated sections, of: {', '.join(BENCH_SECTIONS)} (default: all)")
     p.set_defaults(func=cmd_bench)
 
 

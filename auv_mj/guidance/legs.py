@@ -234,10 +234,13 @@ class WaypointLegs(ClothoidPath):
             a, b = j, (j + 1) % n
             need = tan_len[a] + tan_len[b]
             if need > length[j] * (1.0 + _FIT_RTOL):
-                r_max = _largest_fitting_radius(length[j], defl[a], defl[b], R, Lc)
+                # the radius that fits every leg (a later pair may need less than this one)
+                r_max = min(_largest_fitting_radius(length[i], defl[i], defl[(i + 1) % n], R, Lc)
+                            for i in range(len(length)))
                 raise ConfigError(
                     f"{R:g} m does not fit between waypoints {a} and {b}: the turns there need "
-                    f"{need:.4g} m of the {length[j]:.4g} m leg (largest radius that fits: {r_max:.4g} m"
+                    f"{need:.4g} m of the {length[j]:.4g} m leg (largest radius that fits between all the "
+                    f"waypoints: {_floor4(r_max):.4g} m"
                     f"{', with clothoid_length scaled alike' if Lc > 0 else ''})", key="turn_radius")
 
     def leg_index(self, s: float) -> int:
@@ -246,6 +249,14 @@ class WaypointLegs(ClothoidPath):
             s = s % self.length
         j = int(np.searchsorted(self.legs[:, 0], s, side="right")) - 1
         return j if 0 <= j and s <= self.legs[j, 1] else -1
+
+
+def _floor4(r: float) -> float:
+    """`r` rounded down to 4 significant digits (a printed radius that fits)."""
+    if not r > 0:
+        return 0.0
+    k = 3 - math.floor(math.log10(r))
+    return math.floor(r * 10.0**k) / 10.0**k
 
 
 def _largest_fitting_radius(leg: float, phi_a: float, phi_b: float, R: float, Lc: float) -> float:

@@ -229,7 +229,15 @@ def zigzag_summary(t: np.ndarray, psi: np.ndarray, angle: float, first: int = +1
             break  # still turning at the end of the run: the excursion is not complete
         overshoots.append(float(np.rad2deg(seg[j] - angle)))
     periods = [times[n + 2] - times[n] for n in range(len(times) - 2)]
+    warnings = []
+    if len(times) < 2:   # e.g. a directionally unstable hull that keeps turning once the first rudder acts
+        which = "second" if times else "first"
+        warnings.append(f"the heading never reached the {which} switch ({'-' if times else ''}"
+                        f"{np.rad2deg(angle):g} deg from the initial heading) within {float(t[-1] - t[0]):g} s, so "
+                        "no overshoot angle is defined: the vehicle may be directionally unstable (it keeps "
+                        "turning against the reversed moment) or the moment too small for the angle")
     return {
+        "warnings": warnings,
         "angle_deg": float(np.rad2deg(angle)),
         "switch_times_s": times,
         "time_to_first_switch_s": times[0] if times else None,
