@@ -16,7 +16,8 @@ import pytest
 from matplotlib.collections import Collection
 from matplotlib.lines import Line2D
 
-from auv_mj.experiments import figures, reproduce, study
+from auv_mj.batch import runs as study
+from auv_mj.experiments import figures, reproduce
 
 CTRLS = list(reproduce.CONTROLLERS)
 

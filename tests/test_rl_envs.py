@@ -177,7 +177,7 @@ def test_tracking_camera_shows_the_hull_in_the_centre(tmp_path):
 def test_rl_example_trains_and_compares_with_the_baselines(tmp_path):
     """A few seconds of training with stable-baselines3 (the ``rl`` extra), end to end."""
     pytest.importorskip("stable_baselines3")
-    res = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "train_rl.py"), "--steps", "512",
+    res = subprocess.run([sys.executable, "-m", "auv_mj.envs.train_rl", "--steps", "512",   # the installed module
                           "--envs", "4", "--episodes", "1", "--time-limit", "10", "--out", str(tmp_path)],
                          capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert res.returncode == 0, res.stderr[-3000:]

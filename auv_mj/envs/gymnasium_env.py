@@ -4,20 +4,26 @@
 a `PathFollowingEnv`: the same MuJoCo plant, task and seeds as `auv_mj.envs.dmc.load`, with
 
 - ``action_space`` = ``Box(-1, 1, (2,), float32)`` (port and starboard thrust, mapped to the limits);
-- ``observation_space`` = ``Box(low, high, (9,), float64)``, the fields of
+- ``observation_space`` = ``Box(low, high, (9,), float32)`` (one dtype for both spaces, SB3's), the fields of
   `auv_mj.envs.task.OBSERVATION` (s1, y1, sin and cos of the heading error, u, v, r, curvature,
   speed error);
 - ``terminated`` when the vehicle leaves the corridor (failure) or reaches the end of the path;
   ``truncated`` at the time limit;
 - ``info``: ``status`` ("running", "failed", "finished") and ``progress`` (furthest arc length [m]);
 - ``render_mode="rgb_array"``: frames from the hull-tracking camera (needs an OpenGL backend through
-  ``MUJOCO_GL``, e.g. ``egl``).
+  ``MUJOCO_GL``: ``egl`` on a GPU, ``osmesa`` in software; without one `render` raises one line
+  saying so, `RENDER_BACKEND_HINT`);
+- ``spec.max_episode_steps`` (made with ``gymnasium.make``): the time limit in control steps,
+  ``time_limit / control_period``; the environment truncates there itself, so no TimeLimit wrapper
+  is added and a ``time_limit`` passed to ``make`` is honoured.
 
 ``reset(seed=s)`` starts the same sequence of episodes as ``dmc.load(random=s)`` and as sub-environment
 ``i`` of ``PathFollowingVectorEnv`` reset with seed ``s - i``.
 """
 
 from __future__ import annotations
+
+import os
 
 import gymnasium
 import numpy as np
@@ -27,7 +33,20 @@ from auv_mj.envs import dmc
 from auv_mj.envs.randomization import Randomization
 from auv_mj.envs.task import FAILED, FINISHED, RUNNING, TaskConfig
 
-__all__ = ["PathFollowingEnv", "ENV_ID", "STATUS_NAMES"]
+__all__ = ["PathFollowingEnv", "ENV_ID", "STATUS_NAMES", "RENDER_BACKEND_HINT", "DTYPE", "episode_spec"]
+
+DTYPE = np.float32   #: dtype of the observation and action spaces (and of the observations)
+RENDER_BACKEND_HINT = ("rendering needs an OpenGL backend: set MUJOCO_GL=egl (GPU, headless) or MUJOCO_GL=osmesa "
+                       "(software) in the environment before the first import of auv_mj or dm_control")
+
+
+def episode_spec(spec, max_steps: int):
+    """`spec` (set by ``gymnasium.make``) with ``max_episode_steps`` = the environment's own limit."""
+    import dataclasses
+
+    if spec is None or spec.max_episode_steps is not None:
+        return spec
+    return dataclasses.replace(spec, max_episode_steps=int(max_steps))
 
 ENV_ID = "auv_mj/PathFollowing-v0"
 STATUS_NAMES = {RUNNING: "running", FAILED: "failed", FINISHED: "finished"}
@@ -63,11 +82,20 @@ class PathFollowingEnv(gymnasium.Env):
         self.task = self.dm_env.task
         pt = self.task.task
         self.metadata = {**self.metadata, "render_fps": round(1.0 / pt.config.control_period)}
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        self.observation_space = spaces.Box(pt.low, pt.high, dtype=np.float64)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=DTYPE)
+        self.observation_space = spaces.Box(pt.low.astype(DTYPE), pt.high.astype(DTYPE), dtype=DTYPE)
+        self.max_episode_steps = int(round(time_limit / pt.config.control_period))
+
+    @property
+    def spec(self):   # gymnasium.make sets it; it then carries the environment's own episode limit
+        return self.__dict__.get("_spec")
+
+    @spec.setter
+    def spec(self, value) -> None:
+        self.__dict__["_spec"] = episode_spec(value, self.max_episode_steps)
 
     def _obs(self) -> np.ndarray:
-        return self.task._obs[0].copy()
+        return self.task._obs[0].astype(DTYPE)
 
     def _info(self) -> dict:
         return {"status": STATUS_NAMES[self.task.status], "progress": self.task.progress}
@@ -88,7 +116,14 @@ class PathFollowingEnv(gymnasium.Env):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        return self.dm_env.physics.render(height=self.height, width=self.width, camera_id=dmc.CAMERA)
+        try:
+            return self.dm_env.physics.render(height=self.height, width=self.width, camera_id=dmc.CAMERA)
+        except Exception as exc:   # dm_control / PyOpenGL without a GL platform: say what to set
+            text = f"{type(exc).__name__} {exc}".lower()
+            if any(k in text for k in ("opengl", "egl", "osmesa", "glfw", "platform", "display", "gl context")):
+                raise RuntimeError(f"{RENDER_BACKEND_HINT} (MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r}: "
+                                   f"{' '.join(str(exc).split())[:160]})") from None
+            raise
 
     def close(self):
         self.dm_env.close()

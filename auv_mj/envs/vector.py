@@ -11,8 +11,13 @@ threads steps in parallel (the compiled kernel releases the GIL; a chunk goes to
 is free, so a core taken by another process delays only its chunk, and idle threads block instead
 of spinning); Python touches only the sub-environments that start a new episode.
 
-Spaces are the single environment's, batched: observations ``(N, 9)`` float64, actions ``(N, 2)``
-in [-1, 1]. Autoreset is Gymnasium's default ``NEXT_STEP`` mode: the step after an episode ended
+``plant="mujoco"`` steps the same N vehicles on the **MuJoCo plant** instead (one
+``mujoco.batch.Batch`` of N simulations, `auv_mj.physics.plants.MujocoPlant`, per-episode parameters
+written into each simulation's model copy): the plant of the single environment, so a policy trained
+on this vector environment is trained on the plant it is evaluated on (slower than the analytic one).
+
+Spaces are the single environment's, batched: observations ``(N, 9)`` float32, actions ``(N, 2)``
+float32 in [-1, 1]. Autoreset is Gymnasium's default ``NEXT_STEP`` mode: the step after an episode ended
 resets that sub-environment (its action is ignored, reward 0, neither terminated nor truncated);
 ``autoreset_mode=AutoresetMode.SAME_STEP`` resets it in the step that ended the episode and returns
 the last observation in ``info["final_obs"]`` (mask ``info["_final_obs"]``), as RL libraries such
@@ -21,8 +26,10 @@ as Stable-Baselines3 expect (`auv_mj.envs.sb3.VecEnvAdapter`).
 single environment reset with seed ``s + i`` (same starts, vehicles and currents), on the analytic
 instead of the MuJoCo plant.
 
-``info`` is empty on steps (for speed); `status` and `progress` hold each sub-environment's last
-status (`auv_mj.envs.task` RUNNING / FAILED / FINISHED) and furthest arc length [m].
+``info`` holds, per sub-environment (Gymnasium's vector convention, each key with its ``_key`` mask):
+``status`` ("running", "failed", "finished", as the single environment's) and ``progress`` (furthest
+arc length [m]); `status` and `progress` are also attributes (status as `auv_mj.envs.task` codes).
+``spec.max_episode_steps`` (made with ``gymnasium.make_vec``) is the time limit in control steps.
 """
 
 from __future__ import annotations
@@ -36,6 +43,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numba import njit
 
+from auv_mj.envs.gymnasium_env import DTYPE, STATUS_NAMES, episode_spec
 from auv_mj.envs.randomization import Randomization
 from auv_mj.envs.task import (
     OBSERVATION,
@@ -52,9 +60,11 @@ from auv_mj.guidance import paths
 from auv_mj.physics import dynamics
 from auv_mj.physics.vehicle import load_vehicle
 
-__all__ = ["PathFollowingVectorEnv", "CHUNK"]
+__all__ = ["PathFollowingVectorEnv", "CHUNK", "PLANTS"]
 
 CHUNK = 128   # vehicles per work item of the thread pool
+PLANTS = ("analytic", "mujoco")
+_NAMES = np.array([STATUS_NAMES[k] for k in sorted(STATUS_NAMES)], dtype=object)
 
 
 class PathFollowingVectorEnv(VectorEnv):
@@ -71,6 +81,8 @@ class PathFollowingVectorEnv(VectorEnv):
         NEXT_STEP (default) or SAME_STEP (module docstring).
     threads : int, optional
         Threads stepping the vehicles (default: the CPU count; 1 for fewer than 2 `CHUNK` vehicles).
+    plant : {"analytic", "mujoco"}
+        The plant stepped (module docstring).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -78,7 +90,10 @@ class PathFollowingVectorEnv(VectorEnv):
     def __init__(self, num_envs: int = 16, path="paper-ellipse", vehicle: str = "flatfish-185",
                  time_limit: float = 120.0, randomization: Randomization | None = None,
                  config: TaskConfig | None = None, render_mode: str | None = None,
-                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, threads: int | None = None):
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, threads: int | None = None,
+                 plant: str = "analytic"):
+        if plant not in PLANTS:
+            raise ValueError(f"plant must be one of {PLANTS} (got {plant!r})")
         mode = AutoresetMode(autoreset_mode)
         if mode == AutoresetMode.DISABLED:
             raise ValueError("autoreset_mode must be NEXT_STEP or SAME_STEP")
@@ -94,8 +109,9 @@ class PathFollowingVectorEnv(VectorEnv):
         path_obj = paths.make_path(path) if isinstance(path, str) else path
         self.task = PathTask(path_obj, cfg, nominal, randomization or Randomization())
         self.max_steps = int(round(time_limit / cfg.control_period))
-        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        self.single_observation_space = spaces.Box(self.task.low, self.task.high, dtype=np.float64)
+        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=DTYPE)
+        self.single_observation_space = spaces.Box(self.task.low.astype(DTYPE), self.task.high.astype(DTYPE),
+                                                   dtype=DTYPE)
         self.action_space = batch_space(self.single_action_space, n)
         self.observation_space = batch_space(self.single_observation_space, n)
         self._lag = nominal.thruster_tau > 0
@@ -115,6 +131,28 @@ class PathFollowingVectorEnv(VectorEnv):
             self.threads = 1
         self._chunks = [(lo, min(lo + CHUNK, n)) for lo in range(0, n, CHUNK)]
         self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="auv_mj-vector") if self.threads > 1 else None
+        self.plant = plant
+        self._mj = None
+        if plant == "mujoco":
+            from auv_mj.physics import model as mjmodel
+            from auv_mj.physics.plants import MujocoPlant
+
+            self._mj = MujocoPlant(nominal, n=n, dt=cfg.dt)
+            self._mj_fields = {name: self._mj.batch.expand(name)
+                               for name in mjmodel.plant_fields(nominal, self._mj.model)}
+            self._mj.set_current(np.zeros(2))
+
+    @property
+    def spec(self):   # gymnasium.make_vec sets it; it then carries the episode limit
+        return self.__dict__.get("_spec")
+
+    @spec.setter
+    def spec(self, value) -> None:
+        self.__dict__["_spec"] = episode_spec(value, self.max_steps)
+
+    def _info(self) -> dict:
+        every = np.ones(self.num_envs, dtype=np.bool_)
+        return {"status": _NAMES[self.status], "_status": every, "progress": self.progress, "_progress": every}
 
     # -- episodes ---------------------------------------------------------------------------
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
@@ -125,7 +163,7 @@ class PathFollowingVectorEnv(VectorEnv):
             self._random = [np.random.RandomState(s) for s in seeds]
             self._np_random, self._np_random_seed = np.random.default_rng(seeds[0]), seeds[0]
         self._start(np.arange(self.num_envs))
-        return self._obs.copy(), {}
+        return self._obs.astype(DTYPE), self._info()
 
     def _start(self, ids: np.ndarray) -> None:
         """New episodes for sub-environments `ids` (draws in Python, observation compiled)."""
@@ -136,6 +174,10 @@ class PathFollowingVectorEnv(VectorEnv):
             self._x[i, :6] = state
             self._prm[i] = dynamics.param_vector(params)
             self._current[i] = current
+            if self._mj is not None:
+                self._mj_start(int(i), state, params)
+        if self._mj is not None:
+            self._mj.set_current(self._current)
         self._st[ids] = 0.0
         self._steps[ids] = 0
         self.status[ids] = RUNNING
@@ -148,7 +190,9 @@ class PathFollowingVectorEnv(VectorEnv):
         restart = self._needs_reset.copy()
         args = (~restart, self._x, a, self._prm, self._lag, self._current, self._st, *t.kernel_args, cfg.dt,
                 cfg.substeps, cfg.control_period, self._gout, self._obs, self._reward, self.status)
-        if self._pool is None:
+        if self._mj is not None:
+            self._mj_step(~restart, a)
+        elif self._pool is None:
             _vector_step(0, self.num_envs, *args)  # pyright: ignore[reportCallIssue]
         else:
             for f in [self._pool.submit(_vector_step, lo, hi, *args) for lo, hi in self._chunks]:  # pyright: ignore[reportCallIssue]
@@ -156,7 +200,7 @@ class PathFollowingVectorEnv(VectorEnv):
         self._steps += 1
         terminated = self.status != RUNNING
         truncated = (self._steps >= self.max_steps) & ~terminated
-        info = {}
+        info = self._info()
         if restart.any():
             ids = np.flatnonzero(restart)
             self._start(ids)
@@ -170,11 +214,39 @@ class PathFollowingVectorEnv(VectorEnv):
                 ids = np.flatnonzero(ended)
                 for i in ids:
                     final[i] = self._obs[i].copy()
-                info = {"final_obs": final, "_final_obs": ended.copy()}
+                info = {**info, "final_obs": final, "_final_obs": ended.copy()}
                 self._start(ids)
         else:
             self._needs_reset = ended
-        return self._obs.copy(), self._reward.copy(), terminated, truncated, info
+        return self._obs.astype(DTYPE), self._reward.copy(), terminated, truncated, info
+
+    # -- the MuJoCo plant ---------------------------------------------------------------------
+    def _mj_start(self, i: int, state: np.ndarray, params) -> None:
+        """Simulation i of the batch: this episode's parameters in its model copy, the start state."""
+        from auv_mj.physics import model as mjmodel
+
+        mj = self._mj
+        assert mj is not None
+        mjmodel.write_plant_fields(self._mj_fields, i, params, mj.model)
+        c, sn = np.cos(state[2]), np.sin(state[2])
+        mj._qpos[i] = state[0:3]
+        mj._qvel[i] = (c * state[3] - sn * state[4], sn * state[3] + c * state[4], state[5])
+        mj._ctrl[i] = 0.0
+        if mj._act is not None:
+            mj._act[i] = 0.0
+
+    def _mj_step(self, active: np.ndarray, actions: np.ndarray) -> None:
+        """One control period of the active vehicles on MuJoCo, then the task's kernels (compiled)."""
+        t, cfg, p = self.task, self.task.config, self._prm
+        assert self._mj is not None
+        lo, hi = p[:, dynamics.P.thrust_min, None], p[:, dynamics.P.thrust_max, None]
+        thrust = lo + 0.5 * (np.clip(actions, -1.0, 1.0) + 1.0) * (hi - lo)   # task.action_to_thrust
+        ids = np.flatnonzero(active)
+        self._mj.step(thrust, nstep=cfg.substeps, ids=ids)
+        self._x[:, :6] = self._mj.state
+        self._x[:, 6:8] = self._mj.thrust
+        _task_many(ids.astype(np.int64), self._x, self._st, *t.kernel_args, cfg.control_period,  # pyright: ignore[reportCallIssue]
+                   self._gout, self._obs, self._reward, self.status)
 
     def close_extras(self, **kwargs) -> None:
         if self._pool is not None:
@@ -185,6 +257,13 @@ class PathFollowingVectorEnv(VectorEnv):
     def progress(self) -> np.ndarray:
         """Furthest arc length reached in each sub-environment's episode [m]."""
         return self._st[:, STATE.index.s_max].copy()
+
+
+@njit(cache=True)
+def _task_many(ids, x, st, path, gprm, gnom, cfg, period, gout, obs, reward, status):
+    """The task's target, observation, reward and status of vehicles `ids` after a plant step."""
+    for i in ids:
+        reward[i], status[i] = task_step(i, x, st, path, gprm, gnom, cfg, period, gout, obs)
 
 
 @njit(cache=True)
