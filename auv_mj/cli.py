@@ -647,9 +647,49 @@ def cmd_view(args) -> int:
               f"-L {args.grpc_port}:localhost:{args.grpc_port} THIS_HOST); Ctrl-C stops", flush=True)
     cmd += list(args.files)
     try:
-        return subprocess.call(cmd)
+        # its own process group: `rerun` is a wrapper that starts the viewer binary, and both must stop
+        child = subprocess.Popen(cmd, start_new_session=True)
     except FileNotFoundError:
         raise ConfigError("the Rerun viewer ('rerun') is not on PATH; install rerun-sdk==0.41.*") from None
+    return _wait_viewer(child)
+
+
+def _wait_viewer(child) -> int:
+    """Wait for the viewer; on SIGTERM, SIGHUP (``kill PID``, a closed terminal) or SIGINT (Ctrl-C) stop its
+    whole process group (the ``rerun`` wrapper and the viewer binary it starts, which holds the ports),
+    so nothing is left behind."""
+    import contextlib
+    import signal
+    import subprocess
+    import time
+
+    stopped: list[tuple[int, float]] = []
+
+    def group(sig) -> None:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(child.pid, sig)
+
+    def stop(signum, _frame):
+        stopped.append((signum, time.monotonic()))
+        group(signal.SIGTERM)
+
+    old = {sig: signal.signal(sig, stop) for sig in (signal.SIGTERM, signal.SIGHUP, signal.SIGINT)}
+    try:
+        while True:
+            try:
+                code = child.wait(timeout=0.5)
+                break
+            except subprocess.TimeoutExpired:   # terminated but not gone after 5 s: kill it
+                if stopped and time.monotonic() - stopped[0][1] > 5.0:
+                    group(signal.SIGKILL)
+        group(signal.SIGTERM)   # the viewer binary, should the wrapper have ended first
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+    if stopped:
+        print(f"auv-mj: viewer stopped ({signal.Signals(stopped[0][0]).name})", file=sys.stderr)
+        return 0
+    return code
 
 
 def _warn_incomplete(files) -> None:

@@ -117,7 +117,8 @@ def test_next_step_autoreset():
     venv = PathFollowingVectorEnv(3, path="circle")
     venv.reset(seed=0)
     _, obs, reward, terminated, truncated, info, actions = _drive_until_one_fails(venv)
-    assert venv.status[0] == FAILED and not terminated[1:].any() and info == {}
+    assert venv.status[0] == FAILED and not terminated[1:].any() and "final_obs" not in info   # NEXT_STEP
+    assert info["status"][0] == "failed" and list(info["status"][1:]) == ["running"] * (venv.num_envs - 1)
     assert abs(obs[0, 1]) == pytest.approx(venv.task.config.corridor)    # clipped at the corridor
     # the next step starts env 0's second episode: reset observation, reward 0, no flags; its start
     # is the single environment's second episode with the same seed

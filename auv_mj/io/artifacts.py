@@ -113,8 +113,19 @@ def run_recording(result: RunResult, recording_id: str | None = None, decimate: 
     rec.series("yaw_moment", t, {"N": c["N"], "N_applied": c["N_applied"]}, u)
     if np.isfinite(c["sigma"]).any():
         rec.series("sigma", t, {"sigma": c["sigma"]}, u)
+    # controller internals and the environment (all in trajectory.csv too)
+    rec.series("heading_error", t, {"e_psi": c["e_psi"]}, u)
+    rec.series("yaw_rate", t, {"r": c["r"], "r_d": c["r_d"]}, u)
+    rec.series("saturation", t, {"saturated": c["saturated"]}, u)
+    rec.series("disturbance", t, {"tau_x": c["tau_x"], "tau_y": c["tau_y"], "tau_n": c["tau_n"]}, u)
+    rec.series("current", t, {"current_x": c["current_x"], "current_y": c["current_y"]}, u)
     if np.isfinite(c.get("nees", np.array([np.nan]))).any():   # the navigation filter ran
         _estimate(rec, c, u)
+    # run-level facts as recording properties: the gains, the metrics, the run's random draws
+    rec.properties("gains", {"controller": s.controller.name, **dict(s.controller.gains)})
+    rec.properties("metrics", {"status": result.status, **result.metrics})
+    if result.draws:
+        rec.properties("draws", result.draws)
     return rec
 
 

@@ -8,8 +8,8 @@ the screen (Rerun's 2D views always put image y down, which would mirror the map
 
 =========================  =========================================================================
 ``/world``                 view coordinates; ``axes`` (labelled +x, +y arrows), ``path`` (reference,
-                           static), ``track`` (the whole track, static), ``target`` (virtual target
-                           over time)
+                           static), ``track`` (the track flown so far: grows with time, `GROW_UPDATES`
+                           updates at most), ``target`` (virtual target over time)
 ``/world/path/...``        survey paths only (static): ``legs`` (the planned waypoint polyline),
                            ``waypoints`` (labelled WP0, WP1, ...), ``turns`` (the flown turns)
 ``/world/hull``            hull pose over time (``Transform3D``, body frame: x bow, y port, z up);
@@ -20,6 +20,11 @@ the screen (Rerun's 2D views always put image y down, which would mirror the map
 ``/plots/<group>``         time series, one entity per group holding several named series; every
                            series name carries its unit, e.g. ``y_e [m]``
 =========================  =========================================================================
+
+Plots (blueprint): every time-series view shows the whole run (its x axis from the first to the last
+sample, all of the timeline's data visible, not a window around the cursor), its legend in the top
+right corner above the data (the y axis has headroom for it). Run-level facts (gains, metrics, random
+draws) are recording properties (`RunRecording.properties`, shown in the viewer's recording panel).
 
 A comparison (:class:`ComparisonRecording`) puts several controllers' runs into one recording:
 ``/<scenario>/world/<controller>/...`` on one map per scenario and
@@ -119,6 +124,74 @@ def _glyph_length(ext: float, semi_axis: float) -> float:
     return max(2.0 * semi_axis, ext / 25.0)
 
 
+#: the growing track: at most this many updates, each with at most `GROW_POINTS` points
+GROW_UPDATES, GROW_POINTS = 400, 1500
+
+
+def _growing_track(rec: rr.RecordingStream, entity: str, t, x, y, color, radius: float, label: str | None = None):
+    """The track flown up to each time: a line strip logged at `GROW_UPDATES` times at most, each the
+    track from the start to that time, thinned to `GROW_POINTS` points at most (its last point exact)."""
+    t, x, y = (np.asarray(a, float) for a in (t, x, y))
+    n = t.size
+    if n == 0:
+        return
+    at = np.unique(np.linspace(0, n - 1, min(n, GROW_UPDATES)).round().astype(int))
+    strips = []
+    for k in at:
+        idx = np.unique(np.append(np.linspace(0, k, min(k + 1, GROW_POINTS)).round().astype(int), k))
+        strips.append(np.column_stack([x[idx], y[idx], np.zeros(idx.size)]))
+    rec.log(entity, rr.LineStrips3D.from_fields(colors=[color], radii=radius, labels=[label] if label else None),
+            static=True)
+    rec.send_columns(entity, indexes=_time_index(t[at]), columns=rr.LineStrips3D.columns(strips=strips))
+
+
+def _plot_view(origin: str, name: str, t_range, y_range) -> rrb.TimeSeriesView:
+    """A time-series view over the whole run (x from the first to the last sample, all data visible), the
+    legend top right with headroom above the data for it."""
+    kw = {}
+    if t_range is not None and t_range[1] > t_range[0]:
+        kw["axis_x"] = rrb.archetypes.TimeAxis(view_range=rrb.TimeRange(
+            start=rrb.TimeRangeBoundary.absolute(seconds=float(t_range[0])),
+            end=rrb.TimeRangeBoundary.absolute(seconds=float(t_range[1]))))
+    if y_range is not None and np.all(np.isfinite(y_range)):
+        lo, hi = float(y_range[0]), float(y_range[1])
+        span = max(hi - lo, 1e-9 * max(abs(hi), 1.0), 1e-12)
+        kw["axis_y"] = rrb.archetypes.ScalarAxis(range=(lo - 0.05 * span, hi + 0.45 * span))
+    return rrb.TimeSeriesView(
+        origin=origin, name=name, plot_legend=rrb.archetypes.PlotLegend(corner=rrb.components.Corner2D.RightTop),
+        time_ranges=[rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
+                                          end=rrb.TimeRangeBoundary.infinite())], **kw)
+
+
+def _ranges(t, values) -> tuple:
+    t = np.asarray(t, float)
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    tr = (float(t.min()), float(t.max())) if t.size else None
+    return tr, ((float(v.min()), float(v.max())) if v.size else None)
+
+
+def _merge(a, b):
+    if a is None:
+        return b
+    if b is None:
+        return a
+    return (min(a[0], b[0]), max(a[1], b[1]))
+
+
+def _flatten(prefix: str, obj, out: dict) -> dict:
+    if isinstance(obj, Mapping):
+        for k, v in obj.items():
+            _flatten(f"{prefix}.{k}" if prefix else str(k), v, out)
+    elif isinstance(obj, (list, tuple)) and all(isinstance(v, (int, float)) for v in obj) and obj:
+        out[prefix] = [float(v) for v in obj]
+    elif isinstance(obj, (bool, int, float, np.floating, np.integer)) and not isinstance(obj, bool):
+        out[prefix] = float(obj)
+    elif isinstance(obj, (str, bool)):
+        out[prefix] = str(obj)
+    return out
+
+
 def _time_index(t) -> list:
     return [rr.TimeColumn(TIMELINE, duration=np.asarray(t, float))]
 
@@ -215,6 +288,7 @@ class RunRecording(_Recording):
     def __init__(self, recording_id: str, name: str | None = None):
         super().__init__(recording_id, name)
         self._groups: list[str] = []
+        self._group_ranges: dict[str, tuple] = {}
         self._xy = np.zeros((0, 2))
         self._semi_axes = (1.0, 0.4, 0.15)
         self._frame_logged = False
@@ -262,9 +336,7 @@ class RunRecording(_Recording):
         self._semi_axes = tuple(semi_axes)
         xy = np.column_stack([x, y])
         self._frame(xy)
-        xyz = np.column_stack([xy, np.zeros(len(t))])
-        self.rec.log("world/track", rr.LineStrips3D([xyz], colors=[_COLORS["track"]],
-                                                    radii=0.002 * _extent(self._xy)[1]), static=True)
+        _growing_track(self.rec, "world/track", t, x, y, _COLORS["track"], 0.002 * _extent(self._xy)[1])
         _log_pose(self.rec, "world/hull", t, x, y, psi, self._semi_axes, _COLORS["hull"], self._glyph())
 
     def thrusters(self, t: np.ndarray, port: np.ndarray, stbd: np.ndarray, lever_arm: float, x_position: float,
@@ -296,8 +368,7 @@ class RunRecording(_Recording):
         fix on) and the fixes themselves (``world/estimate/fixes``, accepted grey, rejected red)."""
         xy = np.column_stack([x, y])
         ext = _extent(self._xy if len(self._xy) else xy)[1]
-        self.rec.log("world/estimate/track", rr.LineStrips3D([np.column_stack([xy, np.zeros(len(xy))])],
-                                                             colors=[(40, 120, 220)], radii=0.0015 * ext), static=True)
+        _growing_track(self.rec, "world/estimate/track", t, xy[:, 0], xy[:, 1], (40, 120, 220), 0.0015 * ext)
         at = np.flatnonzero(np.isfinite(fixes[:, 0]))
         if not at.size:
             return
@@ -324,13 +395,25 @@ class RunRecording(_Recording):
         entity = f"plots/{group}"
         self.rec.log(entity, rr.SeriesLines(names=[series_name(n, units.get(n, "")) for n in names]), static=True)
         self.rec.send_columns(entity, indexes=_time_index(t), columns=rr.Scalars.columns(scalars=values))
-        self._groups.append(group)
+        if group not in self._groups:
+            self._groups.append(group)
+        tr, yr = _ranges(t, values)
+        old = self._group_ranges.get(group, (None, None))
+        self._group_ranges[group] = (_merge(old[0], tr), _merge(old[1], yr))
+
+    def properties(self, name: str, values: Mapping) -> None:
+        """Run-level facts as a recording property `name` (e.g. ``gains``, ``metrics``, ``draws``): nested
+        mappings flattened to ``a.b`` keys; numbers, number lists and strings kept, the rest left out."""
+        flat = _flatten("", values, {})
+        if flat:
+            self.rec.send_property(name, rr.AnyValues(**{k.replace("/", "_"): v for k, v in flat.items()}))
 
     # -- output -----------------------------------------------------------------------------------
     def blueprint(self) -> rrb.Blueprint:
         """Default layout: the map (top-down, +x right, +y up) with a 3D tab on the left, one plot per
         group on the right; every panel open."""
-        plots = [rrb.TimeSeriesView(origin=f"/plots/{g}", name=g.replace("_", " ")) for g in self._groups]
+        plots = [_plot_view(f"/plots/{g}", g.replace("_", " "), *self._group_ranges.get(g, (None, None)))
+                 for g in self._groups]
         return rrb.Blueprint(
             rrb.Horizontal(
                 rrb.Tabs(*_map_views("/world", self._xy)),
@@ -374,6 +457,7 @@ class ComparisonRecording(_Recording):
     def __init__(self, runs: Sequence[ComparedRun], recording_id: str, name: str | None = None):
         super().__init__(recording_id, name)
         self._scenarios: dict[str, np.ndarray] = {}
+        self._ranges: dict[tuple[str, str], tuple] = {}
         controllers = list(dict.fromkeys(r.controller for r in runs))
         self.colors = {c: CONTROLLER_COLORS[i % len(CONTROLLER_COLORS)] for i, c in enumerate(controllers)}
         for r in runs:
@@ -390,9 +474,7 @@ class ComparisonRecording(_Recording):
                                                          radii=0.0015 * _extent(xy)[1]), static=True)
         self._scenarios[r.scenario] = np.vstack([self._scenarios[r.scenario], xy])
         ext = _extent(self._scenarios[r.scenario])[1]
-        track = np.column_stack([r.x, r.y, np.zeros(len(r.t))])
-        self.rec.log(f"{root}/{r.controller}/track", rr.LineStrips3D([track], colors=[color], radii=0.004 * ext,
-                                                                    labels=[r.controller]), static=True)
+        _growing_track(self.rec, f"{root}/{r.controller}/track", r.t, r.x, r.y, color, 0.004 * ext, r.controller)
         _log_pose(self.rec, f"{root}/{r.controller}/hull", r.t, r.x, r.y, r.psi, tuple(r.semi_axes), color,
                   _glyph_length(ext, r.semi_axes[0]))
         for q, (_, unit) in self.QUANTITIES.items():
@@ -403,6 +485,9 @@ class ComparisonRecording(_Recording):
                          static=True)
             self.rec.send_columns(entity, indexes=_time_index(r.t),
                                   columns=rr.Scalars.columns(scalars=np.asarray(r.signals[q], float)))
+            tr, yr = _ranges(r.t, r.signals[q])
+            old = self._ranges.get((r.scenario, q), (None, None))
+            self._ranges[r.scenario, q] = (_merge(old[0], tr), _merge(old[1], yr))
 
     def _finish(self) -> None:
         for scen, xy in self._scenarios.items():
@@ -411,7 +496,7 @@ class ComparisonRecording(_Recording):
     def blueprint(self) -> rrb.Blueprint:
         tabs = []
         for scen, xy in self._scenarios.items():
-            plots = [rrb.TimeSeriesView(origin=f"/{scen}/plots/{q}", name=f"{title} [{unit}]")
+            plots = [_plot_view(f"/{scen}/plots/{q}", f"{title} [{unit}]", *self._ranges.get((scen, q), (None, None)))
                      for q, (title, unit) in self.QUANTITIES.items()]
             tabs.append(rrb.Horizontal(rrb.Tabs(*_map_views(f"/{scen}/world", xy, scen)), rrb.Vertical(*plots),
                                        column_shares=[3, 2], name=scen))
