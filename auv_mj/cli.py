@@ -6,6 +6,11 @@ incomplete or changed. A diverged simulation is a result, not a failure.
 
 Output folders (``--out``) are validated before any work, locked while a command writes, and closed by
 a ``manifest.json`` (`auv_mj.io.outputs.OutputFolder`).
+
+Longer than 600 lines because it is the one place of every subcommand's interface: one
+``_add_<cmd>`` parser and one ``cmd_<cmd>`` per subcommand, which parses, validates and prints only
+(the work is in `auv_mj.experiments`, `auv_mj.tuning`, `auv_mj.batch` ...); splitting it would put a
+command's options and its checks in different files.
 """
 
 from __future__ import annotations
@@ -227,7 +232,10 @@ def cmd_run(args) -> int:
     folder = _output_folder(args)
     scenario = _scenario_from_args(args)
     print(_run_defaults_line(args, scenario))
+    from auv_mj.experiments.throughput import load_kernels
+
     with folder.open(f"{scenario.name}-{scenario.controller.name}-{args.plant}") as out:
+        startup = load_kernels(scenario, args.plant)   # compile (cold cache) or load: not simulation time
         t0 = time.perf_counter()
         (result,) = simulate([scenario], plant=args.plant)
         wall = time.perf_counter() - t0
@@ -235,7 +243,8 @@ def cmd_run(args) -> int:
     m = result.metrics
     print(f"{scenario.name} / {scenario.controller.name} / {args.plant} / seed {scenario.seed}: "
           f"{result.status}{' (' + result.reason + f' at t = {result.diverged_at:g} s)' if result.reason else ''}"
-          f"  [{wall:.2f} s wall for {scenario.duration:g} s simulated]")
+          f"  [{wall:.2f} s wall for {scenario.duration:g} s simulated; start-up (compiled kernels "
+          f"{'loaded' if startup < 5.0 else 'compiled'}) {startup:.1f} s]")
     for key, unit in (("ise", "m²·s"), ("iae", "m·s"), ("rmse", "m")):
         print(f"  {key.upper():<5s} x_e {m[key]['x_e']:10.4g}   y_e {m[key]['y_e']:10.4g}   [{unit}]")
     after = m.get("after_transient") or {}

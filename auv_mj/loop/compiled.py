@@ -59,14 +59,14 @@ from auv_mj.guidance.laws import set_reference_one
 from auv_mj.guidance.path_table import path_frame
 from auv_mj.loop import autopilot as _autopilot
 from auv_mj.loop.autopilot import OUTPUT, update_run
-from auv_mj.loop.disturbances import BLOCK
+from auv_mj.loop.disturbances import BLOCK, delivered_thrust, gauss_markov_step, thrust_effectiveness
 from auv_mj.loop.leg_metrics import LEG_ACCUMULATOR, LEG_TABLE, leg_accumulate_one
 from auv_mj.loop.metrics import ACCUMULATOR, LAST_OUT, LAST_OUT_XY, accumulate
 from auv_mj.loop.run_log import LOG, record_row
 from auv_mj.navigation.runtime import nav_command, nav_record, nav_step
 from auv_mj.physics import hydro
 from auv_mj.physics import model as mjmodel
-from auv_mj.physics.dynamics import PARAMS, rk4_step
+from auv_mj.physics.dynamics import MEASURED, PARAMS, S, rk4_step
 
 __all__ = ["run", "PlantArrays", "Environment", "LoopSettings", "RunState", "ANALYTIC", "MUJOCO", "REASONS"]
 
@@ -147,16 +147,16 @@ def mj_step_address() -> int:
 def _read_state(plant, i, out):
     """The true state (x, y, psi, u, v, r) of run i into out (6,)."""
     if plant.kind == ANALYTIC:
-        for j in range(6):
+        for j in range(MEASURED):
             out[j] = plant.x[i, j]
     else:
         q = carray(_f64_ptr(plant.qpos[i]), (3,))  # pyright: ignore[reportCallIssue]
         qd = carray(_f64_ptr(plant.qvel[i]), (3,))
         c, s = math.cos(q[2]), math.sin(q[2])
-        out[0], out[1], out[2] = q[0], q[1], q[2]
-        out[3] = c * qd[0] + s * qd[1]
-        out[4] = -s * qd[0] + c * qd[1]
-        out[5] = qd[2]
+        out[S.x], out[S.y], out[S.psi] = q[0], q[1], q[2]
+        out[S.u] = c * qd[0] + s * qd[1]
+        out[S.v] = -s * qd[0] + c * qd[1]
+        out[S.r] = qd[2]
 
 
 @njit(cache=True)
@@ -184,9 +184,9 @@ def _divergence(state, s1, y1, ls):
     for j in range(6):
         if not math.isfinite(state[j]):
             return 1
-    if math.hypot(state[3], state[4]) > ls.max_speed:
+    if math.hypot(state[S.u], state[S.v]) > ls.max_speed:
         return 2
-    if abs(state[5]) > ls.max_rate:
+    if abs(state[S.r]) > ls.max_rate:
         return 3
     if not abs(s1) <= ls.limit or not abs(y1) <= ls.limit:
         return 4
@@ -224,7 +224,7 @@ def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs, lg):
         if env.nav.on:
             nav_command(env.nav, i, out[_A.thrust_port], out[_A.thrust_stbd])
         if env.has_noise or env.nav.on:   # metrics and logs use the true errors, the autopilot the measured ones
-            s1, y1 = path_frame(state[0], state[1], out[_A.x_t], out[_A.y_t], out[_A.psi_f])
+            s1, y1 = path_frame(state[S.x], state[S.y], out[_A.x_t], out[_A.y_t], out[_A.psi_f])
         else:
             s1, y1 = out[_A.s1], out[_A.y1]
         code = _divergence(state, s1, y1, ls)
@@ -241,24 +241,18 @@ def _run_one_py(i, k0, k1, plant, cfg, ap, env, ls, rs, lg):
                 tau[j] += d
         if env.has_gm:
             sg, a = env.current_sigma[i], env.current_a[i]
-            for j in range(2):
-                if k == 0:      # start in the stationary distribution
-                    gm[j] = sg * env.gm_noise[kb, i, j]
-                else:
-                    gm[j] = a * gm[j] + sg * math.sqrt(1.0 - a * a) * env.gm_noise[kb, i, j]
+            for j in range(2):   # from the stationary distribution at k = 0
+                gm[j] = gauss_markov_step(gm[j], sg, a, env.gm_noise[kb, i, j], k == 0)
                 cur[j] = env.current0[i, j] + gm[j]
         elif env.has_current:
             cur[0], cur[1] = env.current0[i, 0], env.current0[i, 1]
         t_p, t_s = out[_A.thrust_port], out[_A.thrust_stbd]
         if env.has_thrust_change:   # thruster effectiveness and fault: what the plant receives
-            g_p, g_s = env.thrust_gain[i, 0], env.thrust_gain[i, 1]
-            if t >= env.fault_time[i] - 1e-9:
-                if env.fault_thruster[i] == 0:
-                    g_p *= 1.0 - env.fault_fraction[i]
-                elif env.fault_thruster[i] == 1:
-                    g_s *= 1.0 - env.fault_fraction[i]
-            t_p = min(max(g_p * t_p, env.t_min), env.t_max)
-            t_s = min(max(g_s * t_s, env.t_min), env.t_max)
+            ft, tf, ff = env.fault_thruster[i], env.fault_time[i], env.fault_fraction[i]
+            t_p = delivered_thrust(thrust_effectiveness(0, t, env.thrust_gain[i, 0], ft, tf, ff), t_p, env.t_min,
+                                   env.t_max)
+            t_s = delivered_thrust(thrust_effectiveness(1, t, env.thrust_gain[i, 1], ft, tf, ff), t_s, env.t_min,
+                                   env.t_max)
         sat = out[_A.saturated] > 0.5
         accumulate(acc, t, s1, y1, out[_A.N], out[_A.sigma], sat, T, ls.transient, ls.band)
         if lg.on:
@@ -324,9 +318,9 @@ class _MujocoRuns:
         lag = params[0].thruster_tau > 0
         for d, m, s in zip(self.datas, self.models, state0, strict=False):
             mujoco.mj_resetData(m, d)
-            c, sn = math.cos(s[2]), math.sin(s[2])
-            d.qpos[0:3] = s[0:3]
-            d.qvel[0:3] = (c * s[3] - sn * s[4], sn * s[3] + c * s[4], s[5])
+            c, sn = math.cos(s[S.psi]), math.sin(s[S.psi])
+            d.qpos[0:3] = s[S.x:S.psi + 1]
+            d.qvel[0:3] = (c * s[S.u] - sn * s[S.v], sn * s[S.u] + c * s[S.v], s[S.r])
             d.ctrl[:] = 0.0
             d.userdata[:] = 0.0
             m.opt.wind[:] = 0.0
