@@ -184,7 +184,19 @@ def test_view_warns_about_a_recording_in_an_incomplete_folder(tmp_path, monkeypa
     rrd.write_bytes(b"")
     (tmp_path / "study" / INCOMPLETE).write_text("{}")
     calls = []
-    monkeypatch.setattr(subprocess, "call", lambda cmd: calls.append(cmd) or 0)
+    class Viewer:   # stands in for the rerun process (cli._wait_viewer waits for it)
+        pid = 2**31 - 1
+
+        def __init__(self, cmd, **_):
+            calls.append(cmd)
+
+        def wait(self, timeout=None):
+            return 0
+
+        def poll(self):
+            return 0
+
+    monkeypatch.setattr(subprocess, "Popen", Viewer)
     monkeypatch.setenv("DISPLAY", ":0")
     assert cli.main(["view", str(rrd)]) == 0 and calls and calls[0][-1] == str(rrd)
     err = capsys.readouterr().err.strip().splitlines()
