@@ -117,7 +117,8 @@ def test_next_step_autoreset():
     venv = PathFollowingVectorEnv(3, path="circle")
     venv.reset(seed=0)
     _, obs, reward, terminated, truncated, info, actions = _drive_until_one_fails(venv)
-    assert venv.status[0] == FAILED and not terminated[1:].any() and info == {}
+    assert venv.status[0] == FAILED and not terminated[1:].any() and "final_obs" not in info   # NEXT_STEP
+    assert info["status"][0] == "failed" and list(info["status"][1:]) == ["running"] * (venv.num_envs - 1)
     assert abs(obs[0, 1]) == pytest.approx(venv.task.config.corridor)    # clipped at the corridor
     # the next step starts env 0's second episode: reset observation, reward 0, no flags; its start
     # is the single environment's second episode with the same seed
@@ -177,7 +178,7 @@ def test_tracking_camera_shows_the_hull_in_the_centre(tmp_path):
 def test_rl_example_trains_and_compares_with_the_baselines(tmp_path):
     """A few seconds of training with stable-baselines3 (the ``rl`` extra), end to end."""
     pytest.importorskip("stable_baselines3")
-    res = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "train_rl.py"), "--steps", "512",
+    res = subprocess.run([sys.executable, "-m", "auv_mj.envs.train_rl", "--steps", "512",   # the installed module
                           "--envs", "4", "--episodes", "1", "--time-limit", "10", "--out", str(tmp_path)],
                          capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert res.returncode == 0, res.stderr[-3000:]
