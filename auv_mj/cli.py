@@ -6,6 +6,11 @@ incomplete or changed. A diverged simulation is a result, not a failure.
 
 Output folders (``--out``) are validated before any work, locked while a command writes, and closed by
 a ``manifest.json`` (`auv_mj.io.outputs.OutputFolder`).
+
+Longer than 600 lines because it is the one place of every subcommand's interface: one
+``_add_<cmd>`` parser and one ``cmd_<cmd>`` per subcommand, which parses, validates and prints only
+(the work is in `auv_mj.experiments`, `auv_mj.tuning`, `auv_mj.batch` ...); splitting it would put a
+command's options and its checks in different files.
 """
 
 from __future__ import annotations
@@ -74,7 +79,7 @@ def _positive_float(text: str) -> float:
 
 
 def _check_controller(name: str, option: str) -> str:
-    from auv_mj import controllers
+    import auv_mj.controllers as controllers
 
     try:
         controllers.get_law(name)
@@ -88,7 +93,23 @@ def _output_folder(args, resumable: bool = False):
     from auv_mj.io import outputs
 
     return outputs.OutputFolder(args.out, overwrite=args.overwrite, resume=resumable and args.resume,
-                                command=getattr(args, "argv_list", None), resumable=resumable)
+                                command=getattr(args, "argv_list", None), resumable=resumable,
+                                identity=_identity(args))
+
+
+#: parsed options that do not change what a command computes (where it runs, where it writes)
+_NOT_IDENTITY = {"out", "overwrite", "resume", "executor", "func", "argv_list", "command"}
+
+
+def _identity(args) -> dict:
+    """The command and the options that shape its results, stored in the folder's marker and manifest so
+    that ``--resume`` refuses a folder another command or configuration wrote. tune's options are left out:
+    its checkpoint compares the tuning's configuration itself and names what differs."""
+    command = getattr(args, "command", None)
+    if command == "tune":
+        return {"command": command}
+    return {"command": command, "options": {k: v for k, v in sorted(vars(args).items())
+                                            if k not in _NOT_IDENTITY and not callable(v)}}
 
 
 # -- commands -------------------------------------------------------------------------------------
@@ -118,7 +139,7 @@ def cmd_maneuver(args) -> int:
     with folder.open(f"{args.name}-{args.plant}") as out:
         plant = plants.make_plant(args.plant, params, dt=args.dt)
         result = maneuvers.run_maneuver(args.name, plant, duration=duration, inputs=inputs)
-        atomic_files.write_csv(out / "trajectory.csv", result.columns)
+        artifacts.write_trajectory(out, result.columns, dt=args.dt, source="auv-mj maneuver")
         atomic_files.write_json(out / "summary.json", result.summary)
         c = result.columns
         rid = recording.recording_id("maneuver", {"maneuver": args.name, "vehicle": artifacts.vehicle_config(params),
@@ -204,7 +225,10 @@ def cmd_run(args) -> int:
     folder = _output_folder(args)
     scenario = _scenario_from_args(args)
     print(_run_defaults_line(args, scenario))
+    from auv_mj.experiments.throughput import load_kernels
+
     with folder.open(f"{scenario.name}-{scenario.controller.name}-{args.plant}") as out:
+        startup = load_kernels(scenario, args.plant)   # compile (cold cache) or load: not simulation time
         t0 = time.perf_counter()
         (result,) = simulate([scenario], plant=args.plant)
         wall = time.perf_counter() - t0
@@ -212,13 +236,22 @@ def cmd_run(args) -> int:
     m = result.metrics
     print(f"{scenario.name} / {scenario.controller.name} / {args.plant} / seed {scenario.seed}: "
           f"{result.status}{' (' + result.reason + f' at t = {result.diverged_at:g} s)' if result.reason else ''}"
-          f"  [{wall:.2f} s wall for {scenario.duration:g} s simulated]")
-    for key in ("ise", "iae", "rmse"):
-        print(f"  {key.upper():<5s} x_e {m[key]['x_e']:10.4g}   y_e {m[key]['y_e']:10.4g}")
-    print(f"  control TV {m['control_tv']:.4g} N m, saturation {100 * m['saturation_fraction']:.3g} %, "
-          f"settling {m['settling_time']:.4g} s")
+          f"  [{wall:.2f} s wall for {scenario.duration:g} s simulated; start-up (compiled kernels "
+          f"{'loaded' if startup < 5.0 else 'compiled'}) {startup:.1f} s]")
+    for key, unit in (("ise", "m²·s"), ("iae", "m·s"), ("rmse", "m")):
+        print(f"  {key.upper():<5s} x_e {m[key]['x_e']:10.4g}   y_e {m[key]['y_e']:10.4g}   [{unit}]")
+    after = m.get("after_transient") or {}
+    if after.get("from_s") and not after.get("whole_run"):
+        print(f"  RMSE after the transient (t >= {after['from_s']:g} s): x_e {after['rmse']['x_e']:.4g} m, "
+              f"y_e {after['rmse']['y_e']:.4g} m")
+    else:
+        print("  (no transient configured, metrics.transient = 0: the after-transient metrics repeat these)")
+    print(f"  control TV {m['control_tv']:.4g} N·m, saturation {100 * m['saturation_fraction']:.3g} % of the "
+          f"periods, settling {m['settling_time']:.4g} s, reaching {m['reaching_time']:.4g} s")
     _print_legs(m.get("legs"))
-    print(f"wrote {out}/trajectory.csv, metrics.json, run.rrd, manifest.json")
+    print(f"  log: one row per control period ({scenario.control_period:g} s, {1 / scenario.control_period:g} Hz; "
+          f"physics step {scenario.dt:g} s); units in trajectory.csv.schema.json, metrics.json.schema.json")
+    print(f"wrote {out}/trajectory.csv, metrics.json (each with its .schema.json), run.rrd, manifest.json")
     return 0
 
 
@@ -226,7 +259,7 @@ def _run_defaults_line(args, scenario) -> str:
     """The first line of ``auv-mj run``: which disturbance set and gains the run uses, against the
     study's (``auv-mj reproduce``: preset paper for Tables 1-2, robust for the robustness study,
     the shipped tuned gains)."""
-    from auv_mj import controllers
+    import auv_mj.controllers as controllers
 
     d = scenario.disturbance
     sets = [s for s in (getattr(args, "set", None) or []) if s.startswith("controller.gains.")]
@@ -253,7 +286,7 @@ def _print_legs(legs) -> None:
 
 
 def _controllers_arg(text: str | None) -> list[str]:
-    from auv_mj import controllers
+    import auv_mj.controllers as controllers
 
     names = [c.strip() for c in (text or ",".join(controllers.CONTROLLERS)).split(",") if c.strip()]
     for n in names:
@@ -290,7 +323,7 @@ def cmd_compare(args) -> int:
     for name in names:
         for ctrl in ctrls:
             for seed in range(args.seeds):
-                labelled = [(f"controller.name={ctrl}", "--controllers"),
+                labelled: list[tuple[str, str | None]] = [(f"controller.name={ctrl}", "--controllers"),
                             *((o, f"--gains {args.gains}") for o in tuned.gain_overrides(ctrl, gains)),
                             (f"seed={seed}", "--seeds")]
                 if args.duration is not None:
@@ -498,6 +531,7 @@ def cmd_hil(args) -> int:
               f"reordered {st['reordered']}, rejected {sum(st['rejected'].values())}, foreign {st['foreign']}")
         return 0
     controller_command = functools.partial(_controller_command, args, cfg.controller_port, bind_host) if both else None
+    assert folder is not None   # every role but the controller writes a folder
     with folder.open(f"hil-{scenario.name}-{scenario.controller.name}") as out:
         res = hil_session.run_plant_session(scenario, cfg, out, controller_command=controller_command,
                                             realtime_factor=args.realtime_factor, timeout=args.timeout)
@@ -549,7 +583,7 @@ def _optional_registry(what: str) -> dict[str, str]:
         from auv_mj.loop import scenario
         return scenario.describe_builtin()
     if what == "controllers":
-        from auv_mj import controllers
+        import auv_mj.controllers as controllers
         return controllers.describe()
     raise ConfigError(f"unknown list '{what}'")
 
@@ -627,8 +661,8 @@ def cmd_verify(args) -> int:
             print(f"auv-mj verify: {f}: {'; '.join(problems)}", file=sys.stderr)
         else:
             doc = manifests.read_manifest(f)
-            print(f"{f}: complete ({len(doc['files'])} files, written by '{doc.get('command', '?')}' "
-                  f"in {doc.get('wall_s', float('nan')):.1f} s)")
+            print(f"{f}: complete ({len(doc['files'])} files, written by '{doc.get('command', '?')}' "  # pyright: ignore[reportOptionalSubscript, reportOptionalMemberAccess]
+                  f"in {doc.get('wall_s', float('nan')):.1f} s)")  # pyright: ignore[reportOptionalMemberAccess]
     return 1 if bad else 0
 
 
@@ -919,7 +953,7 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
     if issubclass(category, ConfigWarning):
         print(f"auv-mj: warning: {' '.join(str(message).split())}", file=sys.stderr)
     else:
-        _python_showwarning(message, category, filename, lineno, file, line)
+        _python_showwarning(message, category, filename, lineno, file, line)  # pyright: ignore[reportOptionalCall]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -55,6 +55,7 @@ from auv_mj.envs.task import (  # noqa: E402
 from auv_mj.guidance import paths  # noqa: E402
 from auv_mj.physics import hydro  # noqa: E402
 from auv_mj.physics import model as mjmodel  # noqa: E402
+from auv_mj.physics.dynamics import S  # noqa: E402
 from auv_mj.physics.vehicle import load_vehicle  # noqa: E402
 
 __all__ = ["Physics", "PathFollowing", "AutopilotPolicy", "load", "CAMERA"]
@@ -125,10 +126,10 @@ class PathFollowing(base.Task):
         for name, (index, value) in mjmodel.plant_fields(self.params, model).items():
             getattr(model, name)[index] = value
         model.opt.wind[:2] = self.current
-        psi = state[2]
+        psi = state[S.psi]
         c, s = math.cos(psi), math.sin(psi)
-        physics.data.qpos[:] = state[:3]
-        physics.data.qvel[:] = [c * state[3] - s * state[4], s * state[3] + c * state[4], state[5]]
+        physics.data.qpos[:] = state[S.x:S.psi + 1]
+        physics.data.qvel[:] = [c * state[S.u] - s * state[S.v], s * state[S.u] + c * state[S.v], state[S.r]]
         self._st[:] = 0.0
         self._state[0] = state
         self._reward, self.status = 0.0, RUNNING
@@ -150,9 +151,9 @@ class PathFollowing(base.Task):
         t = self.task
         args = (0, self._state, self._st, *t.kernel_args)
         if reset:
-            task_observe(*args, self._gout, self._obs)
+            task_observe(*args, self._gout, self._obs)  # pyright: ignore[reportCallIssue]
             return 0.0, RUNNING
-        return task_step(*args, t.config.control_period, self._gout, self._obs)
+        return task_step(*args, t.config.control_period, self._gout, self._obs)  # pyright: ignore[reportCallIssue]
 
     # -- what the agent gets ----------------------------------------------------------------
     def get_observation(self, physics):
@@ -194,8 +195,10 @@ class AutopilotPolicy:
 
     The autopilot (`auv_mj.loop.autopilot`, the one of ``auv-mj run``) measures the true body state
     from ``env.physics`` and restarts at every first time step of an episode; the thrusts it commands
-    (``last.thrust``, [N]) are returned as the action in [-1, 1]. For the Gymnasium environments see
-    `auv_mj.envs.scripted_policies.AutopilotPolicy`.
+    (``last.thrust``, [N]) are returned as the action in [-1, 1]. With the scenario's navigation
+    filter on (docs/model.md §8) it flies on the filter's estimate instead: the sensors sample the
+    true state and the same `nav_step` as ``auv-mj run`` fuses them (restarted with the episode).
+    For the Gymnasium environments see `auv_mj.envs.scripted_policies.AutopilotPolicy`.
     """
 
     def __init__(self, env: control.Environment, scenario):
@@ -205,13 +208,29 @@ class AutopilotPolicy:
             raise ValueError(f"the scenario's control period {scenario.control_period} s is not the task's "
                              f"{env.control_timestep()} s")
         self.env = env
+        self.scenario = scenario
         self.autopilot = Autopilot.from_scenarios([scenario])
         self.last = None
+        self._nav_start()
+
+    def _nav_start(self) -> None:
+        from auv_mj.navigation.runtime import NavigationRuns
+
+        s = self.scenario
+        self.nav = NavigationRuns([s.navigation], [s.seed], self.autopilot.config.nominal, s.control_period)
+        self._k = 0
 
     def __call__(self, time_step) -> np.ndarray:
         if time_step.first():
             self.autopilot.reset()
-        self.last = self.autopilot.command(self.env.physics.body_state()[None, :])
+            self._nav_start()
+        meas = self.env.physics.body_state()[None, :]
+        if self.nav.on:
+            meas = self.nav.estimate(self._k, meas)
+            self._k += 1
+        self.last = self.autopilot.command(meas)
+        if self.nav.on:
+            self.nav.command(self.last.thrust)
         p = self.autopilot.nominal
         return thrust_to_action(self.last.thrust[0], p.thrust_min, p.thrust_max)
 

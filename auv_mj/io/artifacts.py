@@ -9,30 +9,56 @@ reads such a run back (for a resumed study) only when that manifest is complete 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
+from collections import OrderedDict
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from auv_mj.io import atomic_files, manifests, recording
+from auv_mj.io import atomic_files, manifests, recording, schema
 from auv_mj.loop.simulation import LOG_COLUMNS, RunResult
 
-__all__ = ["write_run", "load_run", "run_key", "run_recording", "run_recording_id", "write_combined",
+__all__ = ["write_run", "write_trajectory", "write_metrics", "write_metrics_schema",
+           "load_run", "run_key", "run_recording", "run_recording_id", "write_combined",
            "combined_recording", "TRAJECTORY_COLUMNS", "LOG_UNITS"]
 
 #: trajectory.csv columns: the contract's base and closed-loop columns first, then extras
 TRAJECTORY_COLUMNS = LOG_COLUMNS
 
-#: unit of each logged quantity (docs/conventions.md); every recorded series name carries it
-LOG_UNITS = {"t": "s", "x": "m", "y": "m", "psi": "rad", "u": "m/s", "v": "m/s", "r": "rad/s",
-             "thrust_port": "N", "thrust_stbd": "N", "s": "m", "x_e": "m", "y_e": "m", "psi_d": "rad",
-             "u_d": "m/s", "F_u": "N", "N": "N·m", "N_applied": "N·m", "sigma": "rad/s", "x_t": "m", "y_t": "m",
-             "e_psi": "rad", "r_d": "rad/s", "F_u_applied": "N", "saturated": "-", "tau_x": "N", "tau_y": "N",
-             "tau_n": "N·m", "current_x": "m/s", "current_y": "m/s", "command_age_ms": "ms",
-             "x_hat": "m", "y_hat": "m", "psi_hat": "rad", "u_hat": "m/s", "v_hat": "m/s", "r_hat": "rad/s",
-             "x_hat_sd": "m", "y_hat_sd": "m", "psi_hat_sd": "rad", "xy_hat_cov": "m^2", "current_x_hat": "m/s",
-             "current_y_hat": "m/s", "gyro_bias_hat": "rad/s", "nees": "-", "fix_x": "m", "fix_y": "m",
-             "fix_nis": "-", "fix_rejected": "-", "position_error": "m"}
+#: unit of each logged quantity (declared once, with its meaning, in `auv_mj.io.schema.COLUMNS`); every
+#: recorded series name carries it
+LOG_UNITS = schema.UNITS
+
+
+def write_trajectory(out: Path, columns, *, dt: float | None = None, source: str = "auv-mj run") -> Path:
+    """``trajectory.csv`` (the given columns, in order, then ``psi_wrapped``: the heading in (-pi, pi],
+    appended so that every other column keeps its place; ``psi`` itself stays continuous) and
+    ``trajectory.csv.schema.json`` beside it (units, meanings, the sample period read off the time
+    column, the physics step `dt`)."""
+    cols = dict(columns)
+    if "psi" in cols and "psi_wrapped" not in cols:
+        cols["psi_wrapped"] = _wrap(cols["psi"])
+    t = np.asarray(cols.get("t", ()), float)
+    period = round(float(np.median(np.diff(t))), 9) if t.size > 1 else None
+    path = atomic_files.write_csv(Path(out) / "trajectory.csv", cols)
+    atomic_files.write_json(Path(out) / ("trajectory.csv" + schema.SCHEMA_SUFFIX),
+                            schema.trajectory_schema(list(cols), sample_period=period, dt=dt, source=source))
+    return path
+
+
+def write_metrics_schema(out: Path, doc: dict, source: str = "auv-mj run") -> Path:
+    """``metrics.json.schema.json`` for the metrics document `doc` (every key with its unit)."""
+    return atomic_files.write_json(Path(out) / ("metrics.json" + schema.SCHEMA_SUFFIX),
+                                   schema.metrics_schema(doc, source))
+
+
+def write_metrics(out: Path, doc: dict, source: str = "auv-mj run") -> Path:
+    """``metrics.json`` and ``metrics.json.schema.json`` beside it."""
+    path = atomic_files.write_json(Path(out) / "metrics.json", doc)
+    write_metrics_schema(out, doc, source)
+    return path
 
 
 def vehicle_config(params) -> dict:
@@ -56,7 +82,8 @@ def _name(result: RunResult) -> str:
 
 
 def _wrap(a: np.ndarray) -> np.ndarray:
-    return (np.asarray(a, float) + np.pi) % (2.0 * np.pi) - np.pi
+    """Angles wrapped to (-pi, pi] (docs/conventions.md)."""
+    return np.pi - np.mod(np.pi - np.asarray(a, float), 2.0 * np.pi)
 
 
 def run_recording(result: RunResult, recording_id: str | None = None, decimate: int = 1) -> recording.RunRecording:
@@ -73,8 +100,8 @@ def run_recording(result: RunResult, recording_id: str | None = None, decimate: 
     path = s.make_path()
     rec.reference_path(path.sample(ds=1.0))
     if getattr(path, "turns", None) is not None:   # a survey path of legs: draw the plan too
-        turns = [path.evaluate(np.linspace(a, b, max(int((b - a) / 0.5), 2) + 1)).position for a, b in path.turn_s]
-        rec.survey(path.points, turns, path.closed)
+        turns = [path.evaluate(np.linspace(a, b, max(int((b - a) / 0.5), 2) + 1)).position for a, b in path.turn_s]  # pyright: ignore[reportAttributeAccessIssue]
+        rec.survey(path.points, turns, path.closed)  # pyright: ignore[reportAttributeAccessIssue]
     rec.vehicle(t, c["x"], c["y"], c["psi"], params.semi_axes)
     rec.thrusters(t, c["thrust_port"], c["thrust_stbd"], params.lever_arm, params.thruster_x, params.thrust_max)
     rec.target(t, c["x_t"], c["y_t"])
@@ -114,8 +141,45 @@ _IDENTITY = ("scenario", "controller", "plant", "seed", "status", "diverged_at",
 
 def run_key(scenario, plant: str, record: bool, decimate: int = 1) -> str:
     """The identity of a run's results: resolved configuration, plant, what is logged, auv-mj version."""
-    return manifests.content_key({"config": scenario.to_dict(), "plant": plant, "record": bool(record),
-                                "decimate": int(decimate), "auv_mj": manifests.versions()["auv-mj"]})
+    text = json.dumps({"config": _CONFIG, "plant": plant, "record": bool(record), "decimate": int(decimate),
+                       "auv_mj": manifests.versions()["auv-mj"]}, sort_keys=True, separators=(",", ":"),
+                      allow_nan=True)
+    text = text.replace(json.dumps(_CONFIG), _config_texts(scenario)[1], 1)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+# The configuration of a study's runs differs between the seeds of one cell only in `seed` (the
+# scenarios are ``dataclasses.replace(base, seed=k)`` of one base, sharing its field objects), so its
+# JSON is made once per cell with a placeholder for the seed and then only the seed is substituted:
+# the text is the same, byte for byte, as dumping each run's ``Scenario.to_dict()`` (tested), at a
+# fraction of the cost (a study writes thousands of runs).
+_SEED, _CONFIG = "\x00seed\x00", "\x00config\x00"
+_TEXTS: OrderedDict[tuple, tuple] = OrderedDict()
+
+
+def _config_texts(scenario) -> tuple[str, str]:
+    """(indented text as nested in metrics.json, canonical compact text with sorted keys) of the
+    scenario's ``to_dict()``."""
+    names = [f.name for f in dataclasses.fields(scenario) if f.name != "seed"]
+    key = tuple(id(getattr(scenario, n)) for n in names)
+    hit = _TEXTS.get(key)
+    if hit is None or any(getattr(hit[0], n) is not getattr(scenario, n) for n in names):
+        d = atomic_files.to_jsonable(scenario.to_dict())
+        d["seed"] = _SEED
+        pretty = json.dumps(d, indent=2, allow_nan=True).replace("\n", "\n  ")
+        compact = json.dumps(d, sort_keys=True, separators=(",", ":"), allow_nan=True)
+        hit = (scenario, pretty, compact)
+        _TEXTS[key] = hit
+        if len(_TEXTS) > 512:
+            _TEXTS.popitem(last=False)
+    seed, placeholder = json.dumps(int(scenario.seed)), json.dumps(_SEED)
+    return hit[1].replace(placeholder, seed, 1), hit[2].replace(placeholder, seed, 1)
+
+
+def metrics_text(result: RunResult) -> str:
+    """``metrics.json`` of a run (``RunResult.metrics_document`` as indented JSON)."""
+    text = json.dumps(atomic_files.to_jsonable(result.metrics_document(config=_CONFIG)), indent=2, allow_nan=True)
+    return text.replace(json.dumps(_CONFIG), _config_texts(result.scenario)[0], 1) + "\n"
 
 
 def load_run(folder: Path, scenario, plant: str, key: str) -> RunResult | None:
@@ -145,8 +209,9 @@ def write_run(result: RunResult, out: Path, *, recording_id: str | None = None, 
     if key is not None:
         (out / manifests.MANIFEST).unlink(missing_ok=True)
     if result.log is not None:
-        atomic_files.write_csv(out / "trajectory.csv", {k: result.log[k] for k in TRAJECTORY_COLUMNS})
-    atomic_files.write_json(out / "metrics.json", result.metrics_document())
+        write_trajectory(out, {k: result.log[k] for k in TRAJECTORY_COLUMNS}, dt=result.scenario.dt)
+    atomic_files.atomic_write_bytes(out / "metrics.json", metrics_text(result).encode())
+    write_metrics_schema(out, result.metrics_document(config=_CONFIG))
     if rrd and result.log is not None:
         run_recording(result, recording_id, decimate).save(out / "run.rrd")
     if key is not None:
@@ -175,7 +240,7 @@ def combined_recording(results: Sequence[RunResult], decimate: int = 1) -> recor
     sl = slice(None, None, max(int(decimate), 1))
     runs, ids = [], []
     for r in first.values():
-        c = {k: v[sl] for k, v in r.log.items()}
+        c = {k: v[sl] for k, v in r.log.items()}  # pyright: ignore[reportOptionalMemberAccess]
         s = r.scenario
         runs.append(recording.ComparedRun(
             scenario=s.name, controller=s.controller.name, path_xy=s.make_path().sample(ds=1.0), t=c["t"],

@@ -47,7 +47,10 @@ from auv_mj.loop.metrics import MetricsAccumulator
 from auv_mj.loop.run_log import LOG, record_row
 from auv_mj.loop.scenario import Scenario, batch_key
 from auv_mj.navigation.runtime import NavigationRuns, nav_record
+from auv_mj.physics.dynamics import STATE
 from auv_mj.physics.plants import PLANTS, make_plant
+
+_X = STATE.index   # the plant state by name
 
 __all__ = ["RunResult", "simulate", "LOG", "LOG_COLUMNS", "MAX_SPEED", "MAX_YAW_RATE", "ENGINES"]
 
@@ -87,13 +90,14 @@ class RunResult:
     reason: str = ""
     draws: dict | None = None
 
-    def metrics_document(self) -> dict:
-        """``metrics.json`` content (contracts): identification, status, metrics, configuration."""
+    def metrics_document(self, config=None) -> dict:
+        """``metrics.json`` content (contracts): identification, status, metrics, configuration
+        (`config`: what to store as the configuration, default the scenario's ``to_dict()``)."""
         s = self.scenario
         return {"scenario": s.name, "controller": s.controller.name, "plant": self.plant, "seed": s.seed,
                 "status": self.status, "diverged_at": self.diverged_at, "reason": self.reason,
                 "duration": s.duration, "dt": s.dt, "control_period": s.control_period,
-                **self.metrics, "draws": self.draws, "config": s.to_dict()}
+                **self.metrics, "draws": self.draws, "config": s.to_dict() if config is None else config}
 
 
 def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool | Sequence[bool] = True,
@@ -141,7 +145,7 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
     nav = NavigationRuns([s.navigation for s in runs], [s.seed for s in runs], autopilot.config.nominal, T)
     switching = s0.guidance.switching != "off"
     table = leg_table(path, switching)
-    legs = None if table is None else LegMetricsAccumulator(n, T, table, path.points)   # survey paths only
+    legs = None if table is None else LegMetricsAccumulator(n, T, table, path.points)   # pyright: ignore[reportAttributeAccessIssue]  # survey paths only
     limit = s0.metrics.divergence_distance
     keep = np.broadcast_to(np.asarray(record, dtype=bool), (n,)).copy()
     slot = np.cumsum(keep) - 1                       # run -> row of the log array
@@ -265,7 +269,7 @@ def _true_errors(state, g):
     n = state.shape[0]
     s1, y1 = np.empty(n), np.empty(n)
     for i in range(n):
-        s1[i], y1[i] = path_frame(state[i, 0], state[i, 1], g[i, _A.x_t], g[i, _A.y_t], g[i, _A.psi_f])
+        s1[i], y1[i] = path_frame(state[i, _X.x], state[i, _X.y], g[i, _A.x_t], g[i, _A.y_t], g[i, _A.psi_f])
     return s1, y1
 
 
@@ -280,9 +284,9 @@ def _record(log, ids, k, t, state, a, thrust, s1, y1, tau_e, current):
 def _reason(state, s1, y1, limit) -> str:
     if not np.isfinite(state).all():
         return "non-finite state"
-    if np.hypot(state[3], state[4]) > MAX_SPEED:
+    if np.hypot(state[_X.u], state[_X.v]) > MAX_SPEED:
         return f"speed above {MAX_SPEED} m/s"
-    if abs(state[5]) > MAX_YAW_RATE:
+    if abs(state[_X.r]) > MAX_YAW_RATE:
         return f"yaw rate above {MAX_YAW_RATE} rad/s"
     if not (abs(s1) <= limit and abs(y1) <= limit):
         return f"path error beyond {limit} m"
