@@ -74,6 +74,7 @@ PAPER_CASES = {
 ROBUST_PATHS = ("paper-ellipse", "sinusoid", "bulb-turn")
 STARTS = {"origin": [], "reach": ["start.cross_track=10.0", "start.heading_error_deg=45.0"]}
 MODES = {"PF": ["guidance.mode=path-following"], "TT": TT + ["guidance.time_law=speed"]}
+CROSS_PLANT_TOLERANCE = 1e-3   # [m] stated bound on an error metric's difference between the two plants
 TRANSIENT = 60.0   # [s] start of the "after the transient" metrics (when the horizon allows)
 #: metrics shown in table.md (all of statistics.METRICS are in stats.csv)
 TABLE_METRICS = ("rmse_y", "rmse_x", "rmse_y_after", "rmse_x_after", "reaching_time", "control_tv")
@@ -453,8 +454,9 @@ def _report(cfg, names, stats, rankings, md_rank, checks, timing, held_md, side,
         check_lines.append(f"- Cross-plant check: {c['runs']} runs ({c['seeds_per_cell']} seed(s) of each of the "
                            f"{c['cells']} study cells) re-run on the {c['other_plant']} plant at the same step: "
                            f"largest difference of an error metric {c['max_abs']:.2g} m (relative "
-                           f"{c['max_rel']:.2g}; cell `{c['worst_cell']}`), {c['status_mismatches']} run(s) with a "
-                           "different outcome.")
+                           f"{c['max_rel']:.2g}; cell `{c['worst_cell']}`; tolerance {CROSS_PLANT_TOLERANCE:g} m: "
+                           f"{'within' if c['max_abs'] <= CROSS_PLANT_TOLERANCE else 'EXCEEDED'}), "
+                           f"{c['status_mismatches']} run(s) with a different outcome.")
     if "step_dt_vs_0.01" in checks:
         c = checks["step_dt_vs_0.01"]
         check_lines.append(f"- Step error: part (a) seed 0 at dt = {cfg.dt:g} s against dt = 0.01 s "
@@ -486,7 +488,9 @@ def _report(cfg, names, stats, rankings, md_rank, checks, timing, held_md, side,
               f"Scenarios `path/mode/start`: PF = path following, TT = trajectory tracking (reference at "
               f"1 m/s); origin = at rest at the path's start, reach = 10 m left of it, 45 deg heading error. "
               f"Horizon {cfg.horizon:g} s (bulb-turn: its own if shorter); after-transient metrics from "
-              f"{TRANSIENT if cfg.horizon >= 4 * TRANSIENT else cfg.horizon / 4:g} s.\n\n"
+              f"{TRANSIENT if cfg.horizon >= 4 * TRANSIENT else cfg.horizon / 4:g} s. Seeds 0..{cfg.seeds - 1}: "
+              "the three PF/origin cells share their first seeds' draws with the tuning's training runs (over a "
+              "longer horizon); the held-out evaluation is (c).\n\n"
               + stx.stats_markdown(stats, rankings, "robust", TABLE_METRICS))
     part_c = (f"\n## (c) Held-out evaluation: {cfg.heldout_seeds} held-out seeds per scenario\n\n" + held_md
               + "\nPer scenario (`stats.csv` study `heldout`):\n\n"
