@@ -144,7 +144,8 @@ def cmd_maneuver(args) -> int:
 
         from auv_mj.errors import ConfigWarning
 
-        for w in result.summary.get("warnings", []):
+        warns = result.summary.get("warnings")
+        for w in warns if isinstance(warns, list) else ():
             warnings.warn(ConfigWarning(f"{args.name}: {w}"), stacklevel=1)
         artifacts.write_trajectory(out, result.columns, dt=args.dt, source="auv-mj maneuver")
         atomic_files.write_json(out / "summary.json", result.summary)

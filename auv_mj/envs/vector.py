@@ -243,10 +243,11 @@ class PathFollowingVectorEnv(VectorEnv):
         thrust = lo + 0.5 * (np.clip(actions, -1.0, 1.0) + 1.0) * (hi - lo)   # task.action_to_thrust
         ids = np.flatnonzero(active)
         self._mj.step(thrust, nstep=cfg.substeps, ids=ids)
-        self._x[:, :6] = self._mj.state
-        self._x[:, 6:8] = self._mj.thrust
-        _task_many(ids.astype(np.int64), self._x, self._st, *t.kernel_args, cfg.control_period,  # pyright: ignore[reportCallIssue]
-                   self._gout, self._obs, self._reward, self.status)
+        self._x[:, :dynamics.MEASURED] = self._mj.state
+        self._x[:, dynamics.S.T_port:dynamics.S.T_stbd + 1] = self._mj.thrust
+        args = (ids.astype(np.int64), self._x, self._st, *t.kernel_args, cfg.control_period,
+                self._gout, self._obs, self._reward, self.status)
+        _task_many(*args)  # pyright: ignore[reportCallIssue]
 
     def close_extras(self, **kwargs) -> None:
         if self._pool is not None:

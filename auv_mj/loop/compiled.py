@@ -66,7 +66,7 @@ from auv_mj.loop.run_log import LOG, record_row
 from auv_mj.navigation.runtime import nav_command, nav_record, nav_step
 from auv_mj.physics import hydro
 from auv_mj.physics import model as mjmodel
-from auv_mj.physics.dynamics import MEASURED, PARAMS, S, rk4_step
+from auv_mj.physics.dynamics import MEASURED, PARAMS, STATE, S, rk4_step
 
 __all__ = ["run", "PlantArrays", "Environment", "LoopSettings", "RunState", "ANALYTIC", "MUJOCO", "REASONS"]
 
@@ -334,8 +334,8 @@ class _MujocoRuns:
 
 
 def _analytic_arrays(prm: np.ndarray, dt: float, lag: bool, state0: np.ndarray) -> PlantArrays:
-    x = np.zeros((state0.shape[0], 8))
-    x[:, :6] = state0
+    x = np.zeros((state0.shape[0], STATE.size))
+    x[:, :MEASURED] = state0
     empty = np.zeros(state0.shape[0], dtype=np.int64)
     return PlantArrays(ANALYTIC, float(dt), bool(lag), x, np.ascontiguousarray(prm), 0, empty, empty, empty, empty,
                        empty, empty, empty)
