@@ -45,7 +45,8 @@ def test_every_subcommand_has_a_description_defaults_and_an_example(name, capsys
     formatter = parser._get_formatter()
     for action in _options(parser):
         text = formatter._expand_help(action) if action.help else ""
-        assert "default" in text, (name, action.option_strings, text)   # every option states its default
+        # every option states its default, or that it is required (no "(default: none)" there)
+        assert ("(required)" in text) if action.required else ("default" in text), (name, action.option_strings, text)
         if action.default not in (None, False, [], argparse.SUPPRESS) and "%(default)" in \
                 formatter._get_help_string(action):
             assert str(action.default) in text

@@ -28,7 +28,7 @@ LAYERS = (
     ("tuning, envs", ("auv_mj.tuning", "auv_mj.envs")),
     ("bench", ("auv_mj.bench",)),
     ("experiments", ("auv_mj.experiments",)),
-    ("cli", ("auv_mj.cli",)),
+    ("cli", ("auv_mj.cli", "auv_mj.__main__")),
 )
 #: packages of one layer that must not import each other
 SIBLINGS = {"tuning, envs": ("auv_mj.tuning", "auv_mj.envs")}

@@ -388,7 +388,7 @@ def test_sample_is_uniform_in_arc_length():
 # --------------------------------------------------------------------------- factory and config
 def test_builtin_paths():
     assert set(PATHS) == {"paper-ellipse", "circle", "sinusoid", "bulb-turn", "twisted", "paper-line", "line",
-                          "ellipse", "waypoints", "lawnmower", "racetrack"}
+                          "ellipse", "waypoints", "lawnmower", "racetrack", "random"}
     for name in BUILTIN:
         p = make_path(name)
         assert p.name == name and p.length > 0

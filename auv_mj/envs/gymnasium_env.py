@@ -31,25 +31,17 @@ from gymnasium import spaces
 
 from auv_mj.envs import dmc
 from auv_mj.envs.randomization import Randomization
-from auv_mj.envs.task import FAILED, FINISHED, RUNNING, TaskConfig
+from auv_mj.envs.spaces import DTYPE, STATUS_NAMES, episode_spec
+from auv_mj.envs.task import RUNNING, TaskConfig
 
 __all__ = ["PathFollowingEnv", "ENV_ID", "STATUS_NAMES", "RENDER_BACKEND_HINT", "DTYPE", "episode_spec"]
 
-DTYPE = np.float32   #: dtype of the observation and action spaces (and of the observations)
 RENDER_BACKEND_HINT = ("rendering needs an OpenGL backend: set MUJOCO_GL=egl (GPU, headless) or MUJOCO_GL=osmesa "
                        "(software) in the environment before the first import of auv_mj or dm_control")
 
 
-def episode_spec(spec, max_steps: int):
-    """`spec` (set by ``gymnasium.make``) with ``max_episode_steps`` = the environment's own limit."""
-    import dataclasses
-
-    if spec is None or spec.max_episode_steps is not None:
-        return spec
-    return dataclasses.replace(spec, max_episode_steps=int(max_steps))
 
 ENV_ID = "auv_mj/PathFollowing-v0"
-STATUS_NAMES = {RUNNING: "running", FAILED: "failed", FINISHED: "finished"}
 
 
 class PathFollowingEnv(gymnasium.Env):

@@ -43,8 +43,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numba import njit
 
-from auv_mj.envs.gymnasium_env import DTYPE, STATUS_NAMES, episode_spec
 from auv_mj.envs.randomization import Randomization
+from auv_mj.envs.spaces import DTYPE, STATUS_NAMES, episode_spec
 from auv_mj.envs.task import (
     OBSERVATION,
     RUNNING,

@@ -52,6 +52,7 @@ __all__ = [
 #: velocities u, v [m/s], r [rad/s]; with a thruster lag, the two applied thrusts T_port, T_stbd [N]
 #: (docs/model.md §1.1, §1.4). The measured state of the loop (x .. r) is its first `MEASURED` fields.
 STATE = Layout("plant_state", ("x", "y", "psi", "u", "v", "r", "T_port", "T_stbd"))
+NSTATE = STATE.size   # an int for the kernels (Numba cannot type a Layout global)
 S = STATE.index
 MEASURED = 6   # x, y, psi, u, v, r: what the plants report and the autopilot measures
 
@@ -202,7 +203,7 @@ def state_derivative(t, x, thrust_cmd, prm, current, tau_e):
     current : (2,) inertial-frame current [m/s]
     tau_e : (3,) body-frame disturbance (X, Y, N) [N, N, N m]
     """
-    lag = x.shape[0] == STATE.size
+    lag = x.shape[0] == NSTATE
     a_p, a_s = (x[S.T_port], x[S.T_stbd]) if lag else (0.0, 0.0)
     d = derivative(prm, lag, x[S.psi], x[S.u], x[S.v], x[S.r], a_p, a_s, thrust_cmd[0], thrust_cmd[1], current[0],
                    current[1], tau_e[0], tau_e[1], tau_e[2])
