@@ -112,7 +112,7 @@ def test_bad_set_values_exit_2_with_one_line(tmp_path, option, fragment):
 
 def test_every_builtin_scenario_loads_and_lists():
     res = _run("list", "scenarios")
-    listed = {line.split()[0] for line in res.stdout.splitlines()[1:]}   # below the header row
+    listed = {line.split()[0] for line in res.stdout.splitlines()[1:-1]}   # between the header and the key
     assert listed == set(builtin_scenarios()) >= {"paper-ellipse", "circle", "sinusoid", "bulb-turn", "twisted",
                                                   "paper-line"}
     for name in builtin_scenarios():
