@@ -47,6 +47,27 @@ def wrap(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
+@njit(cache=True, inline="always")
+def _symmetrise(P):
+    """P <- (P + P^T) / 2: the covariance kept exactly symmetric after each update."""
+    for a in range(NX):
+        for b in range(a + 1, NX):
+            m_ = 0.5 * (P[a, b] + P[b, a])
+            P[a, b] = m_
+            P[b, a] = m_
+
+
+@njit(cache=True, inline="always")
+def _times_ht(P, H, m, out):
+    """out[:, :m] <- P H^T for the m rows of H (NX, m)."""
+    for a in range(NX):
+        for i in range(m):
+            acc = 0.0
+            for b in range(NX):
+                acc += P[a, b] * H[i, b]
+            out[a, i] = acc
+
+
 @njit(cache=True)
 def jacobian(prm, xh, A):
     """A = d f / d x of the time update's continuous model at `xh`, rows x..r (6), columns psi..V_y
@@ -120,11 +141,7 @@ def predict(xh, P, prm, T, t_port, t_stbd, qd, A, FP):
             P[a, j] += T * acc
     for a in range(NX):
         P[a, a] += qd[a]
-    for a in range(NX):
-        for b in range(a + 1, NX):
-            m_ = 0.5 * (P[a, b] + P[b, a])
-            P[a, b] = m_
-            P[b, a] = m_
+    _symmetrise(P)
 
 
 @njit(cache=True)
@@ -132,12 +149,7 @@ def update(xh, P, H, m, nu, R, gate, PHt, K):
     """Measurement update with the m (1 or 2) rows of H (2, NX), innovation nu (2,) and diagonal
     R (2,) (module docstring). PHt, K (NX, 2) scratch. Returns (NIS, accepted): a measurement whose
     NIS exceeds `gate` leaves the estimate unchanged."""
-    for a in range(NX):
-        for i in range(m):
-            acc = 0.0
-            for b in range(NX):
-                acc += P[a, b] * H[i, b]
-            PHt[a, i] = acc
+    _times_ht(P, H, m, PHt)
     s00 = R[0]
     for b in range(NX):
         s00 += H[0, b] * PHt[b, 0]
@@ -171,23 +183,14 @@ def update(xh, P, H, m, nu, R, gate, PHt, K):
                 acc += K[a, i] * PHt[b, i]
             P[a, b] -= acc
     # P2 = P1 - (P1 H^T) K^T (P1 H^T into PHt, no longer needed)
-    for a in range(NX):
-        for i in range(m):
-            acc = 0.0
-            for b in range(NX):
-                acc += P[a, b] * H[i, b]
-            PHt[a, i] = acc
+    _times_ht(P, H, m, PHt)
     for a in range(NX):
         for b in range(NX):
             acc = 0.0
             for i in range(m):
                 acc += PHt[a, i] * K[b, i] - K[a, i] * R[i] * K[b, i]
             P[a, b] -= acc
-    for a in range(NX):
-        for b in range(a + 1, NX):
-            m_ = 0.5 * (P[a, b] + P[b, a])
-            P[a, b] = m_
-            P[b, a] = m_
+    _symmetrise(P)
     return nis, True
 
 
