@@ -94,6 +94,40 @@ def test_joseph_update_is_the_textbook_product_and_keeps_p_symmetric_pd():
     assert ekf.symmetric_pd(P)
 
 
+def test_sparse_kernels_equal_the_dense_products():
+    """`predict` and `update` visit only the structural non-zeros of A and H (docs/model.md §8.2):
+    the time update is F P F^T + Q T with F = I + T A, and the scalar update with the gyro's
+    two-entry H is the Joseph form, as dense matrix products (to rounding)."""
+    rng = np.random.default_rng(5)
+    n = STATE.size
+    prm = param_vector(load_vehicle("flatfish-185"))
+    for _ in range(20):
+        L = rng.normal(size=(n, n))
+        P = L @ L.T + n * np.eye(n)
+        xh = np.zeros(n)
+        xh[2:9] = rng.normal(0, [1.0, 0.8, 0.2, 0.1, 0.3, 0.3, 0.01])
+        P0, x0 = P.copy(), xh.copy()
+        qd = rng.uniform(1e-6, 1e-4, n)
+        A, FP = np.empty((6, 6)), np.empty((n, n))
+        ekf.predict(xh, P, prm, 0.05, 80.0, 60.0, qd, A, FP)
+        A6 = np.empty((6, 6))
+        ekf.jacobian(prm, x0, A6)
+        F = np.eye(n)
+        F[0:6, 2:8] += 0.05 * A6
+        np.testing.assert_allclose(P, F @ P0 @ F.T + np.diag(qd), rtol=1e-12, atol=1e-12 * np.abs(P0).max())
+        H = np.zeros((2, n))
+        H[0, STATE.index.r], H[0, STATE.index.gyro_bias] = 1.0, 1.0
+        P0 = P.copy()
+        PHt, K = np.empty((n, 2)), np.empty((n, 2))
+        nu, R = np.array([0.01, 0.0]), np.array([1e-4, 1.0])
+        ekf.update(xh, P, H, 1, nu, R, math.inf, PHt, K)
+        h = H[:1]
+        S = h @ P0 @ h.T + R[0]
+        Kr = P0 @ h.T / S
+        IKH = np.eye(n) - Kr @ h
+        np.testing.assert_allclose(P, IKH @ P0 @ IKH.T + R[0] * Kr @ Kr.T, rtol=1e-10, atol=1e-12 * np.abs(P0).max())
+
+
 # -- consistency ---------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("case", ["nominal", "robust"])

@@ -20,7 +20,9 @@ Measurement update (`update`, m = 1 or 2 rows of H, innovation nu = z - h(x), R 
     P <- (I - K H) P (I - K H)^T + K R K^T   (Joseph form, then symmetrised)
 
 The Joseph form is evaluated as P1 = P - K (H P), P2 = P1 - (P1 H^T) K^T, P <- P2 + K R K^T, which
-is the same product in O(n^2 m) operations instead of O(n^3).
+is the same product in O(n^2 m) operations instead of O(n^3). The kernels visit only the structural
+non-zeros of A (`_A_LO`, `_A_HI`) and of H (one or two unit entries per row, so P H^T is a column
+pick); the terms they skip are exact zeros, so the results equal the dense products bit for bit.
 """
 
 from __future__ import annotations
@@ -40,6 +42,10 @@ __all__ = ["NX", "jacobian", "predict", "update", "clone_position", "drop_clone"
 NX = STATE.size
 _S = STATE.index
 _XC, _YC = _S.x_ping, _S.y_ping
+#: the structural non-zeros of `jacobian`'s A, row j in columns [_A_LO[j], _A_HI[j]) (of psi, u, v,
+#: r, V_x, V_y): x_dot and y_dot depend on psi, u, v; psi_dot on r; u_dot, v_dot, r_dot on all six
+_A_LO = (0, 0, 3, 0, 0, 0)
+_A_HI = (3, 3, 4, 6, 6, 6)
 
 
 @njit(cache=True, inline="always")
@@ -60,13 +66,20 @@ def _symmetrise(P):
 
 @njit(cache=True, inline="always")
 def _times_ht(P, H, m, out):
-    """out[:, :m] <- P H^T for the m rows of H (NX, m)."""
-    for a in range(NX):
-        for i in range(m):
-            acc = 0.0
-            for b in range(NX):
-                acc += P[a, b] * H[i, b]
-            out[a, i] = acc
+    """out[:, :m] <- P H^T for the m rows of H (NX, m), visiting only H's non-zero entries.
+
+    Every H of the filter has one or two unit entries per row, so this is a column pick (or the
+    sum of two), O(NX m) instead of O(NX^2 m). The sums run over the non-zero columns in the same
+    ascending order as the dense product, which only adds exact zeros besides: the result is the
+    dense product's bit for bit (finite P)."""
+    for i in range(m):
+        for a in range(NX):
+            out[a, i] = 0.0
+        for b in range(NX):
+            h = H[i, b]
+            if h != 0.0:
+                for a in range(NX):
+                    out[a, i] += P[a, b] * h
 
 
 @kernel
@@ -120,26 +133,32 @@ def predict(xh, P, prm, T, t_port, t_stbd, qd, A, FP):
                    xh[_S.r] + T * f[5], 0.0, 0.0, t_port, t_stbd, cx, cy, 0.0, 0.0, 0.0)
     for j in range(6):
         xh[j] += 0.5 * T * (f[j] + g[j])
-    # F = I + T A with A non-zero in rows 0..5, columns 2..7 (psi .. V_y): FP = P + T A P
-    for a in range(NX):
-        for b in range(NX):
-            FP[a, b] = P[a, b]
+    # F = I + T A with A non-zero in rows 0..5, columns 2..7 (psi .. V_y): FP = P + T A P, whose
+    # rows 6.. are P's (only rows 0..5 are formed, in FP). Each row j of A sums only over its
+    # structural non-zeros m in [_A_LO[j], _A_HI[j]) (`jacobian`): the terms left out are exact
+    # zeros, so the sums equal the dense ones bit for bit (finite P).
     for j in range(6):
+        lo, hi = _A_LO[j], _A_HI[j]
         for b in range(NX):
             acc = 0.0
-            for m in range(6):
+            for m in range(lo, hi):
                 acc += A[j, m] * P[2 + m, b]
-            FP[j, b] += T * acc
-    # P = FP F^T = FP + T FP A^T
+            FP[j, b] = P[j, b] + T * acc
+    # P = FP F^T = FP + T FP A^T: rows 0..5 from FP, rows 6.. from P's own (unchanged) row
+    # (`row`: its columns 2..7 before columns 0..5 are overwritten; FP's last row, never formed)
+    row = FP[NX - 1]
     for a in range(NX):
-        for b in range(NX):
-            P[a, b] = FP[a, b]
-    for a in range(NX):
+        src = FP if a < 6 else P
+        for m in range(6):
+            row[m] = src[a, 2 + m]
+        for b in range(6, NX):
+            P[a, b] = src[a, b]
         for j in range(6):
+            lo, hi = _A_LO[j], _A_HI[j]
             acc = 0.0
-            for m in range(6):
-                acc += FP[a, 2 + m] * A[j, m]
-            P[a, j] += T * acc
+            for m in range(lo, hi):
+                acc += row[m] * A[j, m]
+            P[a, j] = src[a, j] + T * acc
     for a in range(NX):
         P[a, a] += qd[a]
     _symmetrise(P)
@@ -153,7 +172,8 @@ def update(xh, P, H, m, nu, R, gate, PHt, K):
     _times_ht(P, H, m, PHt)
     s00 = R[0]
     for b in range(NX):
-        s00 += H[0, b] * PHt[b, 0]
+        if H[0, b] != 0.0:
+            s00 += H[0, b] * PHt[b, 0]
     if m == 1:
         nis = nu[0] * nu[0] / s00
         if not nis <= gate:
@@ -163,8 +183,10 @@ def update(xh, P, H, m, nu, R, gate, PHt, K):
     else:
         s01, s11 = 0.0, R[1]
         for b in range(NX):
-            s01 += H[0, b] * PHt[b, 1]
-            s11 += H[1, b] * PHt[b, 1]
+            if H[0, b] != 0.0:
+                s01 += H[0, b] * PHt[b, 1]
+            if H[1, b] != 0.0:
+                s11 += H[1, b] * PHt[b, 1]
         det = s00 * s11 - s01 * s01
         i00, i01, i11 = s11 / det, -s01 / det, s00 / det
         nis = nu[0] * (i00 * nu[0] + i01 * nu[1]) + nu[1] * (i01 * nu[0] + i11 * nu[1])
@@ -176,21 +198,30 @@ def update(xh, P, H, m, nu, R, gate, PHt, K):
     for a in range(NX):
         for i in range(m):
             xh[a] += K[a, i] * nu[i]
-    # Joseph form: P1 = P - K (H P) with H P = PHt^T (P symmetric)
-    for a in range(NX):
-        for b in range(NX):
-            acc = 0.0
-            for i in range(m):
-                acc += K[a, i] * PHt[b, i]
-            P[a, b] -= acc
-    # P2 = P1 - (P1 H^T) K^T (P1 H^T into PHt, no longer needed)
-    _times_ht(P, H, m, PHt)
-    for a in range(NX):
-        for b in range(NX):
-            acc = 0.0
-            for i in range(m):
-                acc += PHt[a, i] * K[b, i] - K[a, i] * R[i] * K[b, i]
-            P[a, b] -= acc
+    # Joseph form: P1 = P - K (H P) with H P = PHt^T (P symmetric); then P2 = P1 - (P1 H^T) K^T
+    # + K R K^T (P1 H^T into PHt, no longer needed). Written out for m = 1 and m = 2 so that the
+    # loops over b compile to straight-line code; the terms and their order are the dense
+    # product's: acc = sum_i K[a, i] PHt[b, i], then sum_i (PHt[a, i] K[b, i] - K[a, i] R[i] K[b, i]).
+    if m == 1:
+        for a in range(NX):
+            ka = K[a, 0]
+            for b in range(NX):
+                P[a, b] -= ka * PHt[b, 0]
+        _times_ht(P, H, 1, PHt)
+        for a in range(NX):
+            qa, kra = PHt[a, 0], K[a, 0] * R[0]
+            for b in range(NX):
+                P[a, b] -= qa * K[b, 0] - kra * K[b, 0]
+    else:
+        for a in range(NX):
+            ka0, ka1 = K[a, 0], K[a, 1]
+            for b in range(NX):
+                P[a, b] -= ka0 * PHt[b, 0] + ka1 * PHt[b, 1]
+        _times_ht(P, H, 2, PHt)
+        for a in range(NX):
+            qa0, qa1, kra0, kra1 = PHt[a, 0], PHt[a, 1], K[a, 0] * R[0], K[a, 1] * R[1]
+            for b in range(NX):
+                P[a, b] -= (qa0 * K[b, 0] - kra0 * K[b, 0]) + (qa1 * K[b, 1] - kra1 * K[b, 1])
     _symmetrise(P)
     return nis, True
 
