@@ -111,6 +111,30 @@ def test_uncertainty_per_run_reaches_the_mujoco_plant():
     assert abs(new[1].log["y"][-1] - new[0].log["y"][-1]) > 1e-4   # the plants really differ
 
 
+def test_reused_mujoco_models_carry_nothing_over_from_earlier_batches():
+    """A process reuses its MjModel / MjData pairs across batches (`compiled._MujocoRuns`): a batch
+    run after batches with other true parameters, a current and thruster lag states gives the
+    numbers it gives in a fresh process (each run's plant fields, state and current rewritten)."""
+    import subprocess
+    import sys
+
+    robust = ["duration=8", "disturbance.preset=robust"]
+    first = [load_scenario("circle", [*robust, f"seed={k}"]) for k in range(3)]
+    other = [load_scenario("circle", [*robust, "disturbance.uncertainty=0.4", "disturbance.current=[0.3, 0.2]",
+                                      f"seed={k}"]) for k in range(10, 14)]
+    a = simulate(first, plant="mujoco")
+    simulate(other, plant="mujoco")
+    b = simulate(first, plant="mujoco")
+    for x, y in zip(a, b, strict=True):
+        for col in ("x", "y", "psi", "u", "r", "N"):
+            np.testing.assert_array_equal(x.log[col], y.log[col])
+    code = ("from auv_mj.loop.scenario import load_scenario; from auv_mj.loop.simulation import simulate; "
+            f"r = simulate([load_scenario('circle', {[*robust, 'seed=0']!r})], plant='mujoco')[0]; "
+            "print(repr(float(r.log['x'][-1])), repr(float(r.log['r'][-1])))")
+    fresh = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert [float(v) for v in fresh] == [float(b[0].log["x"][-1]), float(b[0].log["r"][-1])]
+
+
 def test_progress_is_reported_between_blocks():
     calls = []
     simulate([load_scenario("circle", ["duration=60"])], plant="analytic", progress=lambda k, K: calls.append((k, K)))

@@ -28,8 +28,9 @@ in `simulation`, ``engine="reference"``):
     plant      `substeps` steps of dt with thrusts, forces and current held (zero-order hold):
                analytic: classical RK4 of M nu_r_dot + C nu_r + D nu_r = tau (`dynamics.rk4_step`,
                model §1.1, the same step as `AnalyticPlant`);
-               MuJoCo: MuJoCo's C ``mj_step`` on the run's own MjData (and MjModel when runs differ
-               in parameters or current), called directly from the compiled code (`_call_mj_step`).
+               MuJoCo: MuJoCo's C ``mj_step`` on the run's own MjModel (its true parameters and
+               current) and MjData, called directly from the compiled code (`_call_mj_step`); the
+               pairs are reused by the process's later batches (`_MujocoRuns`).
 
 Threads: the runs of a batch are independent; the compiled loop releases the GIL, so with several
 threads each one steps its own interleaved share of the runs (``nthread``; workers of a process
@@ -38,11 +39,11 @@ pool use one thread each).
 
 from __future__ import annotations
 
-import copy
 import ctypes
 import glob
 import math
 import os
+import threading
 from collections import namedtuple
 from concurrent.futures import ThreadPoolExecutor
 
@@ -319,26 +320,41 @@ def _threads(nthread: int | None, n: int) -> int:
 
 # -- the Python side: build the arrays, run the blocks ----------------------------------------------
 
-class _MujocoRuns:
-    """One MjData per run (and one MjModel per run when runs differ in parameters or current),
-    with the addresses the compiled loop needs. Holds the MuJoCo objects alive."""
+#: per process, MjModel / MjData pairs not in use, by `auv_mj.physics.model.structure_key`: a
+#: worker that runs many batches compiles and allocates once and rewrites the plant fields per run
+#: (compiling the MJCF costs ~5 ms, a model copy ~0.8 ms, an MjData ~1 ms: together ~10 % of a
+#: 150 s run at dt 0.05 s)
+_FREE: dict[tuple, list[tuple[mujoco.MjModel, mujoco.MjData]]] = {}
+_FREE_LOCK = threading.Lock()
+#: pairs kept per structure key at most (the largest batch of `auv_mj.batch.runs.make_jobs` is 256)
+_FREE_MAX = 512
 
-    def __init__(self, params, dt: float, integrator: str, state0: np.ndarray, own_models: bool):
+
+class _MujocoRuns:
+    """One MjModel and MjData per run, taken from the process's free pairs of the same structure
+    (or made), with each run's plant fields written into its model, its data reset to the run's
+    initial state and the current zeroed, and the addresses the compiled loop needs. `release`
+    hands the pairs back; until then nothing else uses them."""
+
+    def __init__(self, params, dt: float, integrator: str, state0: np.ndarray):
         hydro.install()
         n = len(params)
-        base = mjmodel.build_model(params[0], dt, integrator)
-        if own_models:
-            self.models = []
-            for p in params:
-                m = copy.copy(base)
-                for name, (index, value) in mjmodel.plant_fields(p, m).items():
-                    getattr(m, name)[index] = value
-                self.models.append(m)
-        else:
-            self.models = [base] * n
-        self.datas = [mujoco.MjData(m) for m in self.models]
+        self.key = mjmodel.structure_key(params[0], dt, integrator)
+        keys = {mjmodel.structure_key(p, dt, integrator) for p in params[1:]}
+        if keys - {self.key}:
+            raise ValueError("the runs of one MuJoCo batch must share the vehicle's structure "
+                             "(auv_mj.physics.model.structure_key)")
+        with _FREE_LOCK:
+            free = _FREE.setdefault(self.key, [])
+            self.pairs = [free.pop() for _ in range(min(n, len(free)))]
+        while len(self.pairs) < n:
+            m = mjmodel.build_model(params[0], dt, integrator)
+            self.pairs.append((m, mujoco.MjData(m)))
+        self.models = [m for m, _ in self.pairs]
+        self.datas = [d for _, d in self.pairs]
         lag = params[0].thruster_tau > 0
-        for d, m, s in zip(self.datas, self.models, state0, strict=False):
+        for (m, d), p, s in zip(self.pairs, params, state0, strict=True):
+            mjmodel.write_model_fields(m, p)
             mujoco.mj_resetData(m, d)
             c, sn = math.cos(s[S.psi]), math.sin(s[S.psi])
             d.qpos[0:3] = s[S.x:S.psi + 1]
@@ -354,6 +370,13 @@ class _MujocoRuns:
             addr([d.qpos.ctypes.data for d in self.datas]), addr([d.qvel.ctypes.data for d in self.datas]),
             addr([d.ctrl.ctypes.data for d in self.datas]), addr([d.userdata.ctypes.data for d in self.datas]),
             addr([m.opt.wind.ctypes.data for m in self.models]))
+
+    def release(self) -> None:
+        """Hand the pairs back to the process's free list (the arrays' addresses are void after)."""
+        with _FREE_LOCK:
+            free = _FREE.setdefault(self.key, [])
+            free.extend(self.pairs[:max(_FREE_MAX - len(free), 0)])
+        self.pairs, self.models, self.datas = [], [], []
 
 
 def _analytic_arrays(prm: np.ndarray, dt: float, lag: bool, state0: np.ndarray) -> PlantArrays:
@@ -393,8 +416,7 @@ def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0:
     state0 = np.ascontiguousarray(state0, dtype=float).reshape(n, 6)
     lag = params[0].thruster_tau > 0
     if plant == "mujoco":
-        own = any(p != params[0] for p in params) or dist.has_current
-        holder = _MujocoRuns(params, dt, integrator, state0, own)
+        holder = _MujocoRuns(params, dt, integrator, state0)
         arrays = holder.arrays
     elif plant == "analytic":
         holder = None
@@ -460,5 +482,6 @@ def run(autopilot, dist, plant: str, params, dt: float, integrator: str, state0:
             progress(k1, K)
         if not rs.active.any():
             break
-    del holder
+    if holder is not None:   # (after an exception the pairs are simply left to the garbage collector)
+        holder.release()
     return rs

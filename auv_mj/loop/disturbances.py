@@ -60,6 +60,7 @@ Presets (explicitly given fields win; ``[disturbance.noise]`` fields likewise):
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -216,8 +217,16 @@ class Draws:
                     "fraction": float(self.fault_fraction)}}
 
 
+@functools.lru_cache(maxsize=4096)
+def seed_children(seed: int, count: int) -> tuple[np.random.SeedSequence, ...]:
+    """``SeedSequence(seed).spawn(count)``, kept: every batch of a worker asks for the same seeds'
+    streams several times, and spawning costs ~70 us (a child only seeds generators, it is never
+    mutated; child j is the same for any count > j)."""
+    return tuple(np.random.SeedSequence(int(seed)).spawn(count))
+
+
 def _stream(seed: int, which: int) -> np.random.Generator:
-    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(int(seed)).spawn(N_STREAMS)[which]))
+    return np.random.Generator(np.random.PCG64(seed_children(int(seed), N_STREAMS)[which]))
 
 
 def _factors(g: np.random.Generator, distribution: str, width: float, k: int) -> np.ndarray:
@@ -333,7 +342,9 @@ class _Blocks:
 
     def next(self) -> np.ndarray:
         if self.pos == BLOCK:
-            self.buf = np.stack([self.draw(g, (BLOCK, self.k)) for g in self.gens], axis=1)  # (BLOCK, n, k)
+            self.buf = np.empty((BLOCK, len(self.gens), self.k))
+            for i, g in enumerate(self.gens):
+                self.buf[:, i] = self.draw(g, (BLOCK, self.k))
             self.pos = 0
         out = self.buf[self.pos]
         self.pos += 1
@@ -384,7 +395,7 @@ class Disturbances:
         self.current_sigma = arr(lambda c: c.current_sigma)
         self.current_a = np.exp(-self.period / arr(lambda c: c.current_tau))
         self.noise_sigma = np.array([c.noise.sigmas for c in cfg])          # (n, 6)
-        streams = [np.random.SeedSequence(int(s)).spawn(N_STREAMS) for s in seeds]
+        streams = [seed_children(int(s), N_STREAMS) for s in seeds]
         gens = [[np.random.Generator(np.random.PCG64(ss[j])) for ss in streams] for j in range(3)]
         self._force = _Blocks(gens[FORCE], 1, lambda g, shape: g.random(shape)) if self.amplitude.any() else None
         self._current = (_Blocks(gens[CURRENT_GM], 2, lambda g, shape: g.standard_normal(shape))

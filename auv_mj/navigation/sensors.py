@@ -17,11 +17,12 @@ What each sensor returns at its sample times (k a multiple of its spacing in con
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 
-from auv_mj.loop.disturbances import BLOCK
+from auv_mj.loop.disturbances import BLOCK, seed_children
 from auv_mj.navigation.config import NavigationConfig, updates_per_sample
 from auv_mj.navigation.layout import DRAWS, NORMALS, SENSORS, UNIFORMS
 
@@ -31,7 +32,15 @@ N_STREAMS, NOISE_STREAM, ONCE_STREAM = 8, 6, 7
 
 
 def _gen(seed: int, which: int) -> np.random.Generator:
-    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(int(seed)).spawn(N_STREAMS)[which]))
+    return np.random.Generator(np.random.PCG64(seed_children(int(seed), N_STREAMS)[which]))
+
+
+@functools.lru_cache(maxsize=64)
+def _gate(probability: float, dof: int) -> float:
+    """The chi-square gate of `dof` degrees of freedom at `probability` (one SciPy call per value)."""
+    from scipy.stats import chi2  # here: SciPy's stats take ~0.4 s to import; a run without the filter needs none
+
+    return float(chi2.ppf(probability, dof))
 
 
 def generators(seeds) -> list[np.random.Generator]:
@@ -41,16 +50,17 @@ def generators(seeds) -> list[np.random.Generator]:
 
 def block_draws(gens: list[np.random.Generator]) -> np.ndarray:
     """The next `BLOCK` updates' draws of every run, (BLOCK, n, DRAWS.size) (`DRAWS` order)."""
-    rows = [np.concatenate([g.standard_normal((BLOCK, len(NORMALS))), g.random((BLOCK, len(UNIFORMS)))], axis=1)
-            for g in gens]
-    return np.ascontiguousarray(np.stack(rows, axis=1))
+    out = np.empty((BLOCK, len(gens), DRAWS.size))
+    nn = len(NORMALS)
+    for i, g in enumerate(gens):
+        out[:, i, :nn] = g.standard_normal((BLOCK, nn))
+        out[:, i, nn:] = g.random((BLOCK, len(UNIFORMS)))
+    return out
 
 
 def sensor_row(c: NavigationConfig, seed: int, period: float) -> tuple[np.ndarray, dict]:
     """The run's `SENSORS` row (constants and per-seed draws) and the draws as a dict for
     ``metrics.json`` (``draws.navigation``)."""
-    from scipy.stats import chi2  # here: SciPy's stats take ~0.4 s to import; a run without the filter needs none
-
     s = c.sensors
     g = _gen(seed, ONCE_STREAM)
     n = g.standard_normal(8)
@@ -78,7 +88,7 @@ def sensor_row(c: NavigationConfig, seed: int, period: float) -> tuple[np.ndarra
         "fix_outlier_p": s.fix.outlier_probability, "fix_outlier_sigma": s.fix.outlier_sigma,
         "fix_enabled": 1.0 if s.fix.enabled else 0.0, "fix_off_t0": s.fix.off_window[0],
         "fix_off_t1": s.fix.off_window[1],
-        "gate1": float(chi2.ppf(c.gate_probability, 1)), "gate2": float(chi2.ppf(c.gate_probability, 2)),
+        "gate1": _gate(c.gate_probability, 1), "gate2": _gate(c.gate_probability, 2),
         "q_position": c.q_position, "q_heading": math.radians(c.q_heading_deg), "q_velocity": c.q_velocity,
         "q_yaw_rate": math.radians(c.q_yaw_rate_deg), "q_current": c.q_current,
         "p0_position": p0[0], "p0_heading": p0[1], "p0_velocity": p0[2], "p0_yaw_rate": p0[3],

@@ -23,6 +23,7 @@ thrust, saturation, lag     two ``general`` actuators on the stern sites; ``ctrl
 from __future__ import annotations
 
 import copy
+import dataclasses
 import functools
 from typing import Any
 
@@ -35,7 +36,8 @@ from auv_mj.physics.vehicle import VehicleParams
 
 __all__ = [
     "HULL", "THRUSTERS", "INTEGRATORS", "DEFAULT_DT", "FLUID_DENSITY",
-    "build_spec", "build_model", "plant_fields", "write_plant_fields", "set_hydro_enabled",
+    "build_spec", "build_model", "plant_fields", "write_plant_fields", "write_model_fields", "set_hydro_enabled",
+    "PLANT_PARAMS", "structure_key",
 ]
 
 MJCF_FILE = "flatfish.xml"
@@ -52,6 +54,11 @@ HYDRO_MAGIC = 7391.0                            # = _hydro.MAGIC; guards the pro
 HYDRO_NUMERIC = Layout("hydro_numeric", ("magic", "enable", "a_x", "a_y", "X_u", "X_uu", "Y_v", "Y_vv", "N_r",
                                          "N_rr", "body"))
 _NPARAM = HYDRO_NUMERIC.size
+#: the `VehicleParams` fields that `plant_fields` writes (and `name`, which no field carries): two
+#: parameter sets equal in every other field give the same compiled model once their plant fields
+#: are written, so they can share one compilation (`structure_key`)
+PLANT_PARAMS = frozenset(("name", "mass", "inertia_z", "X_udot", "Y_vdot", "N_rdot", "X_u", "X_uu", "Y_v", "Y_vv",
+                          "N_r", "N_rr"))
 
 
 def build_spec(params: VehicleParams) -> mujoco.MjSpec:
@@ -105,9 +112,15 @@ def _compile(params: VehicleParams, dt: float, integrator: str) -> mujoco.MjMode
         raise RuntimeError("the hull joints must be the model's dofs 0, 1, 2 (see _hydro.c)")
     if model.body(HULL).id != 1 or model.numeric_adr[0] != 0 or model.nnumeric < 1:
         raise RuntimeError("unexpected model layout: hull must be body 1, hydro numeric the first field")
-    for name, (index, value) in plant_fields(params, model).items():
-        getattr(model, name)[index] = value
+    write_model_fields(model, params)
     return model
+
+
+def structure_key(params: VehicleParams, dt: float, integrator: str) -> tuple:
+    """What a compiled model of `params` depends on besides its plant fields (`PLANT_PARAMS`):
+    models with equal keys differ only in the entries `plant_fields` writes."""
+    return (tuple((f.name, getattr(params, f.name)) for f in dataclasses.fields(params) if f.name not in PLANT_PARAMS),
+            float(dt), integrator)
 
 
 def _numeric_data(params: VehicleParams, body_id: int) -> list[float]:
@@ -145,6 +158,12 @@ def plant_fields(params: VehicleParams, model: mujoco.MjModel) -> dict[str, tupl
         "geom_fluid": (geom, fluid),
         "numeric_data": (slice(0, _NPARAM), np.array(_numeric_data(params, body))),
     }
+
+
+def write_model_fields(model: mujoco.MjModel, params: VehicleParams) -> None:
+    """Write `params`' plant fields into `model` (a model of the same `structure_key`)."""
+    for name, (index, value) in plant_fields(params, model).items():
+        getattr(model, name)[index] = value
 
 
 def write_plant_fields(arrays: dict[str, np.ndarray], row, params: VehicleParams, model: mujoco.MjModel) -> None:

@@ -223,6 +223,11 @@ def list_vehicles() -> list[str]:
     return sorted(p.stem for p in VEHICLE_DIR.glob("*.toml"))
 
 
+#: vehicles parsed so far, by (path, file contents): a worker builds many batches of one vehicle,
+#: and parsing its TOML costs ~2 ms (VehicleParams is frozen, so sharing it is safe)
+_LOADED: dict[tuple, VehicleParams] = {}
+
+
 def load_vehicle(name_or_path: str | Path = DEFAULT_VEHICLE) -> VehicleParams:
     """Load a vehicle by built-in name (see `list_vehicles`) or by path to a ``.toml`` file.
 
@@ -232,5 +237,13 @@ def load_vehicle(name_or_path: str | Path = DEFAULT_VEHICLE) -> VehicleParams:
         Unknown name, unreadable file, TOML syntax error, or a bad key or value.
     """
     path, _ = named_file(name_or_path, VEHICLE_DIR, "vehicle", "vehicle")
-    data = read_toml(path)
-    return _from_mapping(data, str(path))
+    try:
+        key = (str(path), Path(path).read_bytes())
+    except OSError:
+        key = None   # read_toml names the problem
+    hit = _LOADED.get(key) if key is not None else None
+    if hit is None:
+        hit = _from_mapping(read_toml(path), str(path))
+        if key is not None:
+            _LOADED[key] = hit
+    return hit
