@@ -17,12 +17,13 @@ Measurement update (`update`, m = 1 or 2 rows of H, innovation nu = z - h(x), R 
 
     S = H P H^T + R,   NIS = nu^T S^-1 nu   (rejected when above the chi-square gate)
     K = P H^T S^-1,    x <- x + K nu
-    P <- (I - K H) P (I - K H)^T + K R K^T   (Joseph form, then symmetrised)
+    P <- (I - K H) P (I - K H)^T + K R K^T   (Joseph form)
 
-The Joseph form is evaluated as P1 = P - K (H P), P2 = P1 - (P1 H^T) K^T, P <- P2 + K R K^T, which
-is the same product in O(n^2 m) operations instead of O(n^3). The kernels visit only the structural
-non-zeros of A (`_A_LO`, `_A_HI`) and of H (one or two unit entries per row, so P H^T is a column
-pick); the terms they skip are exact zeros, so the results equal the dense products bit for bit.
+Both covariance updates are symmetric for any P and K, and are formed as their upper triangles
+and mirrored, so P stays exactly symmetric. The Joseph form is evaluated expanded,
+P - K (H P) - q K^T + K R K^T with q = (I - K H) P H^T, in O(n^2 m) operations instead of O(n^3).
+The kernels visit only the structural non-zeros of A (`_A_LO`, `_A_HI`) and of H (one or two unit
+entries per row, so P H^T is a column pick); the terms they skip are exact zeros.
 """
 
 from __future__ import annotations
@@ -52,16 +53,6 @@ _A_HI = (3, 3, 4, 6, 6, 6)
 def wrap(a):
     """Angle in [-pi, pi)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-@njit(cache=True, inline="always")
-def _symmetrise(P):
-    """P <- (P + P^T) / 2: the covariance kept exactly symmetric after each update."""
-    for a in range(NX):
-        for b in range(a + 1, NX):
-            m_ = 0.5 * (P[a, b] + P[b, a])
-            P[a, b] = m_
-            P[b, a] = m_
 
 
 @njit(cache=True, inline="always")
@@ -144,24 +135,23 @@ def predict(xh, P, prm, T, t_port, t_stbd, qd, A, FP):
             for m in range(lo, hi):
                 acc += A[j, m] * P[2 + m, b]
             FP[j, b] = P[j, b] + T * acc
-    # P = FP F^T = FP + T FP A^T: rows 0..5 from FP, rows 6.. from P's own (unchanged) row
-    # (`row`: its columns 2..7 before columns 0..5 are overwritten; FP's last row, never formed)
-    row = FP[NX - 1]
-    for a in range(NX):
-        src = FP if a < 6 else P
-        for m in range(6):
-            row[m] = src[a, 2 + m]
-        for b in range(6, NX):
-            P[a, b] = src[a, b]
-        for j in range(6):
-            lo, hi = _A_LO[j], _A_HI[j]
+    # P = FP F^T = FP + T FP A^T, symmetric, formed as its upper triangle and mirrored: the
+    # 6 x 6 block of the vehicle states from FP's rows; rows 0..5 beyond column 5 are FP's (A has
+    # no rows there), and so by symmetry are columns 0..5 of the rows below; the block of the
+    # constant states (rows and columns 6..) keeps P's values
+    for a in range(6):
+        for j in range(a, 6):
             acc = 0.0
-            for m in range(lo, hi):
-                acc += row[m] * A[j, m]
-            P[a, j] = src[a, j] + T * acc
+            for m in range(_A_LO[j], _A_HI[j]):
+                acc += FP[a, 2 + m] * A[j, m]
+            v = FP[a, j] + T * acc
+            P[a, j] = v
+            P[j, a] = v
+        for b in range(6, NX):
+            P[a, b] = FP[a, b]
+            P[b, a] = FP[a, b]
     for a in range(NX):
         P[a, a] += qd[a]
-    _symmetrise(P)
 
 
 @kernel
@@ -198,31 +188,33 @@ def update(xh, P, H, m, nu, R, gate, PHt, K):
     for a in range(NX):
         for i in range(m):
             xh[a] += K[a, i] * nu[i]
-    # Joseph form: P1 = P - K (H P) with H P = PHt^T (P symmetric); then P2 = P1 - (P1 H^T) K^T
-    # + K R K^T (P1 H^T into PHt, no longer needed). Written out for m = 1 and m = 2 so that the
-    # loops over b compile to straight-line code; the terms and their order are the dense
-    # product's: acc = sum_i K[a, i] PHt[b, i], then sum_i (PHt[a, i] K[b, i] - K[a, i] R[i] K[b, i]).
+    # Joseph form P <- (I - K H) P (I - K H)^T + K R K^T, expanded: with H P = PHt^T and
+    # q = (I - K H) P H^T = PHt - K (H P H^T),
+    #     P <- P - K PHt^T - q K^T + K R K^T,
+    # which is symmetric for any K; formed as its upper triangle and mirrored. Written out for
+    # m = 1 and m = 2 (H P H^T = S - R) so that the loops over b compile to straight-line code.
     if m == 1:
+        hph = s00 - R[0]
         for a in range(NX):
             ka = K[a, 0]
-            for b in range(NX):
-                P[a, b] -= ka * PHt[b, 0]
-        _times_ht(P, H, 1, PHt)
-        for a in range(NX):
-            qa, kra = PHt[a, 0], K[a, 0] * R[0]
-            for b in range(NX):
-                P[a, b] -= qa * K[b, 0] - kra * K[b, 0]
+            qa = PHt[a, 0] - ka * hph
+            kra = ka * R[0]
+            for b in range(a, NX):
+                v = P[a, b] - ka * PHt[b, 0] - qa * K[b, 0] + kra * K[b, 0]
+                P[a, b] = v
+                P[b, a] = v
     else:
+        h00, h01, h11 = s00 - R[0], s01, s11 - R[1]
         for a in range(NX):
             ka0, ka1 = K[a, 0], K[a, 1]
-            for b in range(NX):
-                P[a, b] -= ka0 * PHt[b, 0] + ka1 * PHt[b, 1]
-        _times_ht(P, H, 2, PHt)
-        for a in range(NX):
-            qa0, qa1, kra0, kra1 = PHt[a, 0], PHt[a, 1], K[a, 0] * R[0], K[a, 1] * R[1]
-            for b in range(NX):
-                P[a, b] -= (qa0 * K[b, 0] - kra0 * K[b, 0]) + (qa1 * K[b, 1] - kra1 * K[b, 1])
-    _symmetrise(P)
+            qa0 = PHt[a, 0] - (ka0 * h00 + ka1 * h01)
+            qa1 = PHt[a, 1] - (ka0 * h01 + ka1 * h11)
+            kra0, kra1 = ka0 * R[0], ka1 * R[1]
+            for b in range(a, NX):
+                v = (P[a, b] - (ka0 * PHt[b, 0] + ka1 * PHt[b, 1]) - (qa0 * K[b, 0] + qa1 * K[b, 1])
+                     + (kra0 * K[b, 0] + kra1 * K[b, 1]))
+                P[a, b] = v
+                P[b, a] = v
     return nis, True
 
 
