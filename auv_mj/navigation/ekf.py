@@ -43,6 +43,7 @@ __all__ = ["NX", "jacobian", "predict", "update", "clone_position", "drop_clone"
 NX = STATE.size
 _S = STATE.index
 _XC, _YC = _S.x_ping, _S.y_ping
+assert (_XC, _YC) == (NX - 2, NX - 1), "the position clone must be the last two states (predict's and update's nx)"
 #: the structural non-zeros of `jacobian`'s A, row j in columns [_A_LO[j], _A_HI[j]) (of psi, u, v,
 #: r, V_x, V_y): x_dot and y_dot depend on psi, u, v; psi_dot on r; u_dot, v_dot, r_dot on all six
 _A_LO = (0, 0, 3, 0, 0, 0)
@@ -56,20 +57,20 @@ def wrap(a):
 
 
 @njit(cache=True, inline="always")
-def _times_ht(P, H, m, out):
+def _times_ht(P, H, m, out, nx):
     """out[:, :m] <- P H^T for the m rows of H (NX, m), visiting only H's non-zero entries.
 
     Every H of the filter has one or two unit entries per row, so this is a column pick (or the
     sum of two), O(NX m) instead of O(NX^2 m). The sums run over the non-zero columns in the same
     ascending order as the dense product, which only adds exact zeros besides: the result is the
-    dense product's bit for bit (finite P)."""
+    dense product's bit for bit (finite P). Only the leading `nx` states take part (`update`)."""
     for i in range(m):
-        for a in range(NX):
+        for a in range(nx):
             out[a, i] = 0.0
-        for b in range(NX):
+        for b in range(nx):
             h = H[i, b]
             if h != 0.0:
-                for a in range(NX):
+                for a in range(nx):
                     out[a, i] += P[a, b] * h
 
 
@@ -113,9 +114,12 @@ def jacobian(prm, xh, A):
 
 
 @kernel
-def predict(xh, P, prm, T, t_port, t_stbd, qd, A, FP):
+def predict(xh, P, prm, T, t_port, t_stbd, qd, A, FP, nx=NX):
     """Time update over T [s] with the thrusts (t_port, t_stbd) [N] held (module docstring); `qd`
-    (NX,) the discrete process-noise variances Q T; A (6, 6) and FP (NX, NX) scratch."""
+    (NX,) the discrete process-noise variances Q T; A (6, 6) and FP (NX, NX) scratch.
+
+    Only the leading `nx` states take part: with the position clone inactive (`drop_clone`: its
+    rows and columns zero, unit variance, no process noise) ``nx = NX - 2`` gives the same P."""
     jacobian(prm, xh, A)
     cx, cy = xh[_S.current_x], xh[_S.current_y]
     f = derivative(prm, False, xh[_S.psi], xh[_S.u], xh[_S.v], xh[_S.r], 0.0, 0.0, t_port, t_stbd, cx, cy,
@@ -130,7 +134,7 @@ def predict(xh, P, prm, T, t_port, t_stbd, qd, A, FP):
     # zeros, so the sums equal the dense ones bit for bit (finite P).
     for j in range(6):
         lo, hi = _A_LO[j], _A_HI[j]
-        for b in range(NX):
+        for b in range(nx):
             acc = 0.0
             for m in range(lo, hi):
                 acc += A[j, m] * P[2 + m, b]
@@ -147,32 +151,33 @@ def predict(xh, P, prm, T, t_port, t_stbd, qd, A, FP):
             v = FP[a, j] + T * acc
             P[a, j] = v
             P[j, a] = v
-        for b in range(6, NX):
+        for b in range(6, nx):
             P[a, b] = FP[a, b]
             P[b, a] = FP[a, b]
-    for a in range(NX):
+    for a in range(nx):
         P[a, a] += qd[a]
 
 
 @kernel
-def update(xh, P, H, m, nu, R, gate, PHt, K):
+def update(xh, P, H, m, nu, R, gate, PHt, K, nx=NX):
     """Measurement update with the m (1 or 2) rows of H (2, NX), innovation nu (2,) and diagonal
     R (2,) (module docstring). PHt, K (NX, 2) scratch. Returns (NIS, accepted): a measurement whose
-    NIS exceeds `gate` leaves the estimate unchanged."""
-    _times_ht(P, H, m, PHt)
+    NIS exceeds `gate` leaves the estimate unchanged. Only the leading `nx` states take part (as
+    in `predict`; H must be zero beyond them)."""
+    _times_ht(P, H, m, PHt, nx)
     s00 = R[0]
-    for b in range(NX):
+    for b in range(nx):
         if H[0, b] != 0.0:
             s00 += H[0, b] * PHt[b, 0]
     if m == 1:
         nis = nu[0] * nu[0] / s00
         if not nis <= gate:
             return nis, False
-        for a in range(NX):
+        for a in range(nx):
             K[a, 0] = PHt[a, 0] / s00
     else:
         s01, s11 = 0.0, R[1]
-        for b in range(NX):
+        for b in range(nx):
             if H[0, b] != 0.0:
                 s01 += H[0, b] * PHt[b, 1]
             if H[1, b] != 0.0:
@@ -182,10 +187,10 @@ def update(xh, P, H, m, nu, R, gate, PHt, K):
         nis = nu[0] * (i00 * nu[0] + i01 * nu[1]) + nu[1] * (i01 * nu[0] + i11 * nu[1])
         if not nis <= gate:
             return nis, False
-        for a in range(NX):
+        for a in range(nx):
             K[a, 0] = PHt[a, 0] * i00 + PHt[a, 1] * i01
             K[a, 1] = PHt[a, 0] * i01 + PHt[a, 1] * i11
-    for a in range(NX):
+    for a in range(nx):
         for i in range(m):
             xh[a] += K[a, i] * nu[i]
     # Joseph form P <- (I - K H) P (I - K H)^T + K R K^T, expanded: with H P = PHt^T and
@@ -195,22 +200,22 @@ def update(xh, P, H, m, nu, R, gate, PHt, K):
     # m = 1 and m = 2 (H P H^T = S - R) so that the loops over b compile to straight-line code.
     if m == 1:
         hph = s00 - R[0]
-        for a in range(NX):
+        for a in range(nx):
             ka = K[a, 0]
             qa = PHt[a, 0] - ka * hph
             kra = ka * R[0]
-            for b in range(a, NX):
+            for b in range(a, nx):
                 v = P[a, b] - ka * PHt[b, 0] - qa * K[b, 0] + kra * K[b, 0]
                 P[a, b] = v
                 P[b, a] = v
     else:
         h00, h01, h11 = s00 - R[0], s01, s11 - R[1]
-        for a in range(NX):
+        for a in range(nx):
             ka0, ka1 = K[a, 0], K[a, 1]
             qa0 = PHt[a, 0] - (ka0 * h00 + ka1 * h01)
             qa1 = PHt[a, 1] - (ka0 * h01 + ka1 * h11)
             kra0, kra1 = ka0 * R[0], ka1 * R[1]
-            for b in range(a, NX):
+            for b in range(a, nx):
                 v = (P[a, b] - (ka0 * PHt[b, 0] + ka1 * PHt[b, 1]) - (qa0 * K[b, 0] + qa1 * K[b, 1])
                      + (kra0 * K[b, 0] + kra1 * K[b, 1]))
                 P[a, b] = v

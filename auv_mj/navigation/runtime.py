@@ -79,6 +79,13 @@ def _start(xh, P, sp, mem, state):
 
 
 @kernel
+def _nx(mem):
+    """The states the filter's kernels work on: all, or without the position clone while no fix
+    is in flight (its rows and columns are then zero with unit variance: `ekf.drop_clone`)."""
+    return NX if mem[_M.fix_pending] > 0.5 else NX - 2
+
+
+@kernel
 def _due(k, every):
     return k % int(every) == 0
 
@@ -97,7 +104,7 @@ def nav_step(nav, i, k, kb, state, meas, sense=True):
     if mem[_M.started] < 0.5:
         _start(xh, P, sp, mem, state)
     else:
-        ekf.predict(xh, P, nav.prm, T, mem[_M.thrust_port], mem[_M.thrust_stbd], nav.qd[i], A6, FP)
+        ekf.predict(xh, P, nav.prm, T, mem[_M.thrust_port], mem[_M.thrust_stbd], nav.qd[i], A6, FP, _nx(mem))
         mem[_M.gyro_bias] += sp[_C.gyro_walk] * math.sqrt(T) * d[_D.n_walk]
     mem[_M.fix_now] = 0.0
     if not sense:
@@ -147,7 +154,7 @@ def nav_step(nav, i, k, kb, state, meas, sense=True):
         H[0, _S.psi] = 1.0
         nu[0] = ekf.wrap(z - xh[_S.psi])
         R[0] = sp[_C.compass_sigma] ** 2
-        nis, ok = ekf.update(xh, P, H, 1, nu, R, math.inf, PHt, K)
+        nis, ok = ekf.update(xh, P, H, 1, nu, R, math.inf, PHt, K, _nx(mem))
         _count(acc, _Q.nis_compass, _Q.n_compass, _Q.rej_compass, nis, ok)
         H[0, _S.psi] = 0.0
     if _due(k, sp[_C.gyro_every]) and not d[_D.u_gyro] < sp[_C.gyro_dropout]:
@@ -156,7 +163,7 @@ def nav_step(nav, i, k, kb, state, meas, sense=True):
         H[0, _S.gyro_bias] = 1.0
         nu[0] = z - xh[_S.r] - xh[_S.gyro_bias]
         R[0] = sp[_C.gyro_sigma] ** 2
-        nis, ok = ekf.update(xh, P, H, 1, nu, R, math.inf, PHt, K)
+        nis, ok = ekf.update(xh, P, H, 1, nu, R, math.inf, PHt, K, _nx(mem))
         _count(acc, _Q.nis_gyro, _Q.n_gyro, _Q.rej_gyro, nis, ok)
         H[0, _S.r] = 0.0
         H[0, _S.gyro_bias] = 0.0
@@ -180,7 +187,7 @@ def nav_step(nav, i, k, kb, state, meas, sense=True):
             nu[0] = state[3] + sg * d[_D.n_dvl_u] - xh[_S.u]
             nu[1] = state[4] + sg * d[_D.n_dvl_v] - xh[_S.v]
             R[0] = R[1] = sh * sh
-            nis, ok = ekf.update(xh, P, H, 2, nu, R, math.inf, PHt, K)
+            nis, ok = ekf.update(xh, P, H, 2, nu, R, math.inf, PHt, K, _nx(mem))
             _count(acc, _Q.nis_dvl, _Q.n_dvl, _Q.rej_dvl, nis, ok)
             H[0, _S.u] = 0.0
             H[1, _S.v] = 0.0
@@ -202,7 +209,7 @@ def nav_step(nav, i, k, kb, state, meas, sense=True):
 @kernel
 def _fix_update(xh, P, H, nu, R, sp, mem, acc, t, PHt, K):
     gate = sp[_C.gate2] if mem[_M.fix_rejects_in_row] < REJECT_LIMIT else math.inf
-    nis, ok = ekf.update(xh, P, H, 2, nu, R, gate, PHt, K)
+    nis, ok = ekf.update(xh, P, H, 2, nu, R, gate, PHt, K, _nx(mem))
     mem[_M.fix_rejects_in_row] = 0.0 if ok else mem[_M.fix_rejects_in_row] + 1.0
     mem[_M.fix_pending] = 0.0
     mem[_M.fix_now] = 1.0
