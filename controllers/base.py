@@ -153,15 +153,26 @@ class HeadingLaw:
     #: state name -> `LAW_LOG` column that shows it in trajectory.csv and the recording
     LOGGED: ClassVar[dict[str, str]] = {}
     kernel: ClassVar[Any] = None
+    #: the layouts, made once per law class (each one builds a namedtuple class)
+    _gain_layout: ClassVar[Layout | None] = None
+    _state_layout: ClassVar[Layout | None] = None
 
     @classmethod
     def gain_layout(cls) -> Layout:
-        return gain_layout(cls.name, cls.GAINS, cls.OPTIONS)
+        cached = cls.__dict__.get("_gain_layout")
+        if cached is None:
+            cached = gain_layout(cls.name, cls.GAINS, cls.OPTIONS)
+            cls._gain_layout = cached
+        return cached
 
     @classmethod
     def state_layout(cls) -> Layout:
         """The law's integrator states (at least one column, so that every law has a state row)."""
-        return Layout(f"{cls.name}.states", cls.STATES or ("unused",))
+        cached = cls.__dict__.get("_state_layout")
+        if cached is None:
+            cached = Layout(f"{cls.name}.states", cls.STATES or ("unused",))
+            cls._state_layout = cached
+        return cached
 
     @classmethod
     def initial_states(cls, gains: np.ndarray) -> np.ndarray:

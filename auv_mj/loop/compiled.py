@@ -40,6 +40,7 @@ pool use one thread each).
 from __future__ import annotations
 
 import ctypes
+import functools
 import glob
 import math
 import os
@@ -134,6 +135,7 @@ def _f64_ptr(typingctx, addr):
     return sig, codegen
 
 
+@functools.cache
 def mj_step_address() -> int:
     """Address of ``mj_step`` in the libmujoco that the ``mujoco`` package loaded."""
     libs = sorted(glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*")))
