@@ -360,3 +360,29 @@ def test_plots_cover_the_whole_run_with_legends_above_the_data_and_show_the_cont
     for group in ("heading_integral", "uncertainty_estimates", "adaptive_gain"):
         with pytest.raises(KeyError):
             recording.read_series(tmp_path / "pd" / "run.rrd", group)
+
+
+def _growing_track_by_loop(n, x, y):
+    """The growing track's strips as `recording._growing_track` made them one at a time (the reference)."""
+    at = np.unique(np.linspace(0, n - 1, min(n, recording.GROW_UPDATES)).round().astype(int))
+    strips = []
+    for k in at:
+        idx = np.unique(np.append(np.linspace(0, k, min(k + 1, recording.GROW_POINTS)).round().astype(int), k))
+        strips.append(np.column_stack([x[idx], y[idx], np.zeros(idx.size)]))
+    return at, strips
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 37, 399, 400, 401, 1499, 1500, 1501, 1502, 2999, 6001, 40000])
+def test_the_growing_track_has_the_strips_of_the_loop_it_replaces(n):
+    import pyarrow as pa
+    import rerun as rr
+
+    rng = np.random.default_rng(n)
+    x, y = 100 * rng.normal(size=n), 100 * rng.normal(size=n)
+    at, strips = _growing_track_by_loop(n, x, y)
+    at_new, index, offsets = recording._growing_strips(n)
+    assert np.array_equal(at_new, at)
+    assert np.diff(offsets).max() <= recording.GROW_POINTS and at.size <= recording.GROW_UPDATES
+    made = recording._strips_array(x, y, index, offsets)
+    expected: pa.Array = rr.components.LineStrip3DBatch(strips).pa_array  # pyright: ignore[reportAssignmentType]  (rerun's own conversion of the list)
+    assert made.type == expected.type and made.equals(expected)

@@ -53,6 +53,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
@@ -139,21 +140,56 @@ LEGEND_HEADROOM = 0.25
 GROW_UPDATES, GROW_POINTS = 400, 1500
 
 
+def _growing_strips(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The growing track of `n` samples as indices: the updates `at` (`GROW_UPDATES` at most, evenly
+    spaced, the last sample among them), and for update ``at[j]`` the samples
+    ``index[offsets[j]:offsets[j + 1]]`` of its strip: every sample up to it, thinned to `GROW_POINTS`
+    evenly spaced ones (rounded to the nearest sample; the first and its own exact) when it has more.
+
+    The same indices as ``np.unique(np.append(np.linspace(0, k, min(k + 1, GROW_POINTS)).round(), k))``
+    per update k (tested), without a loop: below `GROW_POINTS` samples that is ``0..k``; above, the
+    rounded points of ``linspace`` are ``i * (k / (GROW_POINTS - 1))`` (numpy's formula) with the last
+    set to k exactly, steps over 1 sample apart (no duplicates to drop).
+    """
+    at = np.unique(np.linspace(0, n - 1, min(n, GROW_UPDATES)).round().astype(np.int64))
+    sizes = np.minimum(at + 1, GROW_POINTS)
+    offsets = np.zeros(at.size + 1, np.int64)
+    np.cumsum(sizes, out=offsets[1:])
+    index = np.arange(offsets[-1], dtype=np.int64) - np.repeat(offsets[:-1], sizes)   # 0..size-1 per strip
+    long = sizes == GROW_POINTS
+    if long.any():
+        rows = np.flatnonzero(long)
+        k = at[rows].astype(float)
+        thin = (np.arange(GROW_POINTS, dtype=float)[None, :] * (k / (GROW_POINTS - 1))[:, None]).round()
+        thin[:, -1] = k
+        where = offsets[rows][:, None] + np.arange(GROW_POINTS)[None, :]
+        index[where.ravel()] = thin.astype(np.int64).ravel()
+    return at, index, offsets
+
+
+def _strips_array(x: np.ndarray, y: np.ndarray, index: np.ndarray, offsets: np.ndarray) -> pa.ListArray:
+    """The Arrow array of the line strips through the points ``(x, y, 0)[index[offsets[j]:offsets[j+1]]]``
+    (what ``rr.LineStrips3D.columns(strips=[...])`` makes of the strips as (M, 3) float arrays, built in one go)."""
+    xyz = np.zeros((index.size, 3), np.float32)
+    xyz[:, 0], xyz[:, 1] = x[index], y[index]
+    kind = rr.components.LineStrip3DBatch._ARROW_DATATYPE
+    points = pa.FixedSizeListArray.from_arrays(pa.array(xyz.ravel()), type=kind.value_type)  # pyright: ignore[reportOptionalMemberAccess]
+    return pa.ListArray.from_arrays(pa.array(offsets.astype(np.int32)), points, type=kind)
+
+
 def _growing_track(rec: rr.RecordingStream, entity: str, t, x, y, color, radius: float, label: str | None = None):
     """The track flown up to each time: a line strip logged at `GROW_UPDATES` times at most, each the
-    track from the start to that time, thinned to `GROW_POINTS` points at most (its last point exact)."""
+    track from the start to that time, thinned to `GROW_POINTS` points at most (its last point exact;
+    `_growing_strips`)."""
     t, x, y = (np.asarray(a, float) for a in (t, x, y))
     n = t.size
     if n == 0:
         return
-    at = np.unique(np.linspace(0, n - 1, min(n, GROW_UPDATES)).round().astype(int))
-    strips = []
-    for k in at:
-        idx = np.unique(np.append(np.linspace(0, k, min(k + 1, GROW_POINTS)).round().astype(int), k))
-        strips.append(np.column_stack([x[idx], y[idx], np.zeros(idx.size)]))
+    at, index, offsets = _growing_strips(n)
     rec.log(entity, rr.LineStrips3D.from_fields(colors=[color], radii=radius, labels=[label] if label else None),
             static=True)
-    rec.send_columns(entity, indexes=_time_index(t[at]), columns=rr.LineStrips3D.columns(strips=strips))
+    rec.send_columns(entity, indexes=_time_index(t[at]),
+                     columns=rr.LineStrips3D.columns(strips=_strips_array(x, y, index, offsets)))
 
 
 def _plot_view(origin: str, name: str, t_range, y_range, series: int = 1) -> rrb.TimeSeriesView:
