@@ -241,7 +241,10 @@ def test_a_killed_reproduce_quick_resumes_to_the_uninterrupted_tables(tmp_path, 
     finally:
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
-    kept = len(list((out / "runs").rglob(MANIFEST)))
+    # kept: every finished run but the robust study's band-only ones (seeds 1.. of --quick's logged seeds),
+    # whose logs are in memory only, so a resumed study simulates them again
+    kept = sum(not (p.relative_to(out / "runs").parts[0] == "robust" and p.parent.name != "seed0")
+               for p in (out / "runs").rglob(MANIFEST))
     assert (out / INCOMPLETE).exists() and cli.main(["verify", str(out)]) == 1
     capsys.readouterr()
     assert cli.main(["reproduce", "--quick", "--resume", "--out", str(out)]) == 0

@@ -38,25 +38,36 @@ class Job:
     record: tuple[bool, ...] = ()
     nthread: int | None = 1
     decimate: int = 1
+    #: per run, the log columns it keeps (None: all); empty: every run keeps all
+    columns: tuple[tuple[str, ...] | None, ...] = ()
 
 
 def run_job(job: Job) -> list[RunResult]:
-    """Simulate one job (top-level so that executors can send it by reference); logs are thinned
-    to every `decimate`-th update before they travel back."""
+    """Simulate one job (top-level so that executors can send it by reference); logs are cut to
+    each run's `Job.columns` and thinned to every `decimate`-th update before they travel back."""
     results = simulate(list(job.scenarios), plant=job.plant, record=list(job.record) if job.record else False,
                        nthread=job.nthread)
-    if job.decimate > 1:
-        for r in results:
-            if r.log is not None:
-                r.log = {k: v[:: job.decimate] for k, v in r.log.items()}
+    for i, r in enumerate(results):
+        if r.log is None:
+            continue
+        names = job.columns[i] if job.columns else None
+        if names is not None:
+            missing = [k for k in names if k not in r.log]
+            if missing:
+                raise KeyError(f"no log column(s) {', '.join(map(repr, missing))} (auv_mj.loop.simulation.LOG_COLUMNS)")
+            r.log = {k: r.log[k] for k in names}
+        if job.decimate > 1:
+            r.log = {k: v[:: job.decimate] for k, v in r.log.items()}
     return results
 
 
 def make_jobs(scenarios: Sequence[Scenario], plant: str, record: Sequence[bool], workers: int,
-              nthread: int | None, max_batch: int = 256, decimate: int = 1) -> tuple[list[Job], list[list[int]]]:
+              nthread: int | None, max_batch: int = 256, decimate: int = 1,
+              columns: Sequence[tuple[str, ...] | None] | None = None) -> tuple[list[Job], list[list[int]]]:
     """Group scenarios by batch key and split each group into about `workers` jobs.
 
-    Returns the jobs and, for each job, the input indices of its runs.
+    `columns`: per run, the log columns it keeps (None: all; `Job.columns`). Returns the jobs and,
+    for each job, the input indices of its runs.
     """
     groups: dict[tuple, list[int]] = defaultdict(list)
     for i, s in enumerate(scenarios):
@@ -68,20 +79,24 @@ def make_jobs(scenarios: Sequence[Scenario], plant: str, record: Sequence[bool],
         for chunk in np.array_split(np.array(idx), parts):
             if chunk.size:
                 ids = chunk.tolist()
+                keep = () if columns is None or all(columns[i] is None for i in ids) else tuple(
+                    None if columns[i] is None else tuple(columns[i]) for i in ids)
                 jobs.append(Job(tuple(scenarios[i] for i in ids), plant, tuple(bool(record[i]) for i in ids),
-                                nthread, decimate))
+                                nthread, decimate, keep))
                 index.append(ids)
     return jobs, index
 
 
 def run_many(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool | Sequence[bool] = False,
              executor: str | Pool = "local", desc: str | None = None, on_result=None,
-             decimate: int = 1) -> list[RunResult]:
+             decimate: int = 1, columns: Sequence[tuple[str, ...] | None] | None = None) -> list[RunResult]:
     """Simulate all `scenarios` through `executor`: a spec (a pool is started for this call) or a
     running `auv_mj.batch.executors.Pool`, which a command opens once and reuses for every call.
 
     `on_result(i, result)`, if given, is called as each run's job finishes (``i``: input index).
-    Logs of recorded runs keep every `decimate`-th control update (thinned in the worker).
+    Logs of recorded runs keep every `decimate`-th control update and, with `columns` (per run: a
+    tuple of `LOG_COLUMNS` names, or None for all), only the named columns: both done in the
+    worker, so that only what is kept travels back.
     """
     scenarios = list(scenarios)
     rec = list(np.broadcast_to(np.asarray(record, dtype=bool), (len(scenarios),)))
@@ -94,7 +109,7 @@ def run_many(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
     with running(executor) as pool:
         serial = pool.kind == "serial"
         jobs, index = make_jobs(scenarios, plant, rec, 1 if serial else pool.workers or available_cores(),
-                                nthread=0 if serial else 1, decimate=decimate)
+                                nthread=0 if serial else 1, decimate=decimate, columns=columns)
         parts = map_ordered(run_job, jobs, pool, desc=desc, on_result=job_done)
     out: list[RunResult | None] = [None] * len(scenarios)
     for ids, results in zip(index, parts, strict=False):
@@ -127,15 +142,16 @@ def run_stream(scenarios: Iterable[Scenario], plant: str = "mujoco", executor: s
 
 def run_into_folders(scenarios: Sequence[Scenario], folders: Sequence[Path], plant: str = "mujoco",
                      record: bool | Sequence[bool] = False, executor: str | Pool = "local", desc: str | None = None,
-                     resume: bool = False, decimate: int = 1,
-                     write_log: Sequence[bool] | None = None) -> tuple[list[RunResult], int]:
+                     resume: bool = False, decimate: int = 1, write_log: Sequence[bool] | None = None,
+                     band_columns: Sequence[str] | None = None) -> tuple[list[RunResult], int]:
     """`run_many` that writes each run into its folder as soon as it finishes (with the folder's own
     manifest), and with `resume` first reads back the runs whose folders are complete for the same
     configuration instead of simulating them again.
 
     Logs of recorded runs keep every `decimate`-th update; with `write_log`, only the flagged runs
     write theirs (``trajectory.csv``, ``run.rrd``), the others keep it in memory only (e.g. for the
-    median/band figures of a study).
+    median/band figures of a study), and with `band_columns` only those columns of it (cut in the
+    worker). Such a run's log is not on disk, so `resume` simulates it again (the same files).
 
     Returns the results in input order and how many were read back (`stream_into_folders`, which
     keeps nothing, for a study too large to hold its results).
@@ -143,7 +159,7 @@ def run_into_folders(scenarios: Sequence[Scenario], folders: Sequence[Path], pla
     scenarios = list(scenarios)
     results: list[RunResult | None] = [None] * len(scenarios)
     reused = stream_into_folders(scenarios, folders, plant=plant, record=record, executor=executor, desc=desc,
-                                 resume=resume, decimate=decimate, write_log=write_log,
+                                 resume=resume, decimate=decimate, write_log=write_log, band_columns=band_columns,
                                  on_result=results.__setitem__, chunk=max(len(scenarios), 1))
     return results, reused  # type: ignore[return-value]  (read back or run)
 
@@ -151,11 +167,16 @@ def run_into_folders(scenarios: Sequence[Scenario], folders: Sequence[Path], pla
 def stream_into_folders(scenarios: Sequence[Scenario], folders: Sequence[Path], on_result, plant: str = "mujoco",
                         record: bool | Sequence[bool] | np.ndarray = False, executor: str | Pool = "local",
                         desc: str | None = None, resume: bool = False, decimate: int = 1,
-                        write_log: Sequence[bool] | np.ndarray | None = None, chunk: int = 2048) -> int:
+                        write_log: Sequence[bool] | np.ndarray | None = None, chunk: int = 2048,
+                        band_columns: Sequence[str] | None = None) -> int:
     """`run_into_folders` keeping nothing: each run (read back on `resume`, or simulated and written
     into its folder) goes to ``on_result(i, result)`` (``i``: its input index; completion order),
     `chunk` runs at a time, so memory is that of one chunk whatever the number of runs. `scenarios`,
     `folders`, `record` and `write_log` may be lazy sequences (only a chunk of them is materialised).
+
+    A recorded run that does not write its log (`write_log` False) keeps it in memory only, cut to
+    `band_columns` if given (None: every column), and is never read back: its log is not on disk,
+    so `resume` simulates it again (writing the same files).
 
     Returns how many runs were read back.
     """
@@ -178,9 +199,10 @@ def stream_into_folders(scenarios: Sequence[Scenario], folders: Sequence[Path], 
             rec = flags(record, i0, i1)
             wlog = rec if write_log is None else [a and b for a, b in zip(rec, flags(write_log, i0, i1), strict=True)]
             keys = [artifacts.run_key(s, plant, w, decimate) for s, w in zip(part, wlog, strict=True)]
+            memory_only = [a and not b for a, b in zip(rec, wlog, strict=True)]   # a log that is not on disk
             todo = []
             for j, s in enumerate(part):
-                r = artifacts.load_run(folders[i0 + j], s, plant, keys[j]) if resume else None
+                r = artifacts.load_run(folders[i0 + j], s, plant, keys[j]) if resume and not memory_only[j] else None
                 if r is None:
                     todo.append(j)
                 else:
@@ -197,6 +219,8 @@ def stream_into_folders(scenarios: Sequence[Scenario], folders: Sequence[Path], 
 
             if todo:   # a progress bar per chunk: say which
                 label = desc if desc is None or (i0 == 0 and i1 == n) else f"{desc} (runs {i0 + 1}-{i1} of {n})"
+                cols = None if band_columns is None else [tuple(band_columns) if memory_only[j] else None
+                                                          for j in todo]
                 run_many([part[j] for j in todo], plant=plant, record=[rec[j] for j in todo], executor=pool,
-                         desc=label, on_result=write, decimate=decimate)
+                         desc=label, on_result=write, decimate=decimate, columns=cols)
     return reused

@@ -99,7 +99,9 @@ class StudyConfig:
         Physics step [s] (the controllers run at 0.05 s).
     plant : {"mujoco", "analytic"}
     record_seeds : int
-        Robust runs with seed < this keep a (thinned) log for the median/band figures.
+        Robust runs with seed < this keep a (thinned) log for the median/band figures: seed 0 its
+        whole log (written to ``trajectory.csv`` and ``run.rrd``), the others only the bands' columns
+        (`figures.BAND`, cut in the worker; kept in memory, so a resumed study simulates them again).
     decimate : int
         Log thinning of the robust runs (every k-th control update).
     check_plant, check_step : bool
@@ -309,7 +311,7 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
         [_folder(out, "robust", lab, s.controller.name, s.seed) for lab, s in robust_pairs],
         plant=cfg.plant, executor=executor, record=[s.seed < cfg.record_seeds for _, s in robust_pairs],
         desc="reproduce (b) robust", resume=resume, decimate=cfg.decimate,
-        write_log=[s.seed == 0 for _, s in robust_pairs])
+        write_log=[s.seed == 0 for _, s in robust_pairs], band_columns=figs.BAND)   # the others: the bands' columns
     held_res, reused_c = {}, 0
     for study_name, triples in held.items():
         held_res[study_name], n = runs.run_into_folders(
