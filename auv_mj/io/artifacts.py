@@ -12,7 +12,7 @@ import dataclasses
 import hashlib
 import json
 from collections import OrderedDict
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -37,21 +37,62 @@ def write_trajectory(out: Path, columns, *, dt: float | None = None, source: str
     appended so that every other column keeps its place; ``psi`` itself stays continuous) and
     ``trajectory.csv.schema.json`` beside it (units, meanings, the sample period read off the time
     column, the physics step `dt`)."""
+    return _write_files(Path(out), _trajectory_files(columns, dt, source), {})[0]
+
+
+def _trajectory_files(columns, dt: float | None, source: str) -> dict[str, bytes]:
+    """`write_trajectory`'s files: name -> contents."""
     cols = dict(columns)
     if "psi" in cols and "psi_wrapped" not in cols:
         cols["psi_wrapped"] = _wrap(cols["psi"])
     t = np.asarray(cols.get("t", ()), float)
     period = round(float(np.median(np.diff(t))), 9) if t.size > 1 else None
-    path = atomic_files.write_csv(Path(out) / "trajectory.csv", cols)
-    atomic_files.write_json(Path(out) / ("trajectory.csv" + schema.SCHEMA_SUFFIX),
-                            schema.trajectory_schema(list(cols), sample_period=period, dt=dt, source=source))
-    return path
+    return {"trajectory.csv": atomic_files.csv_bytes(cols),
+            "trajectory.csv" + schema.SCHEMA_SUFFIX: _trajectory_schema_bytes(tuple(cols), period, dt, source)}
+
+
+def _write_files(out: Path, files: dict[str, bytes], written: dict[str, bytes]) -> list[Path]:
+    """Write `files` (name -> contents) into `out`, each atomically, noting them in `written`."""
+    written.update(files)
+    return [atomic_files.atomic_write_bytes(out / name, data) for name, data in files.items()]
 
 
 def write_metrics_schema(out: Path, doc: dict, source: str = "auv-mj run") -> Path:
     """``metrics.json.schema.json`` for the metrics document `doc` (every key with its unit)."""
-    return atomic_files.write_json(Path(out) / ("metrics.json" + schema.SCHEMA_SUFFIX),
-                                   schema.metrics_schema(doc, source))
+    return atomic_files.atomic_write_bytes(Path(out) / ("metrics.json" + schema.SCHEMA_SUFFIX),
+                                           metrics_schema_bytes(doc, source))
+
+
+# The schemas of a study's runs are the same document run after run (the same keys, the same
+# columns): their bytes are made once per structure and reused (the same bytes as writing
+# ``schema.metrics_schema(doc)`` / ``schema.trajectory_schema(...)`` with `write_json`, tested).
+_SCHEMA_BYTES: dict[tuple, bytes] = {}
+
+
+def _cached(key: tuple, make) -> bytes:
+    hit = _SCHEMA_BYTES.get(key)
+    if hit is None:
+        if len(_SCHEMA_BYTES) >= 256:
+            _SCHEMA_BYTES.clear()
+        hit = _SCHEMA_BYTES[key] = (atomic_files.json_text(make()) + "\n").encode()
+    return hit
+
+
+def _shape(doc: Mapping, decl: Mapping) -> tuple:
+    """What `schema.metrics_schema` reads of `doc`: its keys in order, with the nested shape of each
+    value that is a mapping where the declaration is one too (the other values do not enter)."""
+    return tuple((k, _shape(v, d)) if isinstance(d := decl.get(k), Mapping) and isinstance(v, Mapping) else k
+                 for k, v in doc.items())
+
+
+def metrics_schema_bytes(doc: Mapping, source: str = "auv-mj run") -> bytes:
+    """``metrics.json.schema.json`` of the metrics document `doc`, as bytes (cached by `_shape`)."""
+    return _cached(("metrics", source, _shape(doc, schema.METRICS)), lambda: schema.metrics_schema(doc, source))
+
+
+def _trajectory_schema_bytes(columns: tuple, period: float | None, dt: float | None, source: str) -> bytes:
+    return _cached(("trajectory", columns, period, dt, source),
+                   lambda: schema.trajectory_schema(list(columns), sample_period=period, dt=dt, source=source))
 
 
 def write_metrics(out: Path, doc: dict, source: str = "auv-mj run") -> Path:
@@ -168,7 +209,7 @@ def run_key(scenario, plant: str, record: bool, decimate: int = 1) -> str:
     text = json.dumps({"config": _CONFIG, "plant": plant, "record": bool(record), "decimate": int(decimate),
                        "auv_mj": manifests.versions()["auv-mj"]}, sort_keys=True, separators=(",", ":"),
                       allow_nan=True)
-    text = text.replace(json.dumps(_CONFIG), _config_texts(scenario)[1], 1)
+    text = text.replace(_CONFIG_JSON, _config_texts(scenario)[1], 1)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -178,6 +219,7 @@ def run_key(scenario, plant: str, record: bool, decimate: int = 1) -> str:
 # the text is the same, byte for byte, as dumping each run's ``Scenario.to_dict()`` (tested), at a
 # fraction of the cost (a study writes thousands of runs).
 _SEED, _CONFIG = "\x00seed\x00", "\x00config\x00"
+_CONFIG_JSON = json.dumps(_CONFIG)
 _TEXTS: OrderedDict[tuple, tuple] = OrderedDict()
 
 
@@ -202,8 +244,12 @@ def _config_texts(scenario) -> tuple[str, str]:
 
 def metrics_text(result: RunResult) -> str:
     """``metrics.json`` of a run (``RunResult.metrics_document`` as indented JSON)."""
-    text = json.dumps(atomic_files.to_jsonable(result.metrics_document(config=_CONFIG)), indent=2, allow_nan=True)
-    return text.replace(json.dumps(_CONFIG), _config_texts(result.scenario)[0], 1) + "\n"
+    return _metrics_text(result, result.metrics_document(config=_CONFIG))
+
+
+def _metrics_text(result: RunResult, doc: dict) -> str:
+    """`metrics_text` from the run's ``metrics_document(config=_CONFIG)``."""
+    return atomic_files.json_text(doc).replace(_CONFIG_JSON, _config_texts(result.scenario)[0], 1) + "\n"
 
 
 def load_run(folder: Path, scenario, plant: str, key: str) -> RunResult | None:
@@ -232,16 +278,19 @@ def write_run(result: RunResult, out: Path, *, recording_id: str | None = None, 
     out.mkdir(parents=True, exist_ok=True)
     if key is not None:
         (out / manifests.MANIFEST).unlink(missing_ok=True)
+    written: dict[str, bytes] = {}   # what the manifest lists, hashed from memory
     if result.log is not None:
-        write_trajectory(out, {k: result.log[k] for k in TRAJECTORY_COLUMNS}, dt=result.scenario.dt)
-    atomic_files.atomic_write_bytes(out / "metrics.json", metrics_text(result).encode())
-    write_metrics_schema(out, result.metrics_document(config=_CONFIG))
+        _write_files(out, _trajectory_files({k: result.log[k] for k in TRAJECTORY_COLUMNS}, result.scenario.dt,
+                                            "auv-mj run"), written)
+    doc = result.metrics_document(config=_CONFIG)
+    _write_files(out, {"metrics.json": _metrics_text(result, doc).encode(),
+                       "metrics.json" + schema.SCHEMA_SUFFIX: metrics_schema_bytes(doc)}, written)
     if rrd and result.log is not None:
-        run_recording(result, recording_id, decimate).save(out / "run.rrd")
+        _write_files(out, {"run.rrd": run_recording(result, recording_id, decimate).to_bytes()}, written)
     if key is not None:
         s = result.scenario
-        manifests.write_manifest(out, key=key, scenario=s.name, controller=s.controller.name, seed=s.seed,
-                               plant=result.plant)
+        manifests.write_manifest(out, written, key=key, scenario=s.name, controller=s.controller.name, seed=s.seed,
+                                 plant=result.plant)
     return out
 
 

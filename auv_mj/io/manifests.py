@@ -15,10 +15,10 @@ import hashlib
 import json
 import os
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 
-from auv_mj.io.atomic_files import atomic_write_chunks, to_jsonable
+from auv_mj.io.atomic_files import atomic_write_chunks, json_text, to_jsonable
 from auv_mj.io.folder_lock import LOCK
 
 __all__ = ["write_manifest", "read_manifest", "complete_manifest", "verify", "versions", "content_key",
@@ -87,23 +87,28 @@ def _iter_files(folder: Path) -> Iterator[Path]:
     return walk(Path(folder), True)
 
 
-def write_manifest(folder: str | os.PathLike, **fields) -> Path:
+def write_manifest(folder: str | os.PathLike, written: Mapping[str, bytes] | None = None, **fields) -> Path:
     """Write ``manifest.json`` into `folder`, listing every file below it (size, SHA-256).
 
     `fields` are stored as well (e.g. ``key`` of a run, ``command``); ``status`` is ``complete``.
     The file is `write_json`'s text of the whole document, written entry by entry as the files are
-    hashed (a study's folder lists a file per run and seed).
+    hashed (a study's folder lists a file per run and seed). `written`: the contents of files the
+    caller has just written (path relative to `folder` -> bytes), hashed from memory instead of
+    being read back (every file is listed, whether in `written` or not).
     """
     folder = Path(folder)
-    head = json.dumps(to_jsonable({"manifest_version": MANIFEST_VERSION, "status": "complete", **fields,
-                                   "files": []}), indent=2, allow_nan=True)
+    head = json_text({"manifest_version": MANIFEST_VERSION, "status": "complete", **fields, "files": []})
     assert head.endswith('"files": []\n}')
+    written = written or {}
 
     def chunks() -> Iterator[bytes]:
         n = 0
         for p in _iter_files(folder):
-            entry = {"path": p.relative_to(folder).as_posix(), "size": p.stat().st_size, "sha256": _sha256(p)}
-            text = json.dumps(entry, indent=2).replace("\n", "\n    ")
+            rel = p.relative_to(folder).as_posix()
+            data = written.get(rel)
+            entry = ({"path": rel, "size": p.stat().st_size, "sha256": _sha256(p)} if data is None else
+                     {"path": rel, "size": len(data), "sha256": hashlib.sha256(data).hexdigest()})
+            text = json_text(entry, "    ")
             yield ((head[:-4] + "[\n    " if n == 0 else ",\n    ") + text).encode()
             n += 1
         yield (head + "\n" if n == 0 else "\n  ]\n}\n").encode()

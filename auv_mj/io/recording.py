@@ -322,12 +322,17 @@ class _Recording:
     def save(self, path: str | Path) -> Path:
         """Write the ``.rrd`` file atomically (temp name, then rename); returns its path."""
         path = Path(path)
+        atomic_write_bytes(path, self.to_bytes())
+        return path
+
+    def to_bytes(self) -> bytes:
+        """The ``.rrd`` file's contents (what `save` writes; the recording is closed after)."""
         self._finish()
         self.rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)
         self.rec.flush()
-        atomic_write_bytes(path, self._memory.drain_as_bytes())
+        data = self._memory.drain_as_bytes()
         self.rec.disconnect()
-        return path
+        return data
 
 
 class RunRecording(_Recording):
