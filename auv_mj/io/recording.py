@@ -46,6 +46,7 @@ when complete (temp file, then rename).
 
 from __future__ import annotations
 
+import functools
 import json
 import uuid
 from collections.abc import Mapping, Sequence
@@ -201,9 +202,7 @@ def _plot_view(origin: str, name: str, t_range, y_range, series: int = 1) -> rrb
     as wide as its value (at least 1)."""
     kw = {}
     if t_range is not None and t_range[1] > t_range[0]:
-        kw["axis_x"] = rrb.archetypes.TimeAxis(view_range=rrb.TimeRange(
-            start=rrb.TimeRangeBoundary.absolute(seconds=float(t_range[0])),
-            end=rrb.TimeRangeBoundary.absolute(seconds=float(t_range[1]))))
+        kw["axis_x"] = _time_axis(float(t_range[0]), float(t_range[1]))
     if y_range is not None and np.all(np.isfinite(y_range)):
         lo, hi = float(y_range[0]), float(y_range[1])
         if hi - lo <= 1e-9 * max(abs(hi), 1.0):   # constant data: centred in a range of its own size (or 1)
@@ -212,11 +211,28 @@ def _plot_view(origin: str, name: str, t_range, y_range, series: int = 1) -> rrb
         span = hi - lo
         top = 0.2 + LEGEND_HEADROOM * series if series > 1 else 0.05
         kw["axis_y"] = rrb.archetypes.ScalarAxis(range=(lo - 0.05 * span, hi + top * span))
-    legend = rrb.archetypes.PlotLegend(corner=rrb.components.Corner2D.RightTop, visible=series > 1)
-    return rrb.TimeSeriesView(
-        origin=origin, name=name, plot_legend=legend,
-        time_ranges=[rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
-                                          end=rrb.TimeRangeBoundary.infinite())], **kw)
+    return rrb.TimeSeriesView(origin=origin, name=name, plot_legend=_legend(series > 1), time_ranges=_whole_run(),
+                              **kw)
+
+
+# The parts of a plot's blueprint that are the same in every view (the legend, the visible range) or in
+# every view of a run (its time axis) are made once: Rerun converts each to Arrow as it is built, the
+# largest part of building a blueprint, and an archetype is only read when the blueprint is sent.
+@functools.lru_cache(maxsize=64)
+def _time_axis(t0: float, t1: float) -> rrb.archetypes.TimeAxis:
+    return rrb.archetypes.TimeAxis(view_range=rrb.TimeRange(start=rrb.TimeRangeBoundary.absolute(seconds=t0),
+                                                            end=rrb.TimeRangeBoundary.absolute(seconds=t1)))
+
+
+@functools.lru_cache(maxsize=2)
+def _legend(visible: bool) -> rrb.archetypes.PlotLegend:
+    return rrb.archetypes.PlotLegend(corner=rrb.components.Corner2D.RightTop, visible=visible)
+
+
+@functools.lru_cache(maxsize=1)
+def _whole_run() -> rrb.archetypes.VisibleTimeRanges:
+    return rrb.archetypes.VisibleTimeRanges([rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
+                                                                  end=rrb.TimeRangeBoundary.infinite())])
 
 
 def _ranges(t, values) -> tuple:
