@@ -61,6 +61,16 @@ def run_job(job: Job) -> list[RunResult]:
     return results
 
 
+def _run_job_home(job: Job) -> list[RunResult]:
+    """`run_job` whose results come back without their scenarios, which the caller holds
+    (`run_many` puts them back): a scenario is most of a metrics-only result's pickle (~70 us a run
+    to unpickle in the parent)."""
+    results = run_job(job)
+    for r in results:
+        r.scenario = None  # pyright: ignore[reportAttributeAccessIssue]  (put back by run_many)
+    return results
+
+
 def make_jobs(scenarios: Sequence[Scenario], plant: str, record: Sequence[bool], workers: int,
               nthread: int | None, max_batch: int = 256, decimate: int = 1,
               columns: Sequence[tuple[str, ...] | None] | None = None) -> tuple[list[Job], list[list[int]]]:
@@ -102,18 +112,20 @@ def run_many(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
     rec = list(np.broadcast_to(np.asarray(record, dtype=bool), (len(scenarios),)))
 
     def job_done(j, results):
-        if on_result is not None:
-            for i, r in zip(index[j], results, strict=False):
+        for i, r in zip(index[j], results, strict=False):
+            r.scenario = scenarios[i]   # (equal to the one simulated: the worker got a copy of it)
+            if on_result is not None:
                 on_result(i, r)
 
     with running(executor) as pool:
         serial = pool.kind == "serial"
         jobs, index = make_jobs(scenarios, plant, rec, 1 if serial else pool.workers or available_cores(),
                                 nthread=0 if serial else 1, decimate=decimate, columns=columns)
-        parts = map_ordered(run_job, jobs, pool, desc=desc, on_result=job_done)
+        parts = map_ordered(_run_job_home, jobs, pool, desc=desc, on_result=job_done)
     out: list[RunResult | None] = [None] * len(scenarios)
     for ids, results in zip(index, parts, strict=False):
         for i, r in zip(ids, results, strict=False):
+            r.scenario = scenarios[i]
             out[i] = r
     return out  # type: ignore[return-value]  (every index was filled)
 
