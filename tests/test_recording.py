@@ -386,3 +386,46 @@ def test_the_growing_track_has_the_strips_of_the_loop_it_replaces(n):
     made = recording._strips_array(x, y, index, offsets)
     expected: pa.Array = rr.components.LineStrip3DBatch(strips).pa_array  # pyright: ignore[reportAssignmentType]  (rerun's own conversion of the list)
     assert made.type == expected.type and made.equals(expected)
+
+
+def _tracks(n):
+    rng = np.random.default_rng(n)
+    s = np.linspace(0.0, 300.0, n)
+    smooth = (60 * np.sin(s / 60), 40 * (1 - np.cos(s / 60)))
+    noisy = (smooth[0] + 0.05 * rng.normal(size=n), smooth[1] + 0.05 * rng.normal(size=n))
+    jumps = (smooth[0] + np.repeat(rng.normal(size=n // 50 + 1), 50)[:n], smooth[1])   # steps (fixes)
+    gaps = (np.where(np.arange(n) % 97 == 5, np.nan, smooth[0]), smooth[1])
+    line = (s, 0.5 * s)
+    return {"smooth": smooth, "noisy": noisy, "jumps": jumps, "gaps": gaps, "line": line}
+
+
+@pytest.mark.parametrize("n", [2, 3, 50, 1500, 6001])
+def test_the_thinned_growing_track_draws_every_sample_within_the_tolerance(n):
+    tol = 0.03
+    for name, (x, y) in _tracks(n).items():
+        kept = recording._kept_samples(x, y, tol)
+        assert kept[0] == 0 and kept[-1] == n - 1 and np.all(np.diff(kept) > 0), name
+        if name == "smooth" and n > 50:
+            assert kept.size < n / 5, (name, kept.size)   # it does thin
+        at, index, offsets = recording._growing_strips(n, kept)
+        assert np.array_equal(at, recording._growing_strips(n)[0])
+        for j, k in enumerate(at):
+            idx = index[offsets[j]:offsets[j + 1]]
+            assert idx[0] == 0 and idx[-1] == k and np.all(np.diff(idx) > 0), (name, k)
+            if idx.size == recording.GROW_POINTS:
+                continue   # capped: evenly spaced kept samples, as before the thinning
+            # every sample up to k within tol of the strip's segment that spans it (NaN ones are kept)
+            seg = np.searchsorted(idx, np.arange(k + 1), side="right") - 1
+            seg = np.minimum(seg, max(idx.size - 2, 0))
+            a, b = idx[seg], idx[np.minimum(seg + 1, idx.size - 1)]
+            px, py = x[: k + 1] - x[a], y[: k + 1] - y[a]
+            dx, dy = x[b] - x[a], y[b] - y[a]
+            ll = dx * dx + dy * dy
+            u = np.clip(np.where(ll > 0, (px * dx + py * dy) / np.where(ll > 0, ll, 1.0), 0.0), 0.0, 1.0)
+            d = np.hypot(px - u * dx, py - u * dy)
+            ok = np.isfinite(d)
+            assert np.all(d[ok] <= tol * (1 + 1e-9)), (name, k, float(np.nanmax(d)))
+            assert np.isin(np.flatnonzero(~np.isfinite(x[: k + 1])), idx).all()
+    rng = np.random.default_rng(0)
+    x, y = rng.normal(size=n), rng.normal(size=n)
+    assert np.array_equal(recording._kept_samples(x, y, 0.0), np.arange(n))   # nothing within 0 of a chord of noise

@@ -9,7 +9,8 @@ the screen (Rerun's 2D views always put image y down, which would mirror the map
 =========================  =========================================================================
 ``/world``                 view coordinates; ``axes`` (labelled +x, +y arrows), ``path`` (reference,
                            static), ``track`` (the track flown so far: grows with time, `GROW_UPDATES`
-                           updates at most), ``target`` (virtual target over time)
+                           updates at most, through the samples its line needs: `GROW_TOLERANCE`),
+                           ``target`` (virtual target over time)
 ``/world/path/...``        survey paths only (static): ``legs`` (the planned waypoint polyline),
                            ``waypoints`` (labelled WP0, WP1, ...), ``turns`` (the flown turns)
 ``/world/hull``            hull pose over time (``Transform3D``, body frame: x bow, y port, z up);
@@ -59,6 +60,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from auv_mj.io.atomic_files import atomic_write_bytes, to_jsonable
+from auv_mj.jit import kernel
 
 __all__ = ["RunRecording", "ComparisonRecording", "ComparedRun", "APP_ID", "TIMELINE", "recording_id",
            "read_series", "series_name", "map_eye", "CONTROLLER_COLORS"]
@@ -139,32 +141,94 @@ TARGET_POINTS = 4.0
 LEGEND_HEADROOM = 0.25
 #: the growing track: at most this many updates, each with at most `GROW_POINTS` points
 GROW_UPDATES, GROW_POINTS = 400, 1500
+#: the growing track's samples are thinned to those its line needs: every dropped sample lies within
+#: this fraction of the line's radius of the line drawn (`_kept_samples`)
+GROW_TOLERANCE = 0.02
+#: the longest chord of the thinned track, in samples (bounds the thinning's work on a straight track)
+GROW_CHORD = 512
 
 
-def _growing_strips(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+@kernel
+def _thin(x, y, tol, chord, keep) -> int:
+    """`_kept_samples` into ``keep[:m]``; returns m."""
+    n = x.size
+    keep[0] = 0
+    m, a, e = 1, 0, 1
+    tol2 = tol * tol
+    while e < n:
+        ok = e - a <= chord
+        ax, ay = x[a], y[a]
+        dx, dy = x[e] - ax, y[e] - ay
+        ll = dx * dx + dy * dy
+        i = a + 1
+        while ok and i < e:   # every sample between the chord's ends within tol of it
+            px, py = x[i] - ax, y[i] - ay
+            u = 0.0
+            if ll > 0.0:
+                u = min(max((px * dx + py * dy) / ll, 0.0), 1.0)
+            qx, qy = px - u * dx, py - u * dy
+            ok = qx * qx + qy * qy <= tol2   # (False for NaN: samples beside a NaN are kept)
+            i += 1
+        if ok:
+            e += 1
+        else:   # the chord to e - 1 is the longest that holds: keep its end, start the next there
+            a = e - 1
+            keep[m] = a
+            m += 1
+            e = a + 1
+    if keep[m - 1] != n - 1:
+        keep[m] = n - 1
+        m += 1
+    return m
+
+
+def _kept_samples(x: np.ndarray, y: np.ndarray, tol: float) -> np.ndarray:
+    """The samples (indices, increasing, the first and the last among them) of the track (x, y) that
+    its line needs within `tol`: from each kept sample the chord goes to the farthest sample (at most
+    `GROW_CHORD` on) such that every sample between lies within `tol` of it, and that sample is kept.
+
+    Every prefix of the track is then drawn within `tol` too: a strip ending at sample k runs
+    through the kept samples up to k and then k itself, and that last chord was one the thinning
+    checked (its end lies between the ends of an accepted chord)."""
+    x, y = np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(y, dtype=float)
+    if x.size < 3:
+        return np.arange(x.size, dtype=np.int64)
+    keep = np.empty(x.size, np.int64)
+    return keep[: _thin(x, y, float(tol), GROW_CHORD, keep)].copy()
+
+
+def _growing_strips(n: int, kept: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The growing track of `n` samples as indices: the updates `at` (`GROW_UPDATES` at most, evenly
     spaced, the last sample among them), and for update ``at[j]`` the samples
-    ``index[offsets[j]:offsets[j + 1]]`` of its strip: every sample up to it, thinned to `GROW_POINTS`
-    evenly spaced ones (rounded to the nearest sample; the first and its own exact) when it has more.
+    ``index[offsets[j]:offsets[j + 1]]`` of its strip: the `kept` samples (default: all) up to it and
+    then its own, thinned to `GROW_POINTS` evenly spaced ones of those (rounded to the nearest; the
+    first and its own exact) when there are more.
 
-    The same indices as ``np.unique(np.append(np.linspace(0, k, min(k + 1, GROW_POINTS)).round(), k))``
-    per update k (tested), without a loop: below `GROW_POINTS` samples that is ``0..k``; above, the
-    rounded points of ``linspace`` are ``i * (k / (GROW_POINTS - 1))`` (numpy's formula) with the last
-    set to k exactly, steps over 1 sample apart (no duplicates to drop).
+    With every sample kept, the same indices as
+    ``np.unique(np.append(np.linspace(0, k, min(k + 1, GROW_POINTS)).round(), k))`` per update k (tested),
+    without a loop: below `GROW_POINTS` samples that is ``0..k``; above, the rounded points of
+    ``linspace`` are ``i * (k / (GROW_POINTS - 1))`` (numpy's formula) with the last set to k exactly,
+    steps over 1 sample apart (no duplicates to drop).
     """
     at = np.unique(np.linspace(0, n - 1, min(n, GROW_UPDATES)).round().astype(np.int64))
-    sizes = np.minimum(at + 1, GROW_POINTS)
+    kept = np.arange(n, dtype=np.int64) if kept is None else np.asarray(kept, dtype=np.int64)
+    count = np.searchsorted(kept, at, side="right")   # kept samples up to each update (the first is kept)
+    own = kept[count - 1] != at                        # the update's own sample is not among them
+    length = count + own                               # a strip's samples before the cap
+    sizes = np.minimum(length, GROW_POINTS)
     offsets = np.zeros(at.size + 1, np.int64)
     np.cumsum(sizes, out=offsets[1:])
-    index = np.arange(offsets[-1], dtype=np.int64) - np.repeat(offsets[:-1], sizes)   # 0..size-1 per strip
-    long = sizes == GROW_POINTS
+    pos = np.arange(offsets[-1], dtype=np.int64) - np.repeat(offsets[:-1], sizes)   # 0..size-1 per strip
+    long = length > GROW_POINTS
     if long.any():
         rows = np.flatnonzero(long)
-        k = at[rows].astype(float)
-        thin = (np.arange(GROW_POINTS, dtype=float)[None, :] * (k / (GROW_POINTS - 1))[:, None]).round()
-        thin[:, -1] = k
+        last = (length[rows] - 1).astype(float)
+        thin = (np.arange(GROW_POINTS, dtype=float)[None, :] * (last / (GROW_POINTS - 1))[:, None]).round()
+        thin[:, -1] = last
         where = offsets[rows][:, None] + np.arange(GROW_POINTS)[None, :]
-        index[where.ravel()] = thin.astype(np.int64).ravel()
+        pos[where.ravel()] = thin.astype(np.int64).ravel()
+    # position p of strip j: the p-th kept sample, or (past those) the update's own
+    index = np.where(pos < np.repeat(count, sizes), kept[np.minimum(pos, kept.size - 1)], np.repeat(at, sizes))
     return at, index, offsets
 
 
@@ -179,14 +243,16 @@ def _strips_array(x: np.ndarray, y: np.ndarray, index: np.ndarray, offsets: np.n
 
 
 def _growing_track(rec: rr.RecordingStream, entity: str, t, x, y, color, radius: float, label: str | None = None):
-    """The track flown up to each time: a line strip logged at `GROW_UPDATES` times at most, each the
-    track from the start to that time, thinned to `GROW_POINTS` points at most (its last point exact;
+    """The track flown up to each time: a line strip (of `radius`, scene units) logged at
+    `GROW_UPDATES` times at most, each the track from the start to that time through the samples it
+    needs to be drawn within `GROW_TOLERANCE` of its radius (`_kept_samples`: a twentieth of a pixel
+    where the line is 5 pixels wide, at any zoom), `GROW_POINTS` points at most (its last point exact;
     `_growing_strips`)."""
     t, x, y = (np.asarray(a, float) for a in (t, x, y))
     n = t.size
     if n == 0:
         return
-    at, index, offsets = _growing_strips(n)
+    at, index, offsets = _growing_strips(n, _kept_samples(x, y, GROW_TOLERANCE * radius))
     rec.log(entity, rr.LineStrips3D.from_fields(colors=[color], radii=radius, labels=[label] if label else None),
             static=True)
     rec.send_columns(entity, indexes=_time_index(t[at]),
