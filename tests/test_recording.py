@@ -429,3 +429,30 @@ def test_the_thinned_growing_track_draws_every_sample_within_the_tolerance(n):
     rng = np.random.default_rng(0)
     x, y = rng.normal(size=n), rng.normal(size=n)
     assert np.array_equal(recording._kept_samples(x, y, 0.0), np.arange(n))   # nothing within 0 of a chord of noise
+
+
+def test_the_fix_ellipses_are_the_loops():
+    import pyarrow as pa
+    import rerun as rr
+
+    rng = np.random.default_rng(3)
+    k = 300
+    a = rng.normal(size=(k, 2, 2))
+    cov = a @ np.swapaxes(a, 1, 2)                        # positive (semi-)definite
+    cov[::7] = np.diag([4.0, 1e-12])                      # nearly singular
+    cov[::11] = 0.0
+    cov[::13, 0, 1] = cov[::13, 1, 0] = 3.0               # indefinite (a clamped eigenvalue)
+    xy = rng.normal(size=(k, 2)) * 100
+    at = np.flatnonzero(rng.random(k) < 0.6)
+    loop = []
+    for j in at:   # as recording.RunRecording.estimate drew them one at a time
+        w, v = np.linalg.eigh(cov[j])
+        ang = np.linspace(0.0, 2.0 * np.pi, 37)
+        pts = xy[j] + (v @ (np.sqrt(np.maximum(w, 0.0))[:, None] * np.vstack([np.cos(ang), np.sin(ang)]))).T
+        loop.append(np.column_stack([pts, np.zeros(len(pts))]))
+    got = recording._ellipse_points(xy, cov, at)
+    assert np.array_equal(got, np.stack(loop)[:, :, :2])
+    flat = got.reshape(-1, 2)
+    made = recording._strips_array(flat[:, 0], flat[:, 1], np.arange(len(flat)), 37 * np.arange(len(at) + 1))
+    expected: pa.Array = rr.components.LineStrip3DBatch(loop).pa_array  # pyright: ignore[reportAssignmentType]
+    assert made.equals(expected)

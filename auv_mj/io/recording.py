@@ -242,6 +242,16 @@ def _strips_array(x: np.ndarray, y: np.ndarray, index: np.ndarray, offsets: np.n
     return pa.ListArray.from_arrays(pa.array(offsets.astype(np.int32)), points, type=kind)
 
 
+def _ellipse_points(xy: np.ndarray, cov: np.ndarray, at: np.ndarray, n: int = 37) -> np.ndarray:
+    """The 1-sigma ellipses (len(at), n, 2) of the covariances ``cov[at]`` (2, 2) around ``xy[at]``:
+    a circle of `n` points (closed) through each one's eigenvectors scaled by the square roots of
+    its eigenvalues (a loop's arithmetic, one stacked call per step: the same numbers, tested)."""
+    a = np.linspace(0.0, 2.0 * np.pi, n)
+    w, v = np.linalg.eigh(cov[at])
+    scaled = np.sqrt(np.maximum(w, 0.0))[:, :, None] * np.vstack([np.cos(a), np.sin(a)])[None]
+    return xy[at][:, None, :] + np.swapaxes(v @ scaled, 1, 2)
+
+
 def _growing_track(rec: rr.RecordingStream, entity: str, t, x, y, color, radius: float, label: str | None = None):
     """The track flown up to each time: a line strip (of `radius`, scene units) logged at
     `GROW_UPDATES` times at most, each the track from the start to that time through the samples it
@@ -518,27 +528,24 @@ class RunRecording(_Recording):
         at = np.flatnonzero(np.isfinite(fixes[:, 0]))
         if not at.size:
             return
-        ellipses = []
-        for k in at:   # the 1-sigma ellipse of the position estimate after the fix
-            w, v = np.linalg.eigh(cov[k])
-            a = np.linspace(0.0, 2.0 * np.pi, 37)
-            pts = xy[k] + (v @ (np.sqrt(np.maximum(w, 0.0))[:, None] * np.vstack([np.cos(a), np.sin(a)]))).T
-            ellipses.append(np.column_stack([pts, np.zeros(len(pts))]))
+        pts = _ellipse_points(xy, cov, at)   # the 1-sigma ellipse of the position estimate after each fix
         idx = [rr.TimeColumn(TIMELINE, duration=np.asarray(t, float)[at])]
+        flat = pts.reshape(-1, 2)
         self.rec.send_columns("world/estimate/ellipse", indexes=idx, columns=rr.LineStrips3D.columns(
-            strips=ellipses).partition([1] * len(at)))
+            strips=_strips_array(flat[:, 0], flat[:, 1], np.arange(flat.shape[0]),
+                                 pts.shape[1] * np.arange(len(at) + 1))).partition([1] * len(at)))
         self.rec.log("world/estimate/ellipse", rr.LineStrips3D.from_fields(colors=[_COLORS["estimate"]],
                                                                           radii=0.002 * ext), static=True)
         # the fixes received so far: at a fix's arrival (`GROW_UPDATES` of them at most), every fix up to it
         colors = np.where(np.asarray(rejected)[at, None] > 0.5, np.array([[220, 40, 40]]), np.array([[90, 90, 90]]))
         pts = np.column_stack([fixes[at], np.zeros(len(at))])
         when = np.unique(np.linspace(0, len(at) - 1, min(len(at), GROW_UPDATES)).round().astype(int))
-        upto = [np.arange(j + 1) for j in when]
+        sizes = when + 1
+        upto = np.arange(int(sizes.sum())) - np.repeat(np.cumsum(sizes) - sizes, sizes)   # 0..j for each j of when
         self.rec.log("world/estimate/fixes", rr.Points3D.from_fields(radii=0.004 * ext), static=True)
         self.rec.send_columns("world/estimate/fixes", indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(
             t, float)[at[when]])], columns=rr.Points3D.columns(
-            positions=np.concatenate([pts[u] for u in upto]),
-            colors=np.concatenate([colors[u] for u in upto]).astype(np.uint8)).partition([u.size for u in upto]))
+            positions=pts[upto], colors=colors[upto].astype(np.uint8)).partition(sizes.tolist()))
 
     def series(self, group: str, t: np.ndarray, signals: Mapping[str, np.ndarray], units: Mapping[str, str],
                tab: str = "plots", points: bool = False) -> None:
