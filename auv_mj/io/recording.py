@@ -77,7 +77,8 @@ CONTROLLER_COLORS = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40
 _NAMESPACE = uuid.UUID("5a0c3e1e-6f0b-4c55-9d0c-9a1f3b0a7e21")   # fixed: ids stay stable across releases
 
 
-def _version() -> str:
+@functools.lru_cache(maxsize=1)
+def _version() -> str:   # (importlib.metadata reads the installed metadata: 0.5 ms a call)
     from importlib.metadata import PackageNotFoundError, version
 
     try:
