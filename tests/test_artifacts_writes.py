@@ -75,6 +75,7 @@ def test_csv_bytes_are_savetxts(shape):
         data.flat[2:: 13] = np.inf
         data.flat[3:: 17] = -np.inf
         data.flat[4:: 19] = 0.1
+        data.flat[5:: 23] = 1e-300   # (outside the compiled range: Python's text)
     cols = {f"c{i}": data[:, i] for i in range(shape[1])}
     buf = io.BytesIO()
     np.savetxt(buf, data.reshape(shape), fmt="%.10g", delimiter=",", header=",".join(cols), comments="")

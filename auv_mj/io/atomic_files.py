@@ -79,18 +79,29 @@ def write_csv(path: str | os.PathLike, columns: Mapping[str, np.ndarray], fmt: s
     return atomic_write_bytes(path, csv_bytes(columns, fmt))
 
 
+#: tables of at least this many values in the default format are formatted in compiled code
+#: (`auv_mj.io.floatfmt`: 5x faster than Python's ``%``, the same text)
+COMPILED_CSV = 4096
+
+
 def csv_bytes(columns: Mapping[str, np.ndarray], fmt: str = "%.10g") -> bytes:
     """`write_csv`'s contents: ``np.savetxt(data, fmt, delimiter=",", header=names, comments="")``
-    of the columns side by side, byte for byte (tested), with every row formatted by one ``%``
-    over the whole table (savetxt formats row by row, a fifth slower)."""
+    of the columns side by side, byte for byte (tested): in the default format and from
+    `COMPILED_CSV` values on by `auv_mj.io.floatfmt`, else every row by one ``%`` over the whole
+    table (savetxt formats row by row, a fifth slower)."""
     names = list(columns)
     data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
     if not isinstance(fmt, str) or fmt.count("%") != 1 or data.ndim != 2 or not data.shape[1]:
         buf = io.BytesIO()   # other formats (several specifiers, literal %): savetxt itself
         np.savetxt(buf, data, fmt=fmt, delimiter=",", header=",".join(names), comments="")
         return buf.getvalue()
+    head = (",".join(names) + "\n").encode("latin1")
+    if fmt == "%.10g" and data.size >= COMPILED_CSV:
+        from auv_mj.io import floatfmt
+
+        return head + floatfmt.format_rows(data)
     row = ",".join([fmt] * data.shape[1]) + "\n"
-    return (",".join(names) + "\n" + (row * data.shape[0]) % tuple(data.ravel().tolist())).encode("latin1")
+    return head + ((row * data.shape[0]) % tuple(data.ravel().tolist())).encode("latin1")
 
 
 def read_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
