@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import os
 from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -219,13 +220,16 @@ def run_key(scenario, plant: str, record: bool, decimate: int = 1) -> str:
 # the text is the same, byte for byte, as dumping each run's ``Scenario.to_dict()`` (tested), at a
 # fraction of the cost (a study writes thousands of runs).
 _SEED, _CONFIG = "\x00seed\x00", "\x00config\x00"
-_CONFIG_JSON = json.dumps(_CONFIG)
+_CONFIG_JSON, _SEED_JSON = json.dumps(_CONFIG), json.dumps(_SEED)
+_LAST: list = [None, None]
 _TEXTS: OrderedDict[tuple, tuple] = OrderedDict()
 
 
 def _config_texts(scenario) -> tuple[str, str]:
     """(indented text as nested in metrics.json, canonical compact text with sorted keys) of the
-    scenario's ``to_dict()``."""
+    scenario's ``to_dict()`` (the last scenario's kept: a run asks for its key, then its metrics)."""
+    if _LAST[0] is scenario:
+        return _LAST[1]
     names = [f.name for f in dataclasses.fields(scenario) if f.name != "seed"]
     key = tuple(id(getattr(scenario, n)) for n in names)
     hit = _TEXTS.get(key)
@@ -238,8 +242,10 @@ def _config_texts(scenario) -> tuple[str, str]:
         _TEXTS[key] = hit
         if len(_TEXTS) > 512:
             _TEXTS.popitem(last=False)
-    seed, placeholder = json.dumps(int(scenario.seed)), json.dumps(_SEED)
-    return hit[1].replace(placeholder, seed, 1), hit[2].replace(placeholder, seed, 1)
+    seed = str(int(scenario.seed))   # (json.dumps of an int)
+    texts = (hit[1].replace(_SEED_JSON, seed, 1), hit[2].replace(_SEED_JSON, seed, 1))
+    _LAST[:] = [scenario, texts]   # (a frozen dataclass: the same object, the same texts)
+    return texts
 
 
 def metrics_text(result: RunResult) -> str:
@@ -275,9 +281,13 @@ def write_run(result: RunResult, out: Path, *, recording_id: str | None = None, 
     """Write the run's ``trajectory.csv``, ``metrics.json`` and (if `rrd`) ``run.rrd`` into `out`;
     with `key` (a run of a study), then the folder's ``manifest.json`` that marks it complete."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    if key is not None:
-        (out / manifests.MANIFEST).unlink(missing_ok=True)
+    try:
+        os.mkdir(out)   # a new folder (a study's run): no manifest to remove
+    except FileExistsError:
+        if key is not None:
+            (out / manifests.MANIFEST).unlink(missing_ok=True)
+    except FileNotFoundError:
+        out.mkdir(parents=True, exist_ok=True)
     written: dict[str, bytes] = {}   # what the manifest lists, hashed from memory
     if result.log is not None:
         _write_files(out, _trajectory_files({k: result.log[k] for k in TRAJECTORY_COLUMNS}, result.scenario.dt,
