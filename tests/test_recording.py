@@ -456,3 +456,18 @@ def test_the_fix_ellipses_are_the_loops():
     made = recording._strips_array(flat[:, 0], flat[:, 1], np.arange(len(flat)), 37 * np.arange(len(at) + 1))
     expected: pa.Array = rr.components.LineStrip3DBatch(loop).pa_array  # pyright: ignore[reportAssignmentType]
     assert made.equals(expected)
+
+
+def test_the_properties_are_rerun_s_own_any_values():
+    import rerun as rr
+
+    values = {"controller": "pd", "k": 1.5, "n": 3, "on": True, "list": [1, 2.5], "nested": {"a/b": -0.0, "c": "x"},
+              "skipped": None, "empty": [], "nan": float("nan"), "inf": float("inf")}
+    flat = recording._flatten("", values, {})
+    assert set(flat) == {"controller", "k", "n", "on", "list", "nested.a/b", "nested.c", "nan", "inf"}
+    mine = rr.AnyValues(**recording._any_values(flat)).as_component_batches()
+    theirs = rr.AnyValues(**{k.replace("/", "_"): v for k, v in flat.items()}).as_component_batches()
+    assert [str(b.component_descriptor()) for b in mine] == [str(b.component_descriptor()) for b in theirs]
+    for a, b in zip(mine, theirs, strict=True):
+        x, y = a.as_arrow_array(), b.as_arrow_array()
+        assert x.type == y.type and str(x) == str(y)   # (str: NaN equal to NaN)

@@ -341,6 +341,13 @@ def _flatten(prefix: str, obj, out: dict) -> dict:
     return out
 
 
+def _any_values(flat: Mapping) -> dict:
+    """`_flatten`'s values (str, float, list of float) as the Arrow arrays Rerun's ``AnyValues`` makes
+    of them (utf8, float64; tested), built directly: its type inference costs ~25 us a value."""
+    return {k.replace("/", "_"): pa.array([v], type=pa.utf8()) if isinstance(v, str) else
+            pa.array(v if isinstance(v, list) else [v], type=pa.float64()) for k, v in flat.items()}
+
+
 def _time_index(t) -> list:
     return [rr.TimeColumn(TIMELINE, duration=np.asarray(t, float))]
 
@@ -574,7 +581,7 @@ class RunRecording(_Recording):
         mappings flattened to ``a.b`` keys; numbers, number lists and strings kept, the rest left out."""
         flat = _flatten("", values, {})
         if flat:
-            self.rec.send_property(name, rr.AnyValues(**{k.replace("/", "_"): v for k, v in flat.items()}))
+            self.rec.send_property(name, rr.AnyValues(**_any_values(flat)))
 
     # -- output -----------------------------------------------------------------------------------
     def _view(self, group: str) -> rrb.TimeSeriesView:
