@@ -21,7 +21,7 @@ from procs import start_web_viewer
 from rerun.chunk import RrdReader
 
 from auv_mj import cli
-from auv_mj.io import artifacts, recording
+from auv_mj.io import artifacts, recording, track_strips
 from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import LOG_COLUMNS, RunResult, simulate
 
@@ -364,10 +364,10 @@ def test_plots_cover_the_whole_run_with_legends_above_the_data_and_show_the_cont
 
 def _growing_track_by_loop(n, x, y):
     """The growing track's strips as `recording._growing_track` made them one at a time (the reference)."""
-    at = np.unique(np.linspace(0, n - 1, min(n, recording.GROW_UPDATES)).round().astype(int))
+    at = np.unique(np.linspace(0, n - 1, min(n, track_strips.GROW_UPDATES)).round().astype(int))
     strips = []
     for k in at:
-        idx = np.unique(np.append(np.linspace(0, k, min(k + 1, recording.GROW_POINTS)).round().astype(int), k))
+        idx = np.unique(np.append(np.linspace(0, k, min(k + 1, track_strips.GROW_POINTS)).round().astype(int), k))
         strips.append(np.column_stack([x[idx], y[idx], np.zeros(idx.size)]))
     return at, strips
 
@@ -380,10 +380,10 @@ def test_the_growing_track_has_the_strips_of_the_loop_it_replaces(n):
     rng = np.random.default_rng(n)
     x, y = 100 * rng.normal(size=n), 100 * rng.normal(size=n)
     at, strips = _growing_track_by_loop(n, x, y)
-    at_new, index, offsets = recording._growing_strips(n)
+    at_new, index, offsets = track_strips.growing_strips(n)
     assert np.array_equal(at_new, at)
-    assert np.diff(offsets).max() <= recording.GROW_POINTS and at.size <= recording.GROW_UPDATES
-    made = recording._strips_array(x, y, index, offsets)
+    assert np.diff(offsets).max() <= track_strips.GROW_POINTS and at.size <= track_strips.GROW_UPDATES
+    made = track_strips.strips_array(x, y, index, offsets)
     expected: pa.Array = rr.components.LineStrip3DBatch(strips).pa_array  # pyright: ignore[reportAssignmentType]  (rerun's own conversion of the list)
     assert made.type == expected.type and made.equals(expected)
 
@@ -403,16 +403,16 @@ def _tracks(n):
 def test_the_thinned_growing_track_draws_every_sample_within_the_tolerance(n):
     tol = 0.03
     for name, (x, y) in _tracks(n).items():
-        kept = recording._kept_samples(x, y, tol)
+        kept = track_strips.kept_samples(x, y, tol)
         assert kept[0] == 0 and kept[-1] == n - 1 and np.all(np.diff(kept) > 0), name
         if name == "smooth" and n > 50:
             assert kept.size < n / 5, (name, kept.size)   # it does thin
-        at, index, offsets = recording._growing_strips(n, kept)
-        assert np.array_equal(at, recording._growing_strips(n)[0])
+        at, index, offsets = track_strips.growing_strips(n, kept)
+        assert np.array_equal(at, track_strips.growing_strips(n)[0])
         for j, k in enumerate(at):
             idx = index[offsets[j]:offsets[j + 1]]
             assert idx[0] == 0 and idx[-1] == k and np.all(np.diff(idx) > 0), (name, k)
-            if idx.size == recording.GROW_POINTS:
+            if idx.size == track_strips.GROW_POINTS:
                 continue   # capped: evenly spaced kept samples, as before the thinning
             # every sample up to k within tol of the strip's segment that spans it (NaN ones are kept)
             seg = np.searchsorted(idx, np.arange(k + 1), side="right") - 1
@@ -428,7 +428,7 @@ def test_the_thinned_growing_track_draws_every_sample_within_the_tolerance(n):
             assert np.isin(np.flatnonzero(~np.isfinite(x[: k + 1])), idx).all()
     rng = np.random.default_rng(0)
     x, y = rng.normal(size=n), rng.normal(size=n)
-    assert np.array_equal(recording._kept_samples(x, y, 0.0), np.arange(n))   # nothing within 0 of a chord of noise
+    assert np.array_equal(track_strips.kept_samples(x, y, 0.0), np.arange(n))   # nothing within 0 of a chord of noise
 
 
 def test_the_fix_ellipses_are_the_loops():
@@ -450,10 +450,10 @@ def test_the_fix_ellipses_are_the_loops():
         ang = np.linspace(0.0, 2.0 * np.pi, 37)
         pts = xy[j] + (v @ (np.sqrt(np.maximum(w, 0.0))[:, None] * np.vstack([np.cos(ang), np.sin(ang)]))).T
         loop.append(np.column_stack([pts, np.zeros(len(pts))]))
-    got = recording._ellipse_points(xy, cov, at)
+    got = track_strips.ellipse_points(xy, cov, at)
     assert np.array_equal(got, np.stack(loop)[:, :, :2])
     flat = got.reshape(-1, 2)
-    made = recording._strips_array(flat[:, 0], flat[:, 1], np.arange(len(flat)), 37 * np.arange(len(at) + 1))
+    made = track_strips.strips_array(flat[:, 0], flat[:, 1], np.arange(len(flat)), 37 * np.arange(len(at) + 1))
     expected: pa.Array = rr.components.LineStrip3DBatch(loop).pa_array  # pyright: ignore[reportAssignmentType]
     assert made.equals(expected)
 

@@ -8,8 +8,8 @@ the screen (Rerun's 2D views always put image y down, which would mirror the map
 
 =========================  =========================================================================
 ``/world``                 view coordinates; ``axes`` (labelled +x, +y arrows), ``path`` (reference,
-                           static), ``track`` (the track flown so far: grows with time, `GROW_UPDATES`
-                           updates at most, through the samples its line needs: `GROW_TOLERANCE`),
+                           static), ``track`` (the track flown so far: grows with time, at most
+                           `track_strips.GROW_UPDATES` updates, through the samples its line needs),
                            ``target`` (virtual target over time)
 ``/world/path/...``        survey paths only (static): ``legs`` (the planned waypoint polyline),
                            ``waypoints`` (labelled WP0, WP1, ...), ``turns`` (the flown turns)
@@ -59,8 +59,8 @@ import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
+from auv_mj.io import track_strips
 from auv_mj.io.atomic_files import atomic_write_bytes, to_jsonable
-from auv_mj.jit import kernel
 
 __all__ = ["RunRecording", "ComparisonRecording", "ComparedRun", "APP_ID", "TIMELINE", "recording_id",
            "read_series", "series_name", "map_eye", "CONTROLLER_COLORS"]
@@ -140,136 +140,6 @@ def _glyph_length(ext: float, semi_axis: float) -> float:
 TARGET_POINTS = 4.0
 #: y-axis headroom above the data per legend entry, as a fraction of the data's span (`_plot_view`)
 LEGEND_HEADROOM = 0.25
-#: the growing track: at most this many updates, each with at most `GROW_POINTS` points
-GROW_UPDATES, GROW_POINTS = 400, 1500
-#: the growing track's samples are thinned to those its line needs: every dropped sample lies within
-#: this fraction of the line's radius of the line drawn (`_kept_samples`)
-GROW_TOLERANCE = 0.02
-#: the longest chord of the thinned track, in samples (bounds the thinning's work on a straight track)
-GROW_CHORD = 512
-
-
-@kernel
-def _thin(x, y, tol, chord, keep) -> int:
-    """`_kept_samples` into ``keep[:m]``; returns m."""
-    n = x.size
-    keep[0] = 0
-    m, a, e = 1, 0, 1
-    tol2 = tol * tol
-    while e < n:
-        ok = e - a <= chord
-        ax, ay = x[a], y[a]
-        dx, dy = x[e] - ax, y[e] - ay
-        ll = dx * dx + dy * dy
-        i = a + 1
-        while ok and i < e:   # every sample between the chord's ends within tol of it
-            px, py = x[i] - ax, y[i] - ay
-            u = 0.0
-            if ll > 0.0:
-                u = min(max((px * dx + py * dy) / ll, 0.0), 1.0)
-            qx, qy = px - u * dx, py - u * dy
-            ok = qx * qx + qy * qy <= tol2   # (False for NaN: samples beside a NaN are kept)
-            i += 1
-        if ok:
-            e += 1
-        else:   # the chord to e - 1 is the longest that holds: keep its end, start the next there
-            a = e - 1
-            keep[m] = a
-            m += 1
-            e = a + 1
-    if keep[m - 1] != n - 1:
-        keep[m] = n - 1
-        m += 1
-    return m
-
-
-def _kept_samples(x: np.ndarray, y: np.ndarray, tol: float) -> np.ndarray:
-    """The samples (indices, increasing, the first and the last among them) of the track (x, y) that
-    its line needs within `tol`: from each kept sample the chord goes to the farthest sample (at most
-    `GROW_CHORD` on) such that every sample between lies within `tol` of it, and that sample is kept.
-
-    Every prefix of the track is then drawn within `tol` too: a strip ending at sample k runs
-    through the kept samples up to k and then k itself, and that last chord was one the thinning
-    checked (its end lies between the ends of an accepted chord)."""
-    x, y = np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(y, dtype=float)
-    if x.size < 3:
-        return np.arange(x.size, dtype=np.int64)
-    keep = np.empty(x.size, np.int64)
-    return keep[: _thin(x, y, float(tol), GROW_CHORD, keep)].copy()
-
-
-def _growing_strips(n: int, kept: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The growing track of `n` samples as indices: the updates `at` (`GROW_UPDATES` at most, evenly
-    spaced, the last sample among them), and for update ``at[j]`` the samples
-    ``index[offsets[j]:offsets[j + 1]]`` of its strip: the `kept` samples (default: all) up to it and
-    then its own, thinned to `GROW_POINTS` evenly spaced ones of those (rounded to the nearest; the
-    first and its own exact) when there are more.
-
-    With every sample kept, the same indices as
-    ``np.unique(np.append(np.linspace(0, k, min(k + 1, GROW_POINTS)).round(), k))`` per update k (tested),
-    without a loop: below `GROW_POINTS` samples that is ``0..k``; above, the rounded points of
-    ``linspace`` are ``i * (k / (GROW_POINTS - 1))`` (numpy's formula) with the last set to k exactly,
-    steps over 1 sample apart (no duplicates to drop).
-    """
-    at = np.unique(np.linspace(0, n - 1, min(n, GROW_UPDATES)).round().astype(np.int64))
-    kept = np.arange(n, dtype=np.int64) if kept is None else np.asarray(kept, dtype=np.int64)
-    count = np.searchsorted(kept, at, side="right")   # kept samples up to each update (the first is kept)
-    own = kept[count - 1] != at                        # the update's own sample is not among them
-    length = count + own                               # a strip's samples before the cap
-    sizes = np.minimum(length, GROW_POINTS)
-    offsets = np.zeros(at.size + 1, np.int64)
-    np.cumsum(sizes, out=offsets[1:])
-    pos = np.arange(offsets[-1], dtype=np.int64) - np.repeat(offsets[:-1], sizes)   # 0..size-1 per strip
-    long = length > GROW_POINTS
-    if long.any():
-        rows = np.flatnonzero(long)
-        last = (length[rows] - 1).astype(float)
-        thin = (np.arange(GROW_POINTS, dtype=float)[None, :] * (last / (GROW_POINTS - 1))[:, None]).round()
-        thin[:, -1] = last
-        where = offsets[rows][:, None] + np.arange(GROW_POINTS)[None, :]
-        pos[where.ravel()] = thin.astype(np.int64).ravel()
-    # position p of strip j: the p-th kept sample, or (past those) the update's own
-    index = np.where(pos < np.repeat(count, sizes), kept[np.minimum(pos, kept.size - 1)], np.repeat(at, sizes))
-    return at, index, offsets
-
-
-def _strips_array(x: np.ndarray, y: np.ndarray, index: np.ndarray, offsets: np.ndarray) -> pa.ListArray:
-    """The Arrow array of the line strips through the points ``(x, y, 0)[index[offsets[j]:offsets[j+1]]]``
-    (what ``rr.LineStrips3D.columns(strips=[...])`` makes of the strips as (M, 3) float arrays, built in one go)."""
-    xyz = np.zeros((index.size, 3), np.float32)
-    xyz[:, 0], xyz[:, 1] = x[index], y[index]
-    kind = rr.components.LineStrip3DBatch._ARROW_DATATYPE
-    points = pa.FixedSizeListArray.from_arrays(pa.array(xyz.ravel()), type=kind.value_type)  # pyright: ignore[reportOptionalMemberAccess]
-    return pa.ListArray.from_arrays(pa.array(offsets.astype(np.int32)), points, type=kind)
-
-
-def _ellipse_points(xy: np.ndarray, cov: np.ndarray, at: np.ndarray, n: int = 37) -> np.ndarray:
-    """The 1-sigma ellipses (len(at), n, 2) of the covariances ``cov[at]`` (2, 2) around ``xy[at]``:
-    a circle of `n` points (closed) through each one's eigenvectors scaled by the square roots of
-    its eigenvalues (a loop's arithmetic, one stacked call per step: the same numbers, tested)."""
-    a = np.linspace(0.0, 2.0 * np.pi, n)
-    w, v = np.linalg.eigh(cov[at])
-    scaled = np.sqrt(np.maximum(w, 0.0))[:, :, None] * np.vstack([np.cos(a), np.sin(a)])[None]
-    return xy[at][:, None, :] + np.swapaxes(v @ scaled, 1, 2)
-
-
-def _growing_track(rec: rr.RecordingStream, entity: str, t, x, y, color, radius: float, label: str | None = None):
-    """The track flown up to each time: a line strip (of `radius`, scene units) logged at
-    `GROW_UPDATES` times at most, each the track from the start to that time through the samples it
-    needs to be drawn within `GROW_TOLERANCE` of its radius (`_kept_samples`: a twentieth of a pixel
-    where the line is 5 pixels wide, at any zoom), `GROW_POINTS` points at most (its last point exact;
-    `_growing_strips`)."""
-    t, x, y = (np.asarray(a, float) for a in (t, x, y))
-    n = t.size
-    if n == 0:
-        return
-    at, index, offsets = _growing_strips(n, _kept_samples(x, y, GROW_TOLERANCE * radius))
-    rec.log(entity, rr.LineStrips3D.from_fields(colors=[color], radii=radius, labels=[label] if label else None),
-            static=True)
-    rec.send_columns(entity, indexes=_time_index(t[at]),
-                     columns=rr.LineStrips3D.columns(strips=_strips_array(x, y, index, offsets)))
-
-
 def _plot_view(origin: str, name: str, t_range, y_range, series: int = 1) -> rrb.TimeSeriesView:
     """A time-series view over the whole run (x from the first to the last sample, all data visible).
 
@@ -499,7 +369,8 @@ class RunRecording(_Recording):
         self._semi_axes = tuple(semi_axes)
         xy = np.column_stack([x, y])
         self._frame(xy)
-        _growing_track(self.rec, "world/track", t, x, y, _COLORS["track"], 0.002 * _extent(self._xy)[1])
+        track_strips.growing_track(self.rec, "world/track", TIMELINE, t, x, y, _COLORS["track"],
+                                   0.002 * _extent(self._xy)[1])
         _log_pose(self.rec, "world/hull", t, x, y, psi, self._semi_axes, _COLORS["hull"], self._glyph())
 
     def thrusters(self, t: np.ndarray, port: np.ndarray, stbd: np.ndarray, lever_arm: float, x_position: float,
@@ -532,22 +403,23 @@ class RunRecording(_Recording):
         fix on) and the fixes received so far (``world/estimate/fixes``, accepted grey, rejected red)."""
         xy = np.column_stack([x, y])
         ext = _extent(self._xy if len(self._xy) else xy)[1]
-        _growing_track(self.rec, "world/estimate/track", t, xy[:, 0], xy[:, 1], _COLORS["estimate"], 0.0015 * ext)
+        track_strips.growing_track(self.rec, "world/estimate/track", TIMELINE, t, xy[:, 0], xy[:, 1],
+                                   _COLORS["estimate"], 0.0015 * ext)
         at = np.flatnonzero(np.isfinite(fixes[:, 0]))
         if not at.size:
             return
-        pts = _ellipse_points(xy, cov, at)   # the 1-sigma ellipse of the position estimate after each fix
+        pts = track_strips.ellipse_points(xy, cov, at)   # the 1-sigma ellipse of the position estimate after each fix
         idx = [rr.TimeColumn(TIMELINE, duration=np.asarray(t, float)[at])]
         flat = pts.reshape(-1, 2)
         self.rec.send_columns("world/estimate/ellipse", indexes=idx, columns=rr.LineStrips3D.columns(
-            strips=_strips_array(flat[:, 0], flat[:, 1], np.arange(flat.shape[0]),
-                                 pts.shape[1] * np.arange(len(at) + 1))).partition([1] * len(at)))
+            strips=track_strips.strips_array(flat[:, 0], flat[:, 1], np.arange(flat.shape[0]),
+                                             pts.shape[1] * np.arange(len(at) + 1))).partition([1] * len(at)))
         self.rec.log("world/estimate/ellipse", rr.LineStrips3D.from_fields(colors=[_COLORS["estimate"]],
                                                                           radii=0.002 * ext), static=True)
-        # the fixes received so far: at a fix's arrival (`GROW_UPDATES` of them at most), every fix up to it
+        # the fixes received so far: at a fix's arrival (`track_strips.GROW_UPDATES` at most), every fix up to it
         colors = np.where(np.asarray(rejected)[at, None] > 0.5, np.array([[220, 40, 40]]), np.array([[90, 90, 90]]))
         pts = np.column_stack([fixes[at], np.zeros(len(at))])
-        when = np.unique(np.linspace(0, len(at) - 1, min(len(at), GROW_UPDATES)).round().astype(int))
+        when = np.unique(np.linspace(0, len(at) - 1, min(len(at), track_strips.GROW_UPDATES)).round().astype(int))
         sizes = when + 1
         upto = np.arange(int(sizes.sum())) - np.repeat(np.cumsum(sizes) - sizes, sizes)   # 0..j for each j of when
         self.rec.log("world/estimate/fixes", rr.Points3D.from_fields(radii=0.004 * ext), static=True)
@@ -658,7 +530,8 @@ class ComparisonRecording(_Recording):
                                                          radii=0.0015 * _extent(xy)[1]), static=True)
         self._scenarios[r.scenario] = np.vstack([self._scenarios[r.scenario], xy])
         ext = _extent(self._scenarios[r.scenario])[1]
-        _growing_track(self.rec, f"{root}/{r.controller}/track", r.t, r.x, r.y, color, 0.004 * ext, r.controller)
+        track_strips.growing_track(self.rec, f"{root}/{r.controller}/track", TIMELINE, r.t, r.x, r.y, color,
+                                   0.004 * ext, r.controller)
         _log_pose(self.rec, f"{root}/{r.controller}/hull", r.t, r.x, r.y, r.psi, tuple(r.semi_axes), color,
                   _glyph_length(ext, r.semi_axes[0]))
         for q, (_, unit) in self.QUANTITIES.items():
