@@ -21,7 +21,7 @@ from procs import start_web_viewer
 from rerun.chunk import RrdReader
 
 from auv_mj import cli
-from auv_mj.io import artifacts, recording
+from auv_mj.io import artifacts, recording, track_strips
 from auv_mj.loop.scenario import load_scenario
 from auv_mj.loop.simulation import LOG_COLUMNS, RunResult, simulate
 
@@ -360,3 +360,114 @@ def test_plots_cover_the_whole_run_with_legends_above_the_data_and_show_the_cont
     for group in ("heading_integral", "uncertainty_estimates", "adaptive_gain"):
         with pytest.raises(KeyError):
             recording.read_series(tmp_path / "pd" / "run.rrd", group)
+
+
+def _growing_track_by_loop(n, x, y):
+    """The growing track's strips as `recording._growing_track` made them one at a time (the reference)."""
+    at = np.unique(np.linspace(0, n - 1, min(n, track_strips.GROW_UPDATES)).round().astype(int))
+    strips = []
+    for k in at:
+        idx = np.unique(np.append(np.linspace(0, k, min(k + 1, track_strips.GROW_POINTS)).round().astype(int), k))
+        strips.append(np.column_stack([x[idx], y[idx], np.zeros(idx.size)]))
+    return at, strips
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 37, 399, 400, 401, 1499, 1500, 1501, 1502, 2999, 6001, 40000])
+def test_the_growing_track_has_the_strips_of_the_loop_it_replaces(n):
+    import pyarrow as pa
+    import rerun as rr
+
+    rng = np.random.default_rng(n)
+    x, y = 100 * rng.normal(size=n), 100 * rng.normal(size=n)
+    at, strips = _growing_track_by_loop(n, x, y)
+    at_new, index, offsets = track_strips.growing_strips(n)
+    assert np.array_equal(at_new, at)
+    assert np.diff(offsets).max() <= track_strips.GROW_POINTS and at.size <= track_strips.GROW_UPDATES
+    made = track_strips.strips_array(x, y, index, offsets)
+    expected: pa.Array = rr.components.LineStrip3DBatch(strips).pa_array  # pyright: ignore[reportAssignmentType]  (rerun's own conversion of the list)
+    assert made.type == expected.type and made.equals(expected)
+
+
+def _tracks(n):
+    rng = np.random.default_rng(n)
+    s = np.linspace(0.0, 300.0, n)
+    smooth = (60 * np.sin(s / 60), 40 * (1 - np.cos(s / 60)))
+    noisy = (smooth[0] + 0.05 * rng.normal(size=n), smooth[1] + 0.05 * rng.normal(size=n))
+    jumps = (smooth[0] + np.repeat(rng.normal(size=n // 50 + 1), 50)[:n], smooth[1])   # steps (fixes)
+    gaps = (np.where(np.arange(n) % 97 == 5, np.nan, smooth[0]), smooth[1])
+    line = (s, 0.5 * s)
+    return {"smooth": smooth, "noisy": noisy, "jumps": jumps, "gaps": gaps, "line": line}
+
+
+@pytest.mark.parametrize("n", [2, 3, 50, 1500, 6001])
+def test_the_thinned_growing_track_draws_every_sample_within_the_tolerance(n):
+    tol = 0.03
+    for name, (x, y) in _tracks(n).items():
+        kept = track_strips.kept_samples(x, y, tol)
+        assert kept[0] == 0 and kept[-1] == n - 1 and np.all(np.diff(kept) > 0), name
+        if name == "smooth" and n > 50:
+            assert kept.size < n / 5, (name, kept.size)   # it does thin
+        at, index, offsets = track_strips.growing_strips(n, kept)
+        assert np.array_equal(at, track_strips.growing_strips(n)[0])
+        for j, k in enumerate(at):
+            idx = index[offsets[j]:offsets[j + 1]]
+            assert idx[0] == 0 and idx[-1] == k and np.all(np.diff(idx) > 0), (name, k)
+            if idx.size == track_strips.GROW_POINTS:
+                continue   # capped: evenly spaced kept samples, as before the thinning
+            # every sample up to k within tol of the strip's segment that spans it (NaN ones are kept)
+            seg = np.searchsorted(idx, np.arange(k + 1), side="right") - 1
+            seg = np.minimum(seg, max(idx.size - 2, 0))
+            a, b = idx[seg], idx[np.minimum(seg + 1, idx.size - 1)]
+            px, py = x[: k + 1] - x[a], y[: k + 1] - y[a]
+            dx, dy = x[b] - x[a], y[b] - y[a]
+            ll = dx * dx + dy * dy
+            u = np.clip(np.where(ll > 0, (px * dx + py * dy) / np.where(ll > 0, ll, 1.0), 0.0), 0.0, 1.0)
+            d = np.hypot(px - u * dx, py - u * dy)
+            ok = np.isfinite(d)
+            assert np.all(d[ok] <= tol * (1 + 1e-9)), (name, k, float(np.nanmax(d)))
+            assert np.isin(np.flatnonzero(~np.isfinite(x[: k + 1])), idx).all()
+    rng = np.random.default_rng(0)
+    x, y = rng.normal(size=n), rng.normal(size=n)
+    assert np.array_equal(track_strips.kept_samples(x, y, 0.0), np.arange(n))   # nothing within 0 of a chord of noise
+
+
+def test_the_fix_ellipses_are_the_loops():
+    import pyarrow as pa
+    import rerun as rr
+
+    rng = np.random.default_rng(3)
+    k = 300
+    a = rng.normal(size=(k, 2, 2))
+    cov = a @ np.swapaxes(a, 1, 2)                        # positive (semi-)definite
+    cov[::7] = np.diag([4.0, 1e-12])                      # nearly singular
+    cov[::11] = 0.0
+    cov[::13, 0, 1] = cov[::13, 1, 0] = 3.0               # indefinite (a clamped eigenvalue)
+    xy = rng.normal(size=(k, 2)) * 100
+    at = np.flatnonzero(rng.random(k) < 0.6)
+    loop = []
+    for j in at:   # as recording.RunRecording.estimate drew them one at a time
+        w, v = np.linalg.eigh(cov[j])
+        ang = np.linspace(0.0, 2.0 * np.pi, 37)
+        pts = xy[j] + (v @ (np.sqrt(np.maximum(w, 0.0))[:, None] * np.vstack([np.cos(ang), np.sin(ang)]))).T
+        loop.append(np.column_stack([pts, np.zeros(len(pts))]))
+    got = track_strips.ellipse_points(xy, cov, at)
+    assert np.array_equal(got, np.stack(loop)[:, :, :2])
+    flat = got.reshape(-1, 2)
+    made = track_strips.strips_array(flat[:, 0], flat[:, 1], np.arange(len(flat)), 37 * np.arange(len(at) + 1))
+    expected: pa.Array = rr.components.LineStrip3DBatch(loop).pa_array  # pyright: ignore[reportAssignmentType]
+    assert made.equals(expected)
+
+
+def test_the_properties_are_rerun_s_own_any_values():
+    import rerun as rr
+
+    values = {"controller": "pd", "k": 1.5, "n": 3, "on": True, "list": [1, 2.5], "nested": {"a/b": -0.0, "c": "x"},
+              "skipped": None, "empty": [], "nan": float("nan"), "inf": float("inf")}
+    flat = recording._flatten("", values, {})
+    assert set(flat) == {"controller", "k", "n", "on", "list", "nested.a/b", "nested.c", "nan", "inf"}
+    mine = rr.AnyValues(**recording._any_values(flat)).as_component_batches()
+    theirs = rr.AnyValues(**{k.replace("/", "_"): v for k, v in flat.items()}).as_component_batches()
+    assert [str(b.component_descriptor()) for b in mine] == [str(b.component_descriptor()) for b in theirs]
+    for a, b in zip(mine, theirs, strict=True):
+        x, y = a.as_arrow_array(), b.as_arrow_array()
+        assert x.type == y.type and str(x) == str(y)   # (str: NaN equal to NaN)

@@ -8,8 +8,9 @@ the screen (Rerun's 2D views always put image y down, which would mirror the map
 
 =========================  =========================================================================
 ``/world``                 view coordinates; ``axes`` (labelled +x, +y arrows), ``path`` (reference,
-                           static), ``track`` (the track flown so far: grows with time, `GROW_UPDATES`
-                           updates at most), ``target`` (virtual target over time)
+                           static), ``track`` (the track flown so far: grows with time, at most
+                           `track_strips.GROW_UPDATES` updates, through the samples its line needs),
+                           ``target`` (virtual target over time)
 ``/world/path/...``        survey paths only (static): ``legs`` (the planned waypoint polyline),
                            ``waypoints`` (labelled WP0, WP1, ...), ``turns`` (the flown turns)
 ``/world/hull``            hull pose over time (``Transform3D``, body frame: x bow, y port, z up);
@@ -46,6 +47,7 @@ when complete (temp file, then rename).
 
 from __future__ import annotations
 
+import functools
 import json
 import uuid
 from collections.abc import Mapping, Sequence
@@ -53,9 +55,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
+from auv_mj.io import track_strips
 from auv_mj.io.atomic_files import atomic_write_bytes, to_jsonable
 
 __all__ = ["RunRecording", "ComparisonRecording", "ComparedRun", "APP_ID", "TIMELINE", "recording_id",
@@ -73,7 +77,8 @@ CONTROLLER_COLORS = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40
 _NAMESPACE = uuid.UUID("5a0c3e1e-6f0b-4c55-9d0c-9a1f3b0a7e21")   # fixed: ids stay stable across releases
 
 
-def _version() -> str:
+@functools.lru_cache(maxsize=1)
+def _version() -> str:   # (importlib.metadata reads the installed metadata: 0.5 ms a call)
     from importlib.metadata import PackageNotFoundError, version
 
     try:
@@ -135,27 +140,6 @@ def _glyph_length(ext: float, semi_axis: float) -> float:
 TARGET_POINTS = 4.0
 #: y-axis headroom above the data per legend entry, as a fraction of the data's span (`_plot_view`)
 LEGEND_HEADROOM = 0.25
-#: the growing track: at most this many updates, each with at most `GROW_POINTS` points
-GROW_UPDATES, GROW_POINTS = 400, 1500
-
-
-def _growing_track(rec: rr.RecordingStream, entity: str, t, x, y, color, radius: float, label: str | None = None):
-    """The track flown up to each time: a line strip logged at `GROW_UPDATES` times at most, each the
-    track from the start to that time, thinned to `GROW_POINTS` points at most (its last point exact)."""
-    t, x, y = (np.asarray(a, float) for a in (t, x, y))
-    n = t.size
-    if n == 0:
-        return
-    at = np.unique(np.linspace(0, n - 1, min(n, GROW_UPDATES)).round().astype(int))
-    strips = []
-    for k in at:
-        idx = np.unique(np.append(np.linspace(0, k, min(k + 1, GROW_POINTS)).round().astype(int), k))
-        strips.append(np.column_stack([x[idx], y[idx], np.zeros(idx.size)]))
-    rec.log(entity, rr.LineStrips3D.from_fields(colors=[color], radii=radius, labels=[label] if label else None),
-            static=True)
-    rec.send_columns(entity, indexes=_time_index(t[at]), columns=rr.LineStrips3D.columns(strips=strips))
-
-
 def _plot_view(origin: str, name: str, t_range, y_range, series: int = 1) -> rrb.TimeSeriesView:
     """A time-series view over the whole run (x from the first to the last sample, all data visible).
 
@@ -165,9 +149,7 @@ def _plot_view(origin: str, name: str, t_range, y_range, series: int = 1) -> rrb
     as wide as its value (at least 1)."""
     kw = {}
     if t_range is not None and t_range[1] > t_range[0]:
-        kw["axis_x"] = rrb.archetypes.TimeAxis(view_range=rrb.TimeRange(
-            start=rrb.TimeRangeBoundary.absolute(seconds=float(t_range[0])),
-            end=rrb.TimeRangeBoundary.absolute(seconds=float(t_range[1]))))
+        kw["axis_x"] = _time_axis(float(t_range[0]), float(t_range[1]))
     if y_range is not None and np.all(np.isfinite(y_range)):
         lo, hi = float(y_range[0]), float(y_range[1])
         if hi - lo <= 1e-9 * max(abs(hi), 1.0):   # constant data: centred in a range of its own size (or 1)
@@ -176,11 +158,28 @@ def _plot_view(origin: str, name: str, t_range, y_range, series: int = 1) -> rrb
         span = hi - lo
         top = 0.2 + LEGEND_HEADROOM * series if series > 1 else 0.05
         kw["axis_y"] = rrb.archetypes.ScalarAxis(range=(lo - 0.05 * span, hi + top * span))
-    legend = rrb.archetypes.PlotLegend(corner=rrb.components.Corner2D.RightTop, visible=series > 1)
-    return rrb.TimeSeriesView(
-        origin=origin, name=name, plot_legend=legend,
-        time_ranges=[rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
-                                          end=rrb.TimeRangeBoundary.infinite())], **kw)
+    return rrb.TimeSeriesView(origin=origin, name=name, plot_legend=_legend(series > 1), time_ranges=_whole_run(),
+                              **kw)
+
+
+# The parts of a plot's blueprint that are the same in every view (the legend, the visible range) or in
+# every view of a run (its time axis) are made once: Rerun converts each to Arrow as it is built, the
+# largest part of building a blueprint, and an archetype is only read when the blueprint is sent.
+@functools.lru_cache(maxsize=64)
+def _time_axis(t0: float, t1: float) -> rrb.archetypes.TimeAxis:
+    return rrb.archetypes.TimeAxis(view_range=rrb.TimeRange(start=rrb.TimeRangeBoundary.absolute(seconds=t0),
+                                                            end=rrb.TimeRangeBoundary.absolute(seconds=t1)))
+
+
+@functools.lru_cache(maxsize=2)
+def _legend(visible: bool) -> rrb.archetypes.PlotLegend:
+    return rrb.archetypes.PlotLegend(corner=rrb.components.Corner2D.RightTop, visible=visible)
+
+
+@functools.lru_cache(maxsize=1)
+def _whole_run() -> rrb.archetypes.VisibleTimeRanges:
+    return rrb.archetypes.VisibleTimeRanges([rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
+                                                                  end=rrb.TimeRangeBoundary.infinite())])
 
 
 def _ranges(t, values) -> tuple:
@@ -210,6 +209,13 @@ def _flatten(prefix: str, obj, out: dict) -> dict:
     elif isinstance(obj, (str, bool)):
         out[prefix] = str(obj)
     return out
+
+
+def _any_values(flat: Mapping) -> dict:
+    """`_flatten`'s values (str, float, list of float) as the Arrow arrays Rerun's ``AnyValues`` makes
+    of them (utf8, float64; tested), built directly: its type inference costs ~25 us a value."""
+    return {k.replace("/", "_"): pa.array([v], type=pa.utf8()) if isinstance(v, str) else
+            pa.array(v if isinstance(v, list) else [v], type=pa.float64()) for k, v in flat.items()}
 
 
 def _time_index(t) -> list:
@@ -286,12 +292,17 @@ class _Recording:
     def save(self, path: str | Path) -> Path:
         """Write the ``.rrd`` file atomically (temp name, then rename); returns its path."""
         path = Path(path)
+        atomic_write_bytes(path, self.to_bytes())
+        return path
+
+    def to_bytes(self) -> bytes:
+        """The ``.rrd`` file's contents (what `save` writes; the recording is closed after)."""
         self._finish()
         self.rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)
         self.rec.flush()
-        atomic_write_bytes(path, self._memory.drain_as_bytes())
+        data = self._memory.drain_as_bytes()
         self.rec.disconnect()
-        return path
+        return data
 
 
 class RunRecording(_Recording):
@@ -358,7 +369,8 @@ class RunRecording(_Recording):
         self._semi_axes = tuple(semi_axes)
         xy = np.column_stack([x, y])
         self._frame(xy)
-        _growing_track(self.rec, "world/track", t, x, y, _COLORS["track"], 0.002 * _extent(self._xy)[1])
+        track_strips.growing_track(self.rec, "world/track", TIMELINE, t, x, y, _COLORS["track"],
+                                   0.002 * _extent(self._xy)[1])
         _log_pose(self.rec, "world/hull", t, x, y, psi, self._semi_axes, _COLORS["hull"], self._glyph())
 
     def thrusters(self, t: np.ndarray, port: np.ndarray, stbd: np.ndarray, lever_arm: float, x_position: float,
@@ -391,31 +403,29 @@ class RunRecording(_Recording):
         fix on) and the fixes received so far (``world/estimate/fixes``, accepted grey, rejected red)."""
         xy = np.column_stack([x, y])
         ext = _extent(self._xy if len(self._xy) else xy)[1]
-        _growing_track(self.rec, "world/estimate/track", t, xy[:, 0], xy[:, 1], _COLORS["estimate"], 0.0015 * ext)
+        track_strips.growing_track(self.rec, "world/estimate/track", TIMELINE, t, xy[:, 0], xy[:, 1],
+                                   _COLORS["estimate"], 0.0015 * ext)
         at = np.flatnonzero(np.isfinite(fixes[:, 0]))
         if not at.size:
             return
-        ellipses = []
-        for k in at:   # the 1-sigma ellipse of the position estimate after the fix
-            w, v = np.linalg.eigh(cov[k])
-            a = np.linspace(0.0, 2.0 * np.pi, 37)
-            pts = xy[k] + (v @ (np.sqrt(np.maximum(w, 0.0))[:, None] * np.vstack([np.cos(a), np.sin(a)]))).T
-            ellipses.append(np.column_stack([pts, np.zeros(len(pts))]))
+        pts = track_strips.ellipse_points(xy, cov, at)   # the 1-sigma ellipse of the position estimate after each fix
         idx = [rr.TimeColumn(TIMELINE, duration=np.asarray(t, float)[at])]
+        flat = pts.reshape(-1, 2)
         self.rec.send_columns("world/estimate/ellipse", indexes=idx, columns=rr.LineStrips3D.columns(
-            strips=ellipses).partition([1] * len(at)))
+            strips=track_strips.strips_array(flat[:, 0], flat[:, 1], np.arange(flat.shape[0]),
+                                             pts.shape[1] * np.arange(len(at) + 1))).partition([1] * len(at)))
         self.rec.log("world/estimate/ellipse", rr.LineStrips3D.from_fields(colors=[_COLORS["estimate"]],
                                                                           radii=0.002 * ext), static=True)
-        # the fixes received so far: at a fix's arrival (`GROW_UPDATES` of them at most), every fix up to it
+        # the fixes received so far: at a fix's arrival (`track_strips.GROW_UPDATES` at most), every fix up to it
         colors = np.where(np.asarray(rejected)[at, None] > 0.5, np.array([[220, 40, 40]]), np.array([[90, 90, 90]]))
         pts = np.column_stack([fixes[at], np.zeros(len(at))])
-        when = np.unique(np.linspace(0, len(at) - 1, min(len(at), GROW_UPDATES)).round().astype(int))
-        upto = [np.arange(j + 1) for j in when]
+        when = np.unique(np.linspace(0, len(at) - 1, min(len(at), track_strips.GROW_UPDATES)).round().astype(int))
+        sizes = when + 1
+        upto = np.arange(int(sizes.sum())) - np.repeat(np.cumsum(sizes) - sizes, sizes)   # 0..j for each j of when
         self.rec.log("world/estimate/fixes", rr.Points3D.from_fields(radii=0.004 * ext), static=True)
         self.rec.send_columns("world/estimate/fixes", indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(
             t, float)[at[when]])], columns=rr.Points3D.columns(
-            positions=np.concatenate([pts[u] for u in upto]),
-            colors=np.concatenate([colors[u] for u in upto]).astype(np.uint8)).partition([u.size for u in upto]))
+            positions=pts[upto], colors=colors[upto].astype(np.uint8)).partition(sizes.tolist()))
 
     def series(self, group: str, t: np.ndarray, signals: Mapping[str, np.ndarray], units: Mapping[str, str],
                tab: str = "plots", points: bool = False) -> None:
@@ -443,7 +453,7 @@ class RunRecording(_Recording):
         mappings flattened to ``a.b`` keys; numbers, number lists and strings kept, the rest left out."""
         flat = _flatten("", values, {})
         if flat:
-            self.rec.send_property(name, rr.AnyValues(**{k.replace("/", "_"): v for k, v in flat.items()}))
+            self.rec.send_property(name, rr.AnyValues(**_any_values(flat)))
 
     # -- output -----------------------------------------------------------------------------------
     def _view(self, group: str) -> rrb.TimeSeriesView:
@@ -520,7 +530,8 @@ class ComparisonRecording(_Recording):
                                                          radii=0.0015 * _extent(xy)[1]), static=True)
         self._scenarios[r.scenario] = np.vstack([self._scenarios[r.scenario], xy])
         ext = _extent(self._scenarios[r.scenario])[1]
-        _growing_track(self.rec, f"{root}/{r.controller}/track", r.t, r.x, r.y, color, 0.004 * ext, r.controller)
+        track_strips.growing_track(self.rec, f"{root}/{r.controller}/track", TIMELINE, r.t, r.x, r.y, color,
+                                   0.004 * ext, r.controller)
         _log_pose(self.rec, f"{root}/{r.controller}/hull", r.t, r.x, r.y, r.psi, tuple(r.semi_axes), color,
                   _glyph_length(ext, r.semi_axes[0]))
         for q, (_, unit) in self.QUANTITIES.items():
