@@ -1,10 +1,13 @@
 """Study figures: every figure kind drawn from a small real study shows every controller's data inside
-its axes, and figures drawn from the decimated logs match the full-rate ones within a plotted pixel."""
+its axes, figures drawn from the decimated logs match the full-rate ones within a plotted pixel, and the
+one-draw PNG and PDF match savefig's."""
 
 from __future__ import annotations
 
 import io
 import math
+import re
+import zlib
 from dataclasses import replace
 
 import matplotlib
@@ -17,7 +20,7 @@ from matplotlib.collections import Collection
 from matplotlib.lines import Line2D
 
 from auv_mj.batch import runs
-from auv_mj.experiments import figures, reproduce
+from auv_mj.experiments import figures, render, reproduce
 
 CTRLS = list(reproduce.CONTROLLERS)
 
@@ -211,3 +214,44 @@ def test_nan_percentiles_equal_numpys_nanpercentile():
     got = nan_percentiles(a, (5.0, 50.0, 95.0))
     assert np.array_equal(np.isnan(ref), np.isnan(got))
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
+
+
+def _pdf_texts(pdf: bytes) -> list[tuple[float, float, bytes]]:
+    """(x, y [pt], text) of every text a matplotlib PDF shows, in drawing order."""
+    out = []
+    for stream in re.findall(rb"stream\r?\n(.*?)\r?\nendstream", pdf, re.S):
+        try:
+            content = zlib.decompress(stream)
+        except zlib.error:          # a font program or an image
+            continue
+        for m in re.finditer(rb"([-\d.]+) ([-\d.]+) cm\nBT\n(.*?)ET", content, re.S):
+            out.append((float(m[1]), float(m[2]), b"".join(re.findall(rb"\((.*?)\)", m[3]))))
+    return out
+
+
+def _pixels(png: bytes) -> np.ndarray:
+    return plt.imread(io.BytesIO(png))[..., :3]
+
+
+@pytest.mark.parametrize("kind", figures.KINDS)
+def test_one_draw_gives_savefigs_png_and_a_pdf_of_the_same_layout(parts, kind):
+    """`render.png_and_pdf`: the PNG is savefig's pixel for pixel; the PDF shows the same texts in the
+    same order at the raster's layout (most within a point of savefig's PDF; legends, sized for the
+    raster's slightly wider text, and multi-line texts within 10 pt) and the same rasterised images."""
+    for job, _ in [(j, k) for j, k in figures.figure_jobs(parts) if k == kind]:
+        fig = figures.build_figure(job, kind)
+        assert fig is not None
+        ref = {}
+        for fmt in ("png", "pdf"):
+            buf = io.BytesIO()
+            fig.savefig(buf, format=fmt, dpi=figures.DPI)
+            ref[fmt] = buf.getvalue()
+        png, pdf = render.png_and_pdf(fig, figures.DPI)
+        plt.close(fig)
+        assert np.array_equal(_pixels(png), _pixels(ref["png"]))
+        a, b = _pdf_texts(ref["pdf"]), _pdf_texts(pdf)
+        assert len(a) > 20 and [t for *_, t in a] == [t for *_, t in b]
+        off = np.array([math.hypot(xa - xb, ya - yb) for (xa, ya, _), (xb, yb, _) in zip(a, b, strict=True)])
+        assert np.mean(off < 1.0) > 0.85 and off.max() < 10.0, (job["label"], kind, np.sort(off)[-5:])
+        assert pdf.count(b"/Subtype /Image") == ref["pdf"].count(b"/Subtype /Image")
+        assert re.findall(rb"/MediaBox \[[^]]*\]", pdf) == re.findall(rb"/MediaBox \[[^]]*\]", ref["pdf"])

@@ -26,8 +26,9 @@ time order, so every drawn pixel column covers the same values as the full-rate
 trace; tracks thinned so that the chords deviate less than a quarter pixel from the full-rate track
 in the finest view they are drawn in, `thin_track`).
 Dense artists (signal traces, bands) are rasterised in the PDF. `draw_figure` is a plain call on a
-picklable job dict; `write_study_figures` maps it over (job, kind) pairs with the study's executor and
-writes the files atomically.
+picklable job dict and draws its figure once for both files (`auv_mj.experiments.render`);
+`write_study_figures` maps it over (job, kind) pairs with the study's executor and writes the files
+atomically.
 
 Longer than 600 lines because it holds every figure kind of a study together with its shared
 layout helpers (colours, zoom windows, limits), which each kind uses.
@@ -35,7 +36,6 @@ layout helpers (colours, zoom windows, limits), which each kind uses.
 
 from __future__ import annotations
 
-import io
 import math
 from array import array
 from pathlib import Path
@@ -495,23 +495,22 @@ def _same_tracks(seed0: dict, tol: float) -> list[list[str]]:
 # -- drawing (worker side) -------------------------------------------------------------------------
 
 def draw_figure(job: dict, kind: str) -> dict[str, bytes]:
-    """One figure of one scenario as {file name: bytes} (PNG and PDF); {} if it has nothing to show."""
+    """One figure of one scenario as {file name: bytes} (PNG and PDF, drawn once into both:
+    `auv_mj.experiments.render.png_and_pdf`); {} if it has nothing to show."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from auv_mj.experiments.render import png_and_pdf
+
     fig = build_figure(job, kind)
     if fig is None:
         return {}
     stem = f"{job['study']}_{job['label'].replace('/', '_')}_{kind}"
-    files = {}
-    for fmt in ("png", "pdf"):
-        buf = io.BytesIO()
-        fig.savefig(buf, format=fmt, dpi=DPI)
-        files[f"{stem}.{fmt}"] = buf.getvalue()
+    png, pdf = png_and_pdf(fig, DPI)
     plt.close(fig)
-    return files
+    return {f"{stem}.png": png, f"{stem}.pdf": pdf}
 
 
 def draw_scenario(job: dict) -> dict[str, bytes]:
