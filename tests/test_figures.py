@@ -1,6 +1,6 @@
 """Study figures: every figure kind drawn from a small real study shows every controller's data inside
-its axes, figures drawn from the decimated logs match the full-rate ones within a plotted pixel, and the
-one-draw PNG and PDF match savefig's."""
+its axes, figures drawn from the decimated logs match the full-rate ones within a plotted pixel, the
+one-draw PNG and PDF match savefig's, and a reused frame draws what a new figure does."""
 
 from __future__ import annotations
 
@@ -255,3 +255,54 @@ def test_one_draw_gives_savefigs_png_and_a_pdf_of_the_same_layout(parts, kind):
         assert np.mean(off < 1.0) > 0.85 and off.max() < 10.0, (job["label"], kind, np.sort(off)[-5:])
         assert pdf.count(b"/Subtype /Image") == ref["pdf"].count(b"/Subtype /Image")
         assert re.findall(rb"/MediaBox \[[^]]*\]", pdf) == re.findall(rb"/MediaBox \[[^]]*\]", ref["pdf"])
+
+
+def test_a_reused_frame_draws_what_a_new_figure_does(parts, monkeypatch):
+    """`draw_figure` draws each kind in this process's frame of it, cleared after each figure: after any
+    other scenario (either order, log and linear axes, with and without a fault) or the same one
+    again, it writes the same PNG and PDF bytes as a new figure."""
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "0")         # the PDF's creation date
+    jobs = {}
+    for j, k in figures.figure_jobs(parts):
+        jobs.setdefault(k, []).append(j)
+    for kind, (a, b) in jobs.items():
+        fresh = {}
+        for job in (a, b):
+            fig = figures.build_figure(job, kind)
+            fresh[job["label"]] = render.png_and_pdf(fig, figures.DPI)
+            plt.close(fig)
+        monkeypatch.setattr(figures, "_FRAMES", {})
+        for job in (a, b, a, a, b):
+            files = figures.draw_figure(job, kind)
+            got = tuple(v for _, v in sorted(files.items()))          # .pdf, .png
+            assert got == fresh[job["label"]][::-1], (kind, job["label"])
+        assert len(figures._FRAMES) == 1
+        # cleared, the frame holds what a new one does
+        (frame, _), = figures._FRAMES.values()
+        new = figures._FRAMES_BUILD[kind](figures._shape(a, kind))
+        for used, built in zip(frame["fig"].axes, new["fig"].axes, strict=True):
+            assert _state(used) == _state(built), kind
+        plt.close(new["fig"])
+
+
+def _state(ax) -> tuple:
+    """What a frame's axes holds before any data is drawn into it (the view limits aside: a new map
+    axes has its autoscaling requested by its margins, a cleared one by the next job's data)."""
+    return (ax.get_xscale(), ax.get_yscale(), ax.get_autoscalex_on(),
+            ax.get_autoscaley_on(), [len(g) for g in (ax.lines, ax.patches, ax.collections, ax.texts)],
+            ax.legend_, ax.get_title(), ax.get_xlabel(), ax.get_ylabel(), ax.dataLim.bounds,
+            type(ax.xaxis.get_major_locator()), type(ax.yaxis.get_major_formatter()))
+
+
+def test_a_frame_is_rebuilt_under_other_rcparams(parts, monkeypatch):
+    """A frame's ticks and texts took their style from the rcParams it was built under: under others,
+    `draw_figure` builds a new one."""
+    job = next(j for j, k in figures.figure_jobs(parts) if k == "metrics")
+    monkeypatch.setattr(figures, "_FRAMES", {})
+    figures.draw_figure(job, "metrics")
+    (first, _), = figures._FRAMES.values()
+    figures.draw_figure(job, "metrics")
+    assert next(iter(figures._FRAMES.values()))[0] is first
+    with matplotlib.rc_context({"axes.titlesize": 20}):
+        figures.draw_figure(job, "metrics")
+    assert next(iter(figures._FRAMES.values()))[0] is not first

@@ -26,9 +26,11 @@ time order, so every drawn pixel column covers the same values as the full-rate
 trace; tracks thinned so that the chords deviate less than a quarter pixel from the full-rate track
 in the finest view they are drawn in, `thin_track`).
 Dense artists (signal traces, bands) are rasterised in the PDF. `draw_figure` is a plain call on a
-picklable job dict and draws its figure once for both files (`auv_mj.experiments.render`);
-`write_study_figures` maps it over (job, kind) pairs with the study's executor and writes the files
-atomically.
+picklable job dict; it draws its figure once for both files (`auv_mj.experiments.render`), into a
+frame (the figure with its axes, labels and grids) that the process keeps for the next figure of the
+kind (`_FRAMES`; building a frame and laying out its ticks the first time is about a third of a
+figure's cost). `write_study_figures` maps it over (job, kind) pairs with the study's executor and
+writes the files atomically.
 
 Longer than 600 lines because it holds every figure kind of a study together with its shared
 layout helpers (colours, zoom windows, limits), which each kind uses.
@@ -493,23 +495,40 @@ def _same_tracks(seed0: dict, tol: float) -> list[list[str]]:
 
 
 # -- drawing (worker side) -------------------------------------------------------------------------
+#
+# A figure is a frame (the figure, its axes and what never changes: labels, grids, aspect) and the
+# job's data drawn into it (`_FILLS`). Building a frame and laying out its ticks the first time is
+# about a third of drawing a figure; a worker keeps one frame per (kind, shape) in `_FRAMES` and
+# reuses it for the next job of that kind: `_clear` takes the data off again, leaving the frame as
+# built (the tests check that a reused frame draws the same image as a new one).
+
+#: this process's frames by (kind, shape): (frame, the rcParams it was built under; under others a new
+#: frame is built, as its ticks and texts took their style from them)
+_FRAMES: dict[tuple, tuple[dict, dict]] = {}
+
 
 def draw_figure(job: dict, kind: str) -> dict[str, bytes]:
-    """One figure of one scenario as {file name: bytes} (PNG and PDF, drawn once into both:
-    `auv_mj.experiments.render.png_and_pdf`); {} if it has nothing to show."""
-    import matplotlib
+    """One figure of one scenario as {file name: bytes} (PNG and PDF); {} if it has nothing to show.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    Drawn once into both formats (`auv_mj.experiments.render.png_and_pdf`), in a frame this
+    process reuses from figure to figure.
+    """
+    import matplotlib as mpl
 
     from auv_mj.experiments.render import png_and_pdf
 
-    fig = build_figure(job, kind)
-    if fig is None:
+    shape = _shape(job, kind)
+    if shape is None:
         return {}
+    key = (kind, shape)
+    frame, rc = _FRAMES.pop(key, None) or (None, None)
+    if frame is None or rc is None or rc != mpl.rcParams:
+        frame, rc = _FRAMES_BUILD[kind](shape), mpl.rcParams.copy()   # (not dict(): resolves the backend)
+    _FILLS[kind](frame, job)
+    png, pdf = png_and_pdf(frame["fig"], DPI)
+    _clear(frame["fig"])
+    _FRAMES[key] = (frame, rc)      # only a frame drawn and cleared without an error goes back
     stem = f"{job['study']}_{job['label'].replace('/', '_')}_{kind}"
-    png, pdf = png_and_pdf(fig, DPI)
-    plt.close(fig)
     return {f"{stem}.png": png, f"{stem}.pdf": pdf}
 
 
@@ -522,23 +541,76 @@ def draw_scenario(job: dict) -> dict[str, bytes]:
 
 
 def build_figure(job: dict, kind: str):
-    """The matplotlib Figure of one kind (``tracks``, ``signals``, ``metrics``), or None.
+    """A new matplotlib Figure of one kind (``tracks``, ``signals``, ``metrics``), or None.
 
     Every artist showing a controller's data has ``gid = "ctrl:<name>"``; zoom axes have
     ``gid = "zoom"`` (they show part of the data by design); the tests check the rest lies inside.
     """
-    import matplotlib
+    shape = _shape(job, kind)
+    if shape is None:
+        return None
+    frame = _FRAMES_BUILD[kind](shape)
+    _FILLS[kind](frame, job)
+    return frame["fig"]
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
+def _shape(job: dict, kind: str):
+    """What a frame of `kind` for `job` depends on (None: the job has no such figure)."""
     if kind == "tracks":
-        return _tracks(plt, job)
+        return len(job["boxes"])
     if kind == "signals":
-        return _signals(plt, job) if job["signals"] else None
+        return len(_signal_ctrls(job)) or None
     if kind == "metrics":
-        return _boxes(plt, job)
+        return len(BOX_METRICS)
     raise ValueError(f"figure kind must be one of {KINDS} (got {kind!r})")
+
+
+def _new_figure(size):
+    """A figure on an Agg canvas, outside pyplot (a worker's frames are not pyplot's to keep)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=size, dpi=DPI)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _no_label_layout(axes) -> None:
+    """Fixed positions for the axis labels that are empty: matplotlib would otherwise place each by
+    the tick labels' extents on every draw (~15 % of drawing a grid of panels) for nothing."""
+    for ax in axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if not axis.get_label_text():
+                axis.set_label_coords(0.5, 0.5)
+
+
+def _clear(fig) -> None:
+    """Take what a fill drew off the frame `fig`, leaving it as built: artists, legends, titles,
+    the data limits, scales and tick locators, view limits (0-1, autoscaled) and the colour cycle."""
+    for ax in fig.axes:
+        for container in list(ax.containers):
+            container.remove()
+        for group in (ax.lines, ax.patches, ax.collections, ax.texts, ax.images, ax.tables, ax.artists):
+            for artist in list(group):
+                artist.remove()
+        if ax.legend_ is not None:
+            ax.legend_.remove()
+        for loc in ("center", "left", "right"):
+            ax.set_title("", loc=loc)
+        for axis, set_scale in ((ax.xaxis, ax.set_xscale), (ax.yaxis, ax.set_yscale)):
+            if axis.get_scale() != "linear" or not (axis.isDefault_majloc and axis.isDefault_majfmt):
+                set_scale("linear")      # also restores the default locators and formatters
+        ax.relim()
+        ax.set_prop_cycle(None)
+    # limits once per group of shared axes (setting one sets them all: 24 x 24 times in the signals)
+    seen = set()
+    for ax in fig.axes:
+        for name, shared, set_lim in (("x", ax.get_shared_x_axes(), ax.set_xlim),
+                                      ("y", ax.get_shared_y_axes(), ax.set_ylim)):
+            group = (name, frozenset(map(id, shared.get_siblings(ax))))
+            if group not in seen:
+                seen.add(group)
+                set_lim(0.0, 1.0, auto=True)
 
 
 def _band(ax, b, c, label=None):
@@ -553,15 +625,44 @@ def _tag(artists, ctrl: str):
         a.set_gid(f"ctrl:{ctrl}")
 
 
-def _tracks(plt, job):
+def _tracks_frame(nboxes: int) -> dict:
     from matplotlib.gridspec import GridSpec
-    from matplotlib.patches import Rectangle
 
-    ctrls = job["ctrls"]
-    fig = plt.figure(figsize=TRACKS_SIZE)
+    fig = _new_figure(TRACKS_SIZE)
     gs = GridSpec(4, 3, figure=fig, width_ratios=(0.62, 0.62, 1.0), height_ratios=(1, 1, 1, 1.25), hspace=0.55,
                   wspace=0.3, left=0.05, right=0.985, bottom=0.06, top=0.95)
     ax = fig.add_subplot(gs[:3, :2])
+    ax.margins(0.05)
+    ax.set_aspect("equal", adjustable="datalim")   # the limits follow the data (all of it drawn)
+    ax.set(xlabel="x [m]", ylabel="y [m]")
+    ax.grid(alpha=0.3)
+    zooms = []
+    for k in range(nboxes):
+        z = fig.add_subplot(gs[3, k])
+        z.set_gid("zoom")
+        z.set_aspect("equal", adjustable="box")
+        z.set_xlabel("x [m]", fontsize=8)
+        z.set_ylabel("y [m]", fontsize=8)
+        z.tick_params(labelsize=7)
+        z.grid(alpha=0.3)
+        zooms.append(z)
+    axes = [fig.add_subplot(gs[i, 2]) for i in range(4)]
+    axes[0].set(ylabel="x_e [m]")
+    axes[1].set(ylabel="y_e [m]")
+    axes[2].set(ylabel="heading error [deg]", xlabel="t [s]")
+    axes[3].set(ylabel="y_e [m]", xlabel="t [s]")
+    axes[3].set_gid("zoom")
+    for a in axes:
+        a.grid(alpha=0.3)
+    _no_label_layout(fig.axes)
+    return {"fig": fig, "map": ax, "zooms": zooms, "errors": axes}
+
+
+def _tracks(frame: dict, job: dict) -> None:
+    from matplotlib.patches import Rectangle
+
+    ctrls = job["ctrls"]
+    ax, axes = frame["map"], frame["errors"]
     ref = job["ref"]
     ax.plot(ref[:, 0], ref[:, 1], "k--", lw=1.0, label="reference path")
     groups = job["same_tracks"] or [[c] for c in job["tracks"]]
@@ -575,22 +676,13 @@ def _tracks(plt, job):
             _tag(lines, member)
     for _, cx, cy, half in job["boxes"]:   # the zoom boxes are inside the map
         ax.update_datalim([(cx - half, cy - half), (cx + half, cy + half)])
-    x = np.concatenate([ref[:, 0]] + [t["x"] for t in job["tracks"].values()])
-    y = np.concatenate([ref[:, 1]] + [t["y"] for t in job["tracks"].values()])
-    ok = np.isfinite(x) & np.isfinite(y)
-    x, y = x[ok], y[ok]
-    ax.margins(0.05)
-    ax.set_aspect("equal", adjustable="datalim")   # the limits follow the data (all of it drawn)
-    ax.set(xlabel="x [m]", ylabel="y [m]", title=f"{job['label']}: tracks (seed 0)")
-    ax.grid(alpha=0.3)
+    ax.set_title(f"{job['label']}: tracks (seed 0)")
     ax.legend(loc="best", fontsize=8, framealpha=0.9)
-    for k, (title, cx, cy, half) in enumerate(job["boxes"]):
+    for (title, cx, cy, half), z in zip(job["boxes"], frame["zooms"], strict=True):
         ax.add_patch(Rectangle((cx - half, cy - half), 2 * half, 2 * half, fill=False, ec="0.3", lw=0.9, ls="-",
                                clip_on=True, zorder=5))
         ax.annotate(title.split(":")[0], (cx - half, cy + half), fontsize=9, color="0.2", weight="bold",
                     ha="left", va="bottom", annotation_clip=True)
-        z = fig.add_subplot(gs[3, k])
-        z.set_gid("zoom")
         z.plot(ref[:, 0], ref[:, 1], "k--", lw=0.8)
         for c in ctrls:
             tr = job["tracks"].get(c)
@@ -598,13 +690,7 @@ def _tracks(plt, job):
                 _tag(z.plot(tr["x"], tr["y"], color=color(c, ctrls), lw=0.9), c)
         z.set_xlim(cx - half, cx + half)
         z.set_ylim(cy - half, cy + half)
-        z.set_aspect("equal", adjustable="box")
         z.set_title(f"zoom {title}", fontsize=9)
-        z.set_xlabel("x [m]", fontsize=8)
-        z.set_ylabel("y [m]", fontsize=8)
-        z.tick_params(labelsize=7)
-        z.grid(alpha=0.3)
-    axes = [fig.add_subplot(gs[i, 2]) for i in range(4)]
     for c in ctrls:
         b = job["bands"].get(c)
         if b is None:
@@ -620,33 +706,44 @@ def _tracks(plt, job):
         "seed 0 (logged); the statistics over all seeds are in stats.csv"
     if job.get("logged", n) > n > 1:
         title = f"median and 5-95 % band over the first {n} of {job['logged']} logged seeds"
-    axes[0].set(ylabel="x_e [m]", title=title)
-    axes[1].set(ylabel="y_e [m]")
-    axes[2].set(ylabel="heading error [deg]", xlabel="t [s]")
-    axes[3].set(ylabel="y_e [m]", xlabel="t [s]", xlim=(0.0, job["transient_s"]),
-                title=f"zoom: y_e during the reaching transient (0-{job['transient_s']:.0f} s)")
-    axes[3].title.set_fontsize(9)
-    axes[3].set_gid("zoom")
-    for a in axes:
-        a.grid(alpha=0.3)
+    axes[0].set_title(title)
+    axes[3].set_xlim(0.0, job["transient_s"])
+    axes[3].set_title(f"zoom: y_e during the reaching transient (0-{job['transient_s']:.0f} s)", fontsize=9)
     axes[0].legend(ncol=4, fontsize=8, loc="lower left", bbox_to_anchor=(0.0, 1.12), frameon=False)
-    return fig
 
 
-def _signals(plt, job):
-    ctrls = [c for c in job["ctrls"] if c in job["signals"]]
-    rows = (("u", "u [m/s]"), ("v", "v [m/s]"), ("r", "r [rad/s]"), ("N", "N command [N m]"),
-            ("thrust_port", "port thrust [N]"), ("thrust_stbd", "stbd thrust [N]"))
-    fig, axes = plt.subplots(len(rows), len(ctrls), figsize=(SIGNALS_WIDTH * len(ctrls) + 1.0, SIGNALS_HEIGHT),
-                             sharex=True, sharey="row", squeeze=False)
+SIGNAL_ROWS = (("u", "u [m/s]"), ("v", "v [m/s]"), ("r", "r [rad/s]"), ("N", "N command [N m]"),
+               ("thrust_port", "port thrust [N]"), ("thrust_stbd", "stbd thrust [N]"))
+
+
+def _signal_ctrls(job: dict) -> list[str]:
+    return [c for c in job["ctrls"] if c in job["signals"]]
+
+
+def _signals_frame(ncols: int) -> dict:
+    fig = _new_figure((SIGNALS_WIDTH * ncols + 1.0, SIGNALS_HEIGHT))
+    axes = fig.subplots(len(SIGNAL_ROWS), ncols, sharex=True, sharey="row", squeeze=False)
     fig.subplots_adjust(left=0.07, right=0.99, bottom=0.08, top=0.93, hspace=0.12, wspace=0.06)
+    for i, (_, lab) in enumerate(SIGNAL_ROWS):
+        axes[i, 0].set_ylabel(lab)
+        for a in axes[i]:
+            a.grid(alpha=0.3)
+    for a in axes[-1]:
+        a.set_xlabel("t [s]")
+    _no_label_layout(fig.axes)
+    return {"fig": fig, "axes": axes}
+
+
+def _signals(frame: dict, job: dict) -> None:
+    fig, axes = frame["fig"], frame["axes"]
+    ctrls = _signal_ctrls(job)
     tmin, tmax = job["thrust_limits"]
     nmax = job["N_max"]
     fault_drawn = False
     for j, c in enumerate(ctrls):
         col = color(c, ctrls)
         sig = job["signals"][c]
-        for i, (key, lab) in enumerate(rows):
+        for i, (key, _) in enumerate(SIGNAL_ROWS):
             a = axes[i, j]
             t, v = sig[key]
             _tag(a.plot(t, v, color=col, lw=0.6, rasterized=t.size > 1000), c)
@@ -663,11 +760,7 @@ def _signals(plt, job):
                     if eff["fault_time"] is not None:
                         a.axvline(eff["fault_time"], color="m", ls=":", lw=0.8)
                     fault_drawn = True
-            if j == 0:
-                a.set_ylabel(lab)
-            a.grid(alpha=0.3)
         axes[0, j].set_title(c, color=col, fontsize=11, weight="bold")
-        axes[-1, j].set_xlabel("t [s]")
     # the limits in view, and every command (a law's command may exceed what the thrusters deliver)
     n_lo = min([-nmax] + [float(np.min(job["signals"][c]["N"][1])) for c in ctrls if job["signals"][c]["N"][1].size])
     n_hi = max([nmax] + [float(np.max(job["signals"][c]["N"][1])) for c in ctrls if job["signals"][c]["N"][1].size])
@@ -679,15 +772,23 @@ def _signals(plt, job):
         else "dotted: rated limits (N: +-2 b T_max)"
     fig.suptitle(f"{job['label']}: velocities, yaw moment and delivered thrusts, one column per controller "
                  f"(seed 0)\n{note}", fontsize=10)
-    return fig
 
 
-def _boxes(plt, job):
-    ctrls = job["ctrls"]
-    fig, axes = plt.subplots(1, len(BOX_METRICS), figsize=(15, 4.4))
+def _boxes_frame(npanels: int) -> dict:
+    fig = _new_figure((15, 4.4))
+    axes = fig.subplots(1, npanels)
     fig.subplots_adjust(left=0.05, right=0.99, bottom=0.2, top=0.8, wspace=0.32)
+    for a in axes:
+        a.grid(alpha=0.3, axis="y", which="both")
+    _no_label_layout(axes)
+    return {"fig": fig, "axes": list(axes)}
+
+
+def _boxes(frame: dict, job: dict) -> None:
+    fig = frame["fig"]
+    ctrls = job["ctrls"]
     any_paper = False
-    for a, (m, lab) in zip(axes, BOX_METRICS, strict=True):
+    for a, (m, lab) in zip(frame["axes"], BOX_METRICS, strict=True):
         data = [job["values"][c, m] for c in ctrls]
         fin = [v[np.isfinite(v)] for v in data]
         allv = np.concatenate(fin) if fin else np.zeros(0)
@@ -758,10 +859,12 @@ def _boxes(plt, job):
         a.set_xlim(0.4, len(ctrls) + 0.75)
         scale = "log axis" if log else (f"clipped at Q3 + {CLIP_IQR:g} IQR" if math.isfinite(clip_hi) else "linear")
         a.set_title(f"{lab}\n({scale})", fontsize=9)
-        a.grid(alpha=0.3, axis="y", which="both")
     n = max(job["n_runs"].values(), default=0)
     legend = "box: quartiles, whiskers 1.5 IQR; black bar: 95 % CI of the median"
     if any_paper:
         legend += "; x: the paper's published value (Tables 1-2; only the ranking is comparable)"
     fig.suptitle(f"{job['label']}: metrics across {n} seeds\n{legend}", fontsize=10)
-    return fig
+
+
+_FRAMES_BUILD = {"tracks": _tracks_frame, "signals": _signals_frame, "metrics": _boxes_frame}
+_FILLS = {"tracks": _tracks, "signals": _signals, "metrics": _boxes}
