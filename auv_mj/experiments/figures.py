@@ -602,7 +602,7 @@ def _clear(fig) -> None:
                 set_scale("linear")      # also restores the default locators and formatters
         ax.relim()
         ax.set_prop_cycle(None)
-    # limits once per group of shared axes (setting one sets them all: 24 x 24 times in the signals)
+    # limits once per group of shared axes (setting one sets them all)
     seen = set()
     for ax in fig.axes:
         for name, shared, set_lim in (("x", ax.get_shared_x_axes(), ax.set_xlim),
@@ -722,8 +722,13 @@ def _signal_ctrls(job: dict) -> list[str]:
 
 def _signals_frame(ncols: int) -> dict:
     fig = _new_figure((SIGNALS_WIDTH * ncols + 1.0, SIGNALS_HEIGHT))
-    axes = fig.subplots(len(SIGNAL_ROWS), ncols, sharex=True, sharey="row", squeeze=False)
+    # not matplotlib-shared axes (every view-limit lookup of a shared axes visits all its siblings: 16 %
+    # of drawing this figure): `_share_limits` gives every panel the time span of all of them and
+    # every row its value range, as sharex=True, sharey="row" would; only the outer tick labels
+    axes = fig.subplots(len(SIGNAL_ROWS), ncols, squeeze=False)
     fig.subplots_adjust(left=0.07, right=0.99, bottom=0.08, top=0.93, hspace=0.12, wspace=0.06)
+    for a in axes.flat:
+        a.label_outer()
     for i, (_, lab) in enumerate(SIGNAL_ROWS):
         axes[i, 0].set_ylabel(lab)
         for a in axes[i]:
@@ -761,17 +766,35 @@ def _signals(frame: dict, job: dict) -> None:
                         a.axvline(eff["fault_time"], color="m", ls=":", lw=0.8)
                     fault_drawn = True
         axes[0, j].set_title(c, color=col, fontsize=11, weight="bold")
+    _share_limits(axes)
     # the limits in view, and every command (a law's command may exceed what the thrusters deliver)
     n_lo = min([-nmax] + [float(np.min(job["signals"][c]["N"][1])) for c in ctrls if job["signals"][c]["N"][1].size])
     n_hi = max([nmax] + [float(np.max(job["signals"][c]["N"][1])) for c in ctrls if job["signals"][c]["N"][1].size])
-    axes[3, 0].set_ylim(n_lo - 0.08 * (n_hi - n_lo) / 2, n_hi + 0.08 * (n_hi - n_lo) / 2)
-    for i in (4, 5):
-        axes[i, 0].set_ylim(1.08 * tmin, 1.08 * tmax)
+    for a in axes[3]:
+        a.set_ylim(n_lo - 0.08 * (n_hi - n_lo) / 2, n_hi + 0.08 * (n_hi - n_lo) / 2)
+    for a in (*axes[4], *axes[5]):
+        a.set_ylim(1.08 * tmin, 1.08 * tmax)
     note = ("dotted: rated limits (N: +-2 b T_max); dashed magenta: the effective thrust limit of the run "
             "(rated x drawn effectiveness x (1 - fault), from the fault time, dotted magenta)") if fault_drawn \
         else "dotted: rated limits (N: +-2 b T_max)"
     fig.suptitle(f"{job['label']}: velocities, yaw moment and delivered thrusts, one column per controller "
                  f"(seed 0)\n{note}", fontsize=10)
+
+
+def _share_limits(axes) -> None:
+    """Extend the data limits of every panel of `axes` (rows x columns) to those of all panels in
+    time and of its row in value, so that each autoscales to the limits shared axes would have."""
+    def span(boxes, which):
+        v = np.array([getattr(b, which) for b in boxes], float).ravel()
+        v = v[np.isfinite(v)]
+        return (float(v.min()), float(v.max())) if v.size else None
+
+    t = span([a.dataLim for a in axes.flat], "intervalx")
+    for row in axes:
+        y = span([a.dataLim for a in row], "intervaly")
+        if t is not None and y is not None:
+            for a in row:
+                a.update_datalim([(t[0], y[0]), (t[1], y[1])])
 
 
 def _boxes_frame(npanels: int) -> dict:
