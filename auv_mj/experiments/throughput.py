@@ -33,9 +33,6 @@ __all__ = ["measure", "worker_rates", "load_kernels", "BATCH"]
 BATCH = 16
 #: physics steps per timed repetition of one job (about 0.3 s on MuJoCo at ~50 k steps/s)
 STEPS = {"mujoco": 16_000, "analytic": 400_000}
-#: duration of the kernel's runs [s]: long enough that a batch's set-up (models, draws, filter
-#: state: ~2 ms a run) is a small part of it, as in a study's runs (20 s made it ~40 % on MuJoCo)
-KERNEL_DURATION = 150.0
 
 
 def _best(fn, repeats: int = 3) -> float:
@@ -105,7 +102,7 @@ def measure(job: tuple) -> dict:
             batch_rk4(x, cmd, prm, zeros2, zeros3, dt, per_sim, active)
     out = {"startup_s": startup, "bare_steps_per_s": BATCH * per_sim / _best(run)}
     if kernel:
-        runs = [load_scenario("paper-ellipse", [*overrides, f"duration={KERNEL_DURATION}", f"dt={dt}", f"seed={k}"])
+        runs = [load_scenario("paper-ellipse", [*overrides, "duration=20", f"dt={dt}", f"seed={k}"])
                 for k in range(BATCH)]
         n = len(runs) * runs[0].updates * runs[0].substeps
         out["closed_loop_steps_per_s"] = n / _best(lambda: simulate(runs, plant=plant, record=False, nthread=1), 2)
