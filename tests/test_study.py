@@ -107,8 +107,6 @@ def _check_reproduce_folder(out, seeds, paper_seeds, heldout_seeds):
     timing = json.loads((out / "timing.json").read_text())
     assert timing["plant"] == "mujoco" and 0 < timing["physics_bound_s"] < timing["simulation_s"]
     assert {"simulation_s", "total_s", "checks_s", "stats_s", "figures_s"} <= set(timing)
-    # the kernel (the closed loop with its filter, nothing around it) is slower than the bare plant
-    assert timing["physics_bound_s"] < timing["kernel_bound_s"] < timing["simulation_s"]
     one = json.loads(next((out / "runs" / "robust").rglob("metrics.json")).read_text())
     assert set(one["draws"]) >= {"parameter_factors", "thrust_effectiveness", "current", "fault"}
     figs = {p.name for p in (out / "figures").iterdir()}

@@ -39,8 +39,7 @@ dt = 0.01 s to measure the error of the step. ``timing.json`` has the phases, th
 physics bound: before simulating, every worker loads the compiled kernels (compiling them on a
 cold cache: ``compile_or_load_s``, not simulation time) and measures the bare rate of the plant on
 the same workers (`auv_mj.experiments.throughput`); ``physics_bound_s`` is the study's physics
-steps over that rate, ``kernel_bound_s`` the same steps over the rate of the compiled closed loop
-alone (robust-preset runs, navigation filter on, metrics only), on the same workers.
+steps over that rate.
 """
 
 from __future__ import annotations
@@ -300,10 +299,7 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
     # start-up apart from simulation: every worker loads (or compiles) the kernels, then measures the
     # bare rate of the plant on the same workers (the physics bound of timing.json)
     t_up = time.perf_counter()
-    # and the compiled closed loop's rate on runs like the bulk of the study's (robust preset: the
-    # navigation filter on), the kernel bound
-    rates = throughput.worker_rates(executor, cfg.plant, cfg.dt, kernel=True,
-                                    kernel_overrides=("disturbance.preset=robust",))
+    rates = throughput.worker_rates(executor, cfg.plant, cfg.dt, kernel=cfg.plant == "analytic")
     startup_wall = time.perf_counter() - t_up
     t0 = time.perf_counter()
     paper_res, reused_a = runs.run_into_folders(
@@ -399,7 +395,7 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
               "checks_s": check_wall, "stats_s": stats_wall, "figures_s": figures_wall, "total_s": total,
               "physics_steps": steps, "steps_per_s": steps / sim_wall, "control_updates": updates,
               "runs": len(all_pairs), "simulation_over_physics_bound": sim_wall / bound["physics_bound_s"]}
-    if "closed_loop_steps_per_s" in rates:   # the compiled closed loop's rate x workers
+    if "closed_loop_steps_per_s" in rates:   # analytic: the compiled closed loop's rate x workers
         timing["kernel_bound_s"] = steps / rates["closed_loop_steps_per_s"]
         timing["simulation_over_kernel_bound"] = sim_wall / timing["kernel_bound_s"]
     md = _report(cfg, names, stats, rankings, md_rank, checks, timing, held_md, side, prov)
@@ -471,9 +467,7 @@ def _report(cfg, names, stats, rankings, md_rank, checks, timing, held_md, side,
             f"{t['simulation_s']:.1f} s of simulation wall time ({t['steps_per_s']:.3g} steps/s); physics bound "
             f"{t['physics_bound_s']:.1f} s (the same steps at the bare batch rate of the {cfg.plant} plant, "
             f"{t['bare_batch_steps_per_s']:.3g} steps/s, measured in this run): simulation = "
-            f"{t['simulation_over_physics_bound']:.2f} x the bound; kernel bound {t['kernel_bound_s']:.1f} s (the "
-            f"compiled closed loop alone on robust-preset runs, navigation filter on: "
-            f"{t['simulation_over_kernel_bound']:.2f} x).\n\n"
+            f"{t['simulation_over_physics_bound']:.2f} x the bound.\n\n"
             + "\n".join(check_lines) + "\n\n"
             "Statistics over seeds: median [95 % bootstrap CI of the median] among the successful runs, beside "
             "the failures (diverged, or saturated more than "

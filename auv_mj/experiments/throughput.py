@@ -10,12 +10,10 @@ the bare rate of the plant *with the same workers* under the same load as the st
     the compiled plant-only RK4 (`auv_mj.physics.dynamics.batch_rk4`, the step the closed loop
     calls), `BATCH` vehicles per worker;
 
-and the compiled closed loop itself (`auv_mj.loop.compiled`) per worker, on `BATCH` seeds of a
-short paper-ellipse run with the study's own settings (`KERNEL_OVERRIDES`: for `reproduce`, the
-robust preset, so the navigation filter runs as in the bulk of its runs), metrics only: the kernel
-rate. ``physics_bound_s`` of ``timing.json`` is the study's physics steps divided by the summed
-bare rate, ``kernel_bound_s`` the same steps divided by the summed kernel rate: what the study's
-simulation would cost with nothing around the kernel (no per-run set-up, files or transfers).
+and, for the analytic plant, the compiled closed loop itself (`auv_mj.loop.compiled`, PD on a
+short paper-ellipse run, metrics only) per worker: the kernel rate that the study's simulation
+phase is measured against. ``physics_bound_s`` of ``timing.json`` is the study's physics steps
+divided by the summed bare rate.
 
 Each job first loads (or, on a cold cache, compiles) the compiled kernels by running one tiny
 closed-loop batch, and reports that start-up time apart, so that compilation never counts as
@@ -57,15 +55,13 @@ def load_kernels(scenario, plant: str) -> float:
     return time.perf_counter() - t0
 
 
-def measure(job: tuple) -> dict:
-    """One worker's start-up time and rates: `job` = (plant, dt [s], integrator, kernel[,
-    overrides of the kernel's scenario])."""
+def measure(job: tuple[str, float, str, bool]) -> dict:
+    """One worker's start-up time and rates: `job` = (plant, dt [s], integrator, kernel)."""
     from auv_mj.loop.scenario import load_scenario
     from auv_mj.loop.simulation import simulate
     from auv_mj.physics.vehicle import load_vehicle
 
-    plant, dt, integrator, kernel = job[:4]
-    overrides = list(job[4]) if len(job) > 4 else []
+    plant, dt, integrator, kernel = job
     t0 = time.perf_counter()
     warm = load_scenario("paper-ellipse", ["duration=0.1", f"dt={dt}"])
     simulate([warm, warm], plant=plant, record=False, nthread=1)   # load the cached kernels
@@ -102,23 +98,21 @@ def measure(job: tuple) -> dict:
             batch_rk4(x, cmd, prm, zeros2, zeros3, dt, per_sim, active)
     out = {"startup_s": startup, "bare_steps_per_s": BATCH * per_sim / _best(run)}
     if kernel:
-        runs = [load_scenario("paper-ellipse", [*overrides, "duration=20", f"dt={dt}", f"seed={k}"])
-                for k in range(BATCH)]
+        runs = [load_scenario("paper-ellipse", ["duration=20", f"dt={dt}", f"seed={k}"]) for k in range(BATCH)]
         n = len(runs) * runs[0].updates * runs[0].substeps
         out["closed_loop_steps_per_s"] = n / _best(lambda: simulate(runs, plant=plant, record=False, nthread=1), 2)
     return out
 
 
-def worker_rates(pool, plant: str, dt: float, integrator: str = "RK4", kernel: bool = False,
-                 kernel_overrides: tuple[str, ...] = ()) -> dict:
+def worker_rates(pool, plant: str, dt: float, integrator: str = "RK4", kernel: bool = False) -> dict:
     """Summed rates of all the pool's workers, measured at once (one `measure` job each), and the
     longest start-up; on a serial pool, one job (its rate times the usable cores: the serial engine's
-    compiled loop threads over all of them). `kernel_overrides`: the settings of the kernel's runs."""
+    compiled loop threads over all of them)."""
     from auv_mj.batch.executors import available_cores, map_ordered
 
     serial = pool.kind == "serial"
     workers = 1 if serial else max(int(pool.workers or available_cores()), 1)
-    jobs = [(plant, float(dt), integrator, kernel, tuple(kernel_overrides))] * workers
+    jobs = [(plant, float(dt), integrator, kernel)] * workers
     res = map_ordered(measure, jobs, pool, desc=None)
     scale = available_cores() if serial else 1
     out = {"workers": workers if not serial else available_cores(),
