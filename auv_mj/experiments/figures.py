@@ -577,7 +577,8 @@ def _new_figure(size):
 
 def _no_label_layout(axes) -> None:
     """Fixed positions for the axis labels that are empty: matplotlib would otherwise place each by
-    the tick labels' extents on every draw (~15 % of drawing a grid of panels) for nothing."""
+    the tick labels' extents on every draw, for nothing (a tenth of drawing the signals and the
+    metrics figures)."""
     for ax in axes:
         for axis in (ax.xaxis, ax.yaxis):
             if not axis.get_label_text():

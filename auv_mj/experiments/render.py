@@ -25,8 +25,8 @@ import numpy as np
 
 __all__ = ["png_and_pdf", "PNG_COMPRESS_LEVEL"]
 
-#: zlib level of the PNG: an opaque figure is written as RGB at level 3, as small as matplotlib's
-#: RGBA at level 6 and encoded in half the time (the encoding is ~15 % of drawing a figure)
+#: zlib level of the PNG: an opaque figure is written as RGB at level 3, about as small as matplotlib's
+#: RGBA at level 6 (the study's 48 PNGs: 7.7 MB, were 7.9) and encoded in half the time
 PNG_COMPRESS_LEVEL = 3
 #: the share of a line's width difference (raster - PDF metrics) each alignment moves it by
 _ALONG = {"left": 0.0, "center": 0.5, "right": 1.0}
