@@ -144,7 +144,7 @@ def test_a_second_writer_is_refused_and_a_killed_writer_leaves_an_incomplete_fol
     out = tmp_path / "busy"
     proc = _spawn("run", "paper-ellipse", "--duration", "20000", "--out", str(out))
     try:
-        assert _wait_for(lambda: (out / INCOMPLETE).exists()), proc.stderr.read() if proc.poll() else ""
+        assert _wait_for(lambda: (out / INCOMPLETE).exists()), proc.stderr.read() if proc.poll() and proc.stderr else ""
         for argv in (["run", "circle", *FAST, "--out", str(out)],
                      ["run", "circle", *FAST, "--overwrite", "--out", str(out)],
                      ["tune", "circle", "--controller", "pd", "--resume", "--out", str(out)]):
@@ -265,6 +265,7 @@ def test_forked_workers_do_not_keep_a_killed_commands_lock(tmp_path):
               "    print(pid, flush=True)\n"
               "    os.kill(os.getpid(), signal.SIGKILL)\n")
     proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout is not None
     worker = int(proc.stdout.readline())
     proc.wait()
     try:

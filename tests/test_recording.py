@@ -254,15 +254,18 @@ def test_combined_recording_puts_every_controller_on_one_map_and_plot(tmp_path):
     assert colors["pd"] != colors["sta-sosmc"]
     assert _static(path, "/sinusoid/world/pd/track", "LineStrips3D:colors") == colors["pd"]
     y_e = np.array(_temporal(path, "/circle/plots/y_e/pd", "Scalars:scalars"))[:, 0]
-    np.testing.assert_allclose(y_e, runs[0].log["y_e"])
+    np.testing.assert_allclose(y_e, (runs[0].log or {})["y_e"])
     assert artifacts.write_combined([_result()], tmp_path / "none") is None   # nothing logged, no file
 
 
 def test_view_web_serves_the_viewer_on_loopback(tmp_path):
     proc, web, grpc = start_web_viewer(tmp_path, "web", stderr=subprocess.DEVNULL)
     try:
+        assert proc.stdout is not None
         line = proc.stdout.readline()
-        url = re.search(r"open (\S+)", line).group(1)
+        found = re.search(r"open (\S+)", line)
+        assert found, line
+        url = found.group(1)
         assert url.startswith(f"http://127.0.0.1:{web}/?url=") and str(grpc) in url
         deadline, body = time.monotonic() + 30, ""
         while time.monotonic() < deadline and not body:
