@@ -33,10 +33,23 @@ rl
     ``vector_env_steps_per_s``: environment steps per second of the compiled Gymnasium vector
     environment (auv_mj.envs.vector) with N = 1000 vehicles on the paper ellipse, one step = one
     control period of 0.05 s = 5 RK4 physics steps of 0.01 s on the analytic plant, random actions,
-    per-episode randomisation and autoresets included (wall time, all threads); the same per CPU
-    second (``vector_env_steps_per_cpu_s``, process CPU time: insensitive to other load, the per-core
-    figure); beside them the MuJoCo single environment (``auv_mj/PathFollowing-v0``), the speed-up
-    of the vector environment over it, and the 1-minute load average during the run.
+    per-episode randomisation and autoresets included (wall time, all threads); on one thread per
+    CPU second (``vector_env_one_thread_steps_per_cpu_s``, process CPU time: insensitive to other
+    load, the per-core figure) and over the one-thread compiled closed loop timed in turn with it
+    (``ratio_to_compiled_loop``); beside them the MuJoCo single environment
+    (``auv_mj/PathFollowing-v0``), the speed-up of the vector environment over it, and the 1-minute
+    load average during the run.
+compiled
+    the compiled closed loop (PD, paper-ellipse) over the plant-only compiled RK4 on the same
+    vehicles (``ratio_closed_loop_to_plant_only``: the two timed in turn, `_paired`), and on MuJoCo
+    over bare batched stepping.
+navigation
+    the EKF's cost per control update and a mission with and without it.
+
+Every ratio whose target is stated is of two measurements timed alternately (`_paired`: the median
+of per-round ratios), not of two best-of-3 minutes apart: on this VM the speed of a core moves by
+2x within a minute, which once made the closed loop read 0.49x of the plant-only step when timed
+apart and 0.77x when timed in turn.
 
 Longer than 600 lines because every section's measurement sits here beside the others (and the
 fresh-process programs they run), so that one command measures them all back-to-back.
@@ -81,6 +94,20 @@ def _cpu_timed(fn) -> float:
 def _timed(fn) -> float:
     """Best-of-3 wall time of `fn()` in seconds."""
     return _best_of_3(fn, time.perf_counter)
+
+
+def _paired(fa, fb, clock, rounds: int = 5) -> tuple[float, float, float]:
+    """`fa` and `fb` timed alternately by `clock`, `rounds` times: (the median of the per-round time
+    ratios b / a, the best time of a, the best time of b) [s]. Each round's two timings are seconds
+    apart, so a machine whose speed drifts (this VM's moves by 2x within a minute) moves both; a
+    ratio of two best-of-3 taken at different moments does not cancel that."""
+    ta, tb = [], []
+    for _ in range(rounds):
+        for fn, out in ((fa, ta), (fb, tb)):
+            t0 = clock()
+            fn()
+            out.append(clock() - t0)
+    return float(np.median(np.array(tb) / np.array(ta))), min(ta), min(tb)
 
 
 def plant_benchmark(steps: int = 20_000, batch_size: int = BATCH_SIZE, batch_steps: int = 2_000,
@@ -457,7 +484,13 @@ def tuning_benchmark(population: int = 30, iterations: int = 2, duration: float 
 
 def rl_benchmark(num_envs: int = 1000, steps: int = 200, single_steps: int = 1000) -> dict:
     """Steps per second of the compiled vector environment (N = `num_envs`) and of the single
-    MuJoCo Gymnasium environment, random actions in [-1, 1]."""
+    MuJoCo Gymnasium environment, random actions in [-1, 1].
+
+    ``ratio_to_compiled_loop`` compares like with like: the vector env on one thread against the
+    compiled closed loop on one thread, per CPU second, timed in turn (`_paired`). The env's
+    default threads (all cores) give ``vector_env_steps_per_s``; ``thread_scaling`` is that wall
+    rate over the one-thread env's (on this VM's two vCPUs 1.0-1.3: two threads run each other
+    slower, so their CPU seconds per step are not one thread's)."""
     from auv_mj.envs.gymnasium_env import PathFollowingEnv
     from auv_mj.envs.vector import PathFollowingVectorEnv
 
@@ -467,14 +500,33 @@ def rl_benchmark(num_envs: int = 1000, steps: int = 200, single_steps: int = 100
     actions = rng.uniform(-1.0, 1.0, size=(16, num_envs, 2))
     venv.step(actions[0])          # compiled kernels loaded
 
-    cpu = []
-
     def vector_run():
-        c0 = time.process_time()
         for k in range(steps):
             venv.step(actions[k % 16])
-        cpu.append(time.process_time() - c0)
     t_vec = _timed(vector_run)
+    # the compiled closed loop on the same plant and step, per CPU second of one thread, timed in
+    # turn with the vector env's CPU seconds (all its threads): `_paired`
+    from auv_mj.loop.scenario import load_scenario
+    from auv_mj.loop.simulation import simulate
+
+    cfg = venv.task.config
+    runs = [load_scenario("paper-ellipse", ["duration=20", f"dt={cfg.control_period / cfg.substeps}", f"seed={k}"])
+            for k in range(16)]
+    simulate(runs[:2], plant="analytic", record=False, nthread=1)
+    loop_steps = 16 * runs[0].updates * runs[0].substeps
+    vec_steps = num_envs * steps * cfg.substeps
+    one = PathFollowingVectorEnv(num_envs, path="paper-ellipse", threads=1)
+    one.reset(seed=0)
+    one.step(actions[0])
+
+    def one_thread_run():
+        for k in range(steps):
+            one.step(actions[k % 16])
+    ratio_t, loop_cpu_t, vec_cpu_t = _paired(lambda: simulate(runs, plant="analytic", record=False, nthread=1),
+                                             one_thread_run, time.process_time)
+    loop_cpu = loop_steps / loop_cpu_t
+    t_one = _timed(one_thread_run)
+    one.close()
     venv.close()
     env = PathFollowingEnv(path="paper-ellipse")
     env.reset(seed=0)
@@ -485,18 +537,8 @@ def rl_benchmark(num_envs: int = 1000, steps: int = 200, single_steps: int = 100
         for a in single_actions:
             env.step(a)
     t_single = _timed(single_run)
-    cfg = venv.task.config
     vec = num_envs * steps / t_vec
     single = single_steps / t_single
-    # the compiled closed loop on the same plant and step, per CPU second of one thread
-    from auv_mj.loop.scenario import load_scenario
-    from auv_mj.loop.simulation import simulate
-
-    runs = [load_scenario("paper-ellipse", ["duration=20", f"dt={cfg.control_period / cfg.substeps}", f"seed={k}"])
-            for k in range(16)]
-    simulate(runs[:2], plant="analytic", record=False, nthread=1)
-    loop_cpu = 16 * runs[0].updates * runs[0].substeps / _cpu_timed(
-        lambda: simulate(runs, plant="analytic", record=False, nthread=1))
     return {
         "num_envs": num_envs,
         "control_period_s": cfg.control_period,
@@ -505,12 +547,14 @@ def rl_benchmark(num_envs: int = 1000, steps: int = 200, single_steps: int = 100
         "load_average_1min": os.getloadavg()[0],
         "vector_env_steps_per_s": vec,
         "vector_env_physics_steps_per_s": vec * cfg.substeps,
-        "vector_env_steps_per_cpu_s": num_envs * steps / min(cpu),
+        "vector_env_one_thread_steps_per_cpu_s": num_envs * steps / vec_cpu_t,
+        "thread_scaling": t_one / t_vec,
         "single_mujoco_env_steps_per_s": single,
         "speedup_vector_over_single": vec / single,
         "compiled_loop_physics_steps_per_cpu_s": loop_cpu,
-        # physics steps per CPU second of the vector env over the compiled closed loop's
-        "ratio_to_compiled_loop": num_envs * steps * cfg.substeps / min(cpu) / loop_cpu,
+        # physics steps per CPU second of the one-thread vector env over the one-thread compiled
+        # closed loop's (median over rounds of the two timed in turn)
+        "ratio_to_compiled_loop": vec_steps / loop_steps / ratio_t,
     }
 
 
@@ -540,12 +584,13 @@ def compiled_benchmark(duration: float = 630.0, batch: int = 64, batch_duration:
     core_runs = [load_scenario("paper-ellipse", [f"duration={core_duration}", f"seed={k}"])
                  for k in range(runs_per_core)]
     steps_core = runs_per_core * core_runs[0].updates * core_runs[0].substeps
-    core = _timed(lambda: simulate(core_runs, plant="analytic", record=False, nthread=1))
-    core_cpu = _cpu_timed(lambda: simulate(core_runs, plant="analytic", record=False, nthread=1))
+    # the closed loop and the plant-only RK4 on the same vehicles and steps, timed alternately
+    run_plant = _plant_only_run(core_runs[0], runs_per_core, core_runs[0].updates * core_runs[0].substeps)
+    run_core = lambda: simulate(core_runs, plant="analytic", record=False, nthread=1)  # noqa: E731
+    ratio, plant_t, core = _paired(run_plant, run_core, time.perf_counter)
+    ratio_cpu, plant_cpu, core_cpu = _paired(run_plant, run_core, time.process_time)
+    plant_only, plant_only_cpu = steps_core / plant_t, steps_core / plant_cpu
     mission_cpu = _cpu_timed(lambda: simulate([s], plant="analytic", record=False))
-    plant_only = _plant_only_rate(core_runs[0], runs_per_core, core_runs[0].updates * core_runs[0].substeps)
-    plant_only_cpu = _plant_only_rate(core_runs[0], runs_per_core, core_runs[0].updates * core_runs[0].substeps,
-                                      time.process_time)
     mj_core_runs = core_runs[: max(2, runs_per_core // 4)]
     steps_mj_core = len(mj_core_runs) * core_runs[0].updates * core_runs[0].substeps
     mj_core_cpu = _cpu_timed(lambda: simulate(mj_core_runs, plant="mujoco", record=False, nthread=1))
@@ -567,8 +612,9 @@ def compiled_benchmark(duration: float = 630.0, batch: int = 64, batch_duration:
         "mission": f"paper-ellipse, PD, dt {s.dt:g} s, control period {s.control_period:g} s",
         "analytic_steps_per_s_per_core": steps_core / core,
         "plant_only_steps_per_s_per_core": plant_only,
-        "ratio_closed_loop_to_plant_only": steps_core / core / plant_only,
-        "ratio_closed_loop_to_plant_only_cpu": steps_core / core_cpu / plant_only_cpu,
+        # median over rounds of the two timed alternately (`_paired`)
+        "ratio_closed_loop_to_plant_only": 1.0 / ratio,
+        "ratio_closed_loop_to_plant_only_cpu": 1.0 / ratio_cpu,
         "mission_630s_ms": 1e3 * mission * 630.0 / duration,
         "reference_mission_630s_ms": 1e3 * mission_ref * 630.0 / duration,
         "mujoco_batch_runs": batch,
@@ -580,16 +626,17 @@ def compiled_benchmark(duration: float = 630.0, batch: int = 64, batch_duration:
         "mujoco_reference_loop_ratio_to_bare_batch": steps_b / mj_ref / bare_b,
         # the same work timed by this process's CPU time (one thread): steps per CPU second
         "analytic_steps_per_cpu_s": steps_core / core_cpu,
+        "plant_only_steps_per_cpu_s": plant_only_cpu,
         "mission_630s_cpu_ms": 1e3 * mission_cpu * 630.0 / duration,
         "mujoco_closed_loop_steps_per_cpu_s": steps_mj_core / mj_core_cpu,
         "mujoco_bare_mj_step_steps_per_cpu_s": _bare_cpu_rate(model, 20_000),
     }
 
 
-def _plant_only_rate(scenario, n: int, steps: int, clock=time.perf_counter) -> float:
-    """Physics steps per second (by `clock`) of the compiled plant-only RK4 (`dynamics.batch_rk4`,
-    the step the closed loop calls) on `n` vehicles of `scenario`'s plant, one thread, thrusts held:
-    the closed loop's rate without guidance, law, disturbances, metrics or Python."""
+def _plant_only_run(scenario, n: int, steps: int):
+    """A function running the compiled plant-only RK4 (`dynamics.batch_rk4`, the step the closed
+    loop calls) `steps` steps on `n` vehicles of `scenario`'s plant, one thread, thrusts held: the
+    closed loop's work without guidance, law, disturbances, metrics or Python (called once)."""
     from auv_mj.physics.dynamics import batch_rk4, param_vector
 
     p = scenario.vehicle_params()
@@ -602,7 +649,7 @@ def _plant_only_rate(scenario, n: int, steps: int, clock=time.perf_counter) -> f
         x[:] = 0.0
         batch_rk4(x, cmd, prm, cur, tau, scenario.dt, steps, active)
     run()
-    return n * steps / _best_of_3(run, clock)
+    return run
 
 
 def _bare_cpu_rate(model, steps: int) -> float:

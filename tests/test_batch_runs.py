@@ -86,3 +86,64 @@ def test_band_only_runs_keep_their_band_columns_in_memory_and_are_simulated_agai
             assert np.allclose(ja["logs"]["pd"][key][k], v, rtol=1e-9, equal_nan=True)   # seed 0: read back (CSV)
     # a band-only run's folder is that of a run without a log, under the same key as before band columns
     assert (manifests.read_manifest(folders[1]) or {}).get("key") == artifacts.run_key(cell[1], "analytic", False, 2)
+
+
+class _Count:
+    """A probe: a picklable callable without arguments (returns its tag)."""
+
+    def __init__(self, tag: str):
+        self.tag = tag
+
+    def __call__(self) -> dict:
+        return {"tag": self.tag}
+
+
+def test_jobs_come_longest_first_and_probes_spread_over_their_steps_leave_the_results_unchanged():
+    short = [replace(s, duration=2.0) for s in _cell(2)]
+    long = _cell(3, duration=8.0)
+    mixed = [short[0], long[0], long[1], short[1], long[2]]
+    jobs, index = runs.make_jobs(mixed, "analytic", [False] * 5, workers=1, nthread=1)
+    steps = [runs.job_steps(j) for j in jobs]
+    assert steps == sorted(steps, reverse=True) and sorted(i for ids in index for i in ids) == list(range(5))
+    assert [mixed[i].duration for i in index[0]] == [8.0, 8.0, 8.0]
+    # five probes, taken in turn from two, at the 10 %, 30 %, ... marks of the jobs' steps
+    items, which = runs._interleave(jobs, [_Count("a"), _Count("b")], 5)
+    assert [w for w in which if w >= 0] == list(range(len(jobs))) and which.count(-1) == 5
+    assert [it.tag for it in items if isinstance(it, _Count)] == ["a", "b", "a", "b", "a"]
+    assert which[0] == 0 and which[1] == -1 and which[2] == -1   # the long job holds 86 % of the steps
+    seen: list = []
+    ref = runs.run_many(mixed, plant="analytic", executor="serial")
+    got = runs.run_many(mixed, plant="analytic", executor="local:2", probe=_Count("p"), probes=7, on_probe=seen.append)
+    assert seen == [{"tag": "p"}] * 7
+    for a, b in zip(got, ref, strict=True):
+        assert a.scenario == b.scenario and a.metrics == b.metrics and a.draws == b.draws
+
+
+def test_runs_of_one_call_may_thin_their_logs_differently():
+    cell = _cell(4)
+    mixed = runs.run_many(cell, plant="analytic", executor="serial", record=True, decimate=[1, 3, 1, 4])
+    full = runs.run_many(cell, plant="analytic", executor="serial", record=True)
+    for r, f, d in zip(mixed, full, (1, 3, 1, 4), strict=True):
+        for k, v in _log(r).items():
+            assert np.array_equal(v, _log(f)[k][::d], equal_nan=True)
+
+
+def test_the_probes_rate_weighs_each_probe_by_its_time_and_counts_every_worker():
+    from auv_mj.experiments import throughput
+
+    log = throughput.ProbeLog(workers=2)
+    with pytest.raises(RuntimeError, match="no probe"):
+        log.bare_steps_per_s()
+    log.add({"bare_steps": 1000, "bare_s": 0.01})                                  # 1e5 steps/s
+    log.add({"bare_steps": 1000, "bare_s": 0.03, "kernel_steps": 500, "kernel_s": 0.01})   # 3.3e4 steps/s
+    assert log.bare_steps_per_s() == pytest.approx(2 * 2000 / 0.04)   # not the mean of the two rates
+    assert log.kernel_steps_per_s() == pytest.approx(2 * 500 / 0.01)
+    assert log.spread() == pytest.approx((2 * 1000 / 0.03, 2 * 1000 / 0.01))
+    kernel_run = _cell(1)[0]   # dt 0.01 s: 5 physics steps per control update
+    probes = throughput.probes_for("analytic", 0.05, kernel_run)
+    assert len(probes) == throughput.KERNEL_EVERY and probes[0].scenario is not None
+    assert all(p.scenario is None for p in probes[1:])
+    out = probes[0]()   # one of each, for real: positive times and the steps they took
+    assert out["bare_steps"] == throughput.BATCH * (throughput.PROBE_STEPS["analytic"] // throughput.BATCH)
+    assert out["kernel_steps"] == throughput.KERNEL_BATCH * throughput.KERNEL_UPDATES * kernel_run.substeps == 20_000
+    assert out["bare_s"] > 0 and out["kernel_s"] > 0

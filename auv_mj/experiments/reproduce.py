@@ -37,9 +37,11 @@ parts) re-runs its first `StudyConfig.cross_seeds` seeds on the other plant and 
 difference is reported (``checks.json``, ``table.md``); seed 0 of part (a) is also re-run at
 dt = 0.01 s to measure the error of the step. ``timing.json`` has the phases, the plant and the
 physics bound: before simulating, every worker loads the compiled kernels (compiling them on a
-cold cache: ``compile_or_load_s``, not simulation time) and measures the bare rate of the plant on
-the same workers (`auv_mj.experiments.throughput`); ``physics_bound_s`` is the study's physics
-steps over that rate.
+cold cache: ``compile_or_load_s``, not simulation time); the four parts then run as one stream of
+jobs, longest first, with probes between them that time the bare plant on the same workers while
+the study runs (`auv_mj.experiments.throughput`); ``physics_bound_s`` is the study's physics steps
+over the probes' rate (with ``--plant analytic`` also ``kernel_bound_s``, over the compiled closed
+loop's rate on runs of the study's kind).
 """
 
 from __future__ import annotations
@@ -296,30 +298,39 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
     from auv_mj.experiments import figures as figs
     from auv_mj.experiments import throughput
 
-    # start-up apart from simulation: every worker loads (or compiles) the kernels, then measures the
-    # bare rate of the plant on the same workers (the physics bound of timing.json)
+    # start-up apart from simulation: every worker loads (or compiles) the compiled kernels
     t_up = time.perf_counter()
-    rates = throughput.worker_rates(executor, cfg.plant, cfg.dt, kernel=cfg.plant == "analytic")
+    warm = throughput.warm_workers(executor, cfg.plant, cfg.dt)
     startup_wall = time.perf_counter() - t_up
+    # all four parts as one stream of jobs, longest first (no worker idles at the end of a part),
+    # with the probes of the physics bound between them (`throughput`: sampled while the study runs)
+    parts = [("paper", [(lab, s) for lab, s in paper_pairs], lambda s: s.seed == 0, lambda s: True, 1),
+             ("robust", robust_pairs, lambda s: s.seed < cfg.record_seeds, lambda s: s.seed == 0, cfg.decimate),
+             *[(name, [(lab, s) for _, lab, s in triples], lambda s: False, lambda s: False, 1)
+               for name, triples in held.items()]]
+    scen, folders, record, write_log, thin = [], [], [], [], []
+    for name, pairs, rec, wlog, dec in parts:
+        for lab, s in pairs:
+            scen.append(s)
+            folders.append(_folder(out, name, lab, s.controller.name, s.seed))
+            record.append(rec(s))
+            write_log.append(rec(s) and wlog(s))
+            thin.append(dec)
+    kernel_run = robust_pairs[0][1] if cfg.plant == "analytic" and robust_pairs else None
+    probes = throughput.ProbeLog(warm["workers"])
     t0 = time.perf_counter()
-    paper_res, reused_a = runs.run_into_folders(
-        [s for _, s in paper_pairs], [_folder(out, "paper", lab, s.controller.name, s.seed) for lab, s in paper_pairs],
-        plant=cfg.plant, executor=executor, record=[s.seed == 0 for _, s in paper_pairs],
-        desc="reproduce (a) paper", resume=resume)
-    robust_res, reused_b = runs.run_into_folders(
-        [s for _, s in robust_pairs],
-        [_folder(out, "robust", lab, s.controller.name, s.seed) for lab, s in robust_pairs],
-        plant=cfg.plant, executor=executor, record=[s.seed < cfg.record_seeds for _, s in robust_pairs],
-        desc="reproduce (b) robust", resume=resume, decimate=cfg.decimate,
-        write_log=[s.seed == 0 for _, s in robust_pairs], band_columns=figs.BAND)   # the others: the bands' columns
-    held_res, reused_c = {}, 0
-    for study_name, triples in held.items():
-        held_res[study_name], n = runs.run_into_folders(
-            [s for _, _, s in triples], [_folder(out, study_name, lab, s.controller.name, s.seed)
-                                         for _, lab, s in triples],
-            plant=cfg.plant, executor=executor, desc=f"reproduce (c) {study_name}", resume=resume)
-        reused_c += n
+    every, reused = runs.run_into_folders(
+        scen, folders, plant=cfg.plant, executor=executor, record=record, write_log=write_log, decimate=thin,
+        band_columns=figs.BAND, desc="reproduce (a)-(d)", resume=resume,   # memory-only logs: the bands' columns
+        probe=throughput.probes_for(cfg.plant, cfg.dt, kernel_run), probes=throughput.PROBES,
+        on_probe=probes.add)
     sim_wall = time.perf_counter() - t0
+    by_part, i0 = {}, 0
+    for name, pairs, *_ in parts:
+        by_part[name] = every[i0:i0 + len(pairs)]
+        i0 += len(pairs)
+    paper_res, robust_res = by_part["paper"], by_part["robust"]
+    held_res = {name: by_part[name] for name in held}
     held_pairs = {k: [(lab, s) for _, lab, s in v] for k, v in held.items()}
     all_pairs = paper_pairs + robust_pairs + [p for v in held_pairs.values() for p in v]
     steps = sum(s.updates * s.substeps for _, s in all_pairs)
@@ -386,17 +397,19 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
         written = figs.write_study_figures(out, [("paper", paper_pairs, paper_res),
                                                  ("robust", robust_pairs, robust_res)], executor, stats=stats)
     figures_wall = time.perf_counter() - t3
-    # the bare rate of the plant measured on the study's own workers before the simulation
-    bound = {"physics_bound_s": steps / rates["bare_steps_per_s"], "bare_batch_steps_per_s": rates["bare_steps_per_s"]}
+    # the bare rate of the plant sampled on the study's own workers while it ran (throughput)
+    bare = probes.bare_steps_per_s()
+    slow, fast = probes.spread()
     total = time.perf_counter() - t_start
-    timing = {"plant": cfg.plant, "physics_bound_s": bound["physics_bound_s"],
-              "bare_batch_steps_per_s": bound["bare_batch_steps_per_s"], "workers": rates["workers"],
-              "simulation_s": sim_wall, "startup_s": startup_wall, "compile_or_load_s": rates["startup_s"],
-              "checks_s": check_wall, "stats_s": stats_wall, "figures_s": figures_wall, "total_s": total,
-              "physics_steps": steps, "steps_per_s": steps / sim_wall, "control_updates": updates,
-              "runs": len(all_pairs), "simulation_over_physics_bound": sim_wall / bound["physics_bound_s"]}
-    if "closed_loop_steps_per_s" in rates:   # analytic: the compiled closed loop's rate x workers
-        timing["kernel_bound_s"] = steps / rates["closed_loop_steps_per_s"]
+    timing = {"plant": cfg.plant, "physics_bound_s": steps / bare, "bare_batch_steps_per_s": bare,
+              "bare_probes": len(probes.items), "bare_probe_range_steps_per_s": [slow, fast],
+              "workers": warm["workers"], "simulation_s": sim_wall, "startup_s": startup_wall,
+              "compile_or_load_s": warm["startup_s"], "checks_s": check_wall, "stats_s": stats_wall,
+              "figures_s": figures_wall, "total_s": total, "physics_steps": steps, "steps_per_s": steps / sim_wall,
+              "control_updates": updates, "runs": len(all_pairs),
+              "simulation_over_physics_bound": sim_wall / (steps / bare)}
+    if kernel_run is not None:   # analytic: the compiled closed loop's rate x workers, sampled likewise
+        timing["kernel_bound_s"] = steps / probes.kernel_steps_per_s()
         timing["simulation_over_kernel_bound"] = sim_wall / timing["kernel_bound_s"]
     md = _report(cfg, names, stats, rankings, md_rank, checks, timing, held_md, side, prov)
     rows = [{k: r[k] for k in stx.STATS_COLUMNS} for r in stats]
@@ -411,7 +424,7 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
     diverged = sum(r.status != "ok" for r in paper_res + robust_res + [r for v in held_res.values() for r in v])
     return {"stats": stats, "comparisons": comparisons, "rankings": rankings, "agreement": agreement,
             "checks": checks, "wall_s": sim_wall, "total_s": total, "markdown": md, "steps_per_s": steps / sim_wall,
-            "runs": n_runs, "diverged": diverged, "figures": written, "reused": reused_a + reused_b + reused_c,
+            "runs": n_runs, "diverged": diverged, "figures": written, "reused": reused,
             "heldout": held_summaries, "timing": timing}
 
 
@@ -466,8 +479,13 @@ def _report(cfg, names, stats, rankings, md_rank, checks, timing, held_md, side,
             f"{t['physics_steps']:.3g} physics steps ({t['control_updates']:.3g} control updates) in "
             f"{t['simulation_s']:.1f} s of simulation wall time ({t['steps_per_s']:.3g} steps/s); physics bound "
             f"{t['physics_bound_s']:.1f} s (the same steps at the bare batch rate of the {cfg.plant} plant, "
-            f"{t['bare_batch_steps_per_s']:.3g} steps/s, measured in this run): simulation = "
-            f"{t['simulation_over_physics_bound']:.2f} x the bound.\n\n"
+            f"{t['bare_batch_steps_per_s']:.3g} steps/s, sampled by {t['bare_probes']} probes on the workers while "
+            f"the study ran; single probes {t['bare_probe_range_steps_per_s'][0]:.3g}-"
+            f"{t['bare_probe_range_steps_per_s'][1]:.3g} steps/s): the simulation ran at "
+            f"{1 / t['simulation_over_physics_bound']:.2f} x the bound's rate"
+            + (f"; kernel bound {t['kernel_bound_s']:.1f} s (the compiled closed loop on runs of the study's kind, "
+               f"sampled likewise): {1 / t['simulation_over_kernel_bound']:.2f} x the kernel's rate"
+               if "kernel_bound_s" in t else "") + ".\n\n"
             + "\n".join(check_lines) + "\n\n"
             "Statistics over seeds: median [95 % bootstrap CI of the median] among the successful runs, beside "
             "the failures (diverged, or saturated more than "

@@ -1,53 +1,61 @@
-"""What a study's simulation could cost at best, measured on the workers that run it.
+"""What a study's simulation could cost at best, measured on the workers that run it, while it runs.
 
-`worker_rates` runs one `measure` job per worker of the study's pool, all at once, so the figure is
-the bare rate of the plant *with the same workers* under the same load as the study:
+The physics bound of ``timing.json`` is the study's physics steps divided by the bare rate of its
+plant on the same workers. On a shared machine that rate moves by 2x within seconds (a neighbour's
+load, a core's sibling busy), so one measurement before the study says little about the minutes
+that follow. The rate is therefore sampled *during* the simulation: `Probe` items are interleaved
+with the study's jobs (`auv_mj.batch.runs.run_many`, ``probe=``), spread evenly over its estimated
+cost, and each one times, on whichever worker takes it and under the load the study puts on the
+machine at that moment,
 
 ``mujoco``
     ``mujoco.batch.Batch.step`` of the vehicle's MjModel, hydrodynamics callback installed (the
-    full plant, no controller), `BATCH` simulations on one thread per worker;
+    full plant, no controller): `BATCH` simulations on one thread, `PROBE_STEPS` physics steps;
 ``analytic``
     the compiled plant-only RK4 (`auv_mj.physics.dynamics.batch_rk4`, the step the closed loop
-    calls), `BATCH` vehicles per worker;
+    calls) of `BATCH` vehicles;
 
-and, for the analytic plant, the compiled closed loop itself (`auv_mj.loop.compiled`, PD on a
-short paper-ellipse run, metrics only) per worker: the kernel rate that the study's simulation
-phase is measured against. ``physics_bound_s`` of ``timing.json`` is the study's physics steps
-divided by the summed bare rate.
+and, for the analytic plant, the compiled closed loop (`auv_mj.loop.compiled`) on `KERNEL_BATCH`
+seeds of a run of the study's own kind (`Probe.scenario`, metrics only): the kernel rate, timed as
+the difference between the batch run for 2 `KERNEL_UPDATES` and for `KERNEL_UPDATES` updates, so
+that the per-run set-up (draws, initial states: the same in both) cancels. `ProbeLog`
+collects the probes in the parent: a worker's rate is the probes' steps over their summed time
+(every probe weighs by its duration, as the study's own steps do), the pool's rate that times the
+workers. The probes' own time stays inside the simulation's wall time (about 1 % of it), so the
+ratio reported errs against the study.
 
-Each job first loads (or, on a cold cache, compiles) the compiled kernels by running one tiny
-closed-loop batch, and reports that start-up time apart, so that compilation never counts as
-simulation time.
+`warm_workers`, before the study, has every worker load (or, on a cold cache, compile) the compiled
+kernels, so that compilation never counts as simulation time.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-__all__ = ["measure", "worker_rates", "load_kernels", "BATCH"]
+if TYPE_CHECKING:
+    from auv_mj.loop.scenario import Scenario
+
+__all__ = ["Probe", "ProbeLog", "probes_for", "warm_workers", "load_kernels", "BATCH", "PROBES", "PROBE_STEPS"]
 
 BATCH = 16
-#: physics steps per timed repetition of one job (about 0.3 s on MuJoCo at ~50 k steps/s)
-STEPS = {"mujoco": 16_000, "analytic": 400_000}
-
-
-def _best(fn, repeats: int = 3) -> float:
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+#: probes per simulation phase (spread over its estimated cost), and how often one of them also times
+#: the kernel (every KERNEL_EVERY-th: a kernel probe costs ~3x a bare one)
+PROBES, KERNEL_EVERY = 48, 4
+#: physics steps of one bare probe: ~25-50 ms on MuJoCo, ~10-20 ms analytic (small next to a job)
+PROBE_STEPS = {"mujoco": 4_000, "analytic": 200_000}
+#: runs and control updates of a kernel probe (timed at KERNEL_UPDATES and twice as many)
+KERNEL_BATCH, KERNEL_UPDATES = 8, 500
 
 
 def load_kernels(scenario, plant: str) -> float:
     """Seconds to load (warm cache) or compile (cold) the compiled kernels `scenario` needs on
     `plant`: one control update of it, metrics only (so a command can report start-up apart from
     simulation wall time)."""
-    from dataclasses import replace
-
     from auv_mj.loop.simulation import simulate
 
     t0 = time.perf_counter()
@@ -55,20 +63,43 @@ def load_kernels(scenario, plant: str) -> float:
     return time.perf_counter() - t0
 
 
-def measure(job: tuple[str, float, str, bool]) -> dict:
-    """One worker's start-up time and rates: `job` = (plant, dt [s], integrator, kernel)."""
+def _warm(job: tuple[str, float]) -> float:
+    """One worker's start-up: load the cached kernels (two tiny runs of paper-ellipse)."""
     from auv_mj.loop.scenario import load_scenario
     from auv_mj.loop.simulation import simulate
-    from auv_mj.physics.vehicle import load_vehicle
 
-    plant, dt, integrator, kernel = job
+    plant, dt = job
     t0 = time.perf_counter()
     warm = load_scenario("paper-ellipse", ["duration=0.1", f"dt={dt}"])
-    simulate([warm, warm], plant=plant, record=False, nthread=1)   # load the cached kernels
-    startup = time.perf_counter() - t0
+    simulate([warm, warm], plant=plant, record=False, nthread=1)
+    return time.perf_counter() - t0
+
+
+def warm_workers(pool, plant: str, dt: float) -> dict:
+    """Load the compiled kernels on every worker of `pool` (one job each, all at once); returns the
+    workers and the longest start-up [s]."""
+    from auv_mj.batch.executors import available_cores, map_ordered
+
+    serial = pool.kind == "serial"
+    workers = 1 if serial else max(int(pool.workers or available_cores()), 1)
+    res = map_ordered(_warm, [(plant, float(dt))] * workers, pool, desc=None)
+    return {"workers": available_cores() if serial else workers, "startup_s": max(res)}
+
+
+#: per worker process: the bare stepping function of each (plant, dt, integrator), built once
+_BARE: dict[tuple, Callable[[], int]] = {}
+
+
+def _bare_stepper(plant: str, dt: float, integrator: str) -> Callable[[], int]:
+    """A function that steps `BATCH` bare plants `PROBE_STEPS[plant]` steps from rest (thrusts
+    90 / 80 N held) and returns the steps taken; built once per process."""
+    key = (plant, float(dt), integrator)
+    if key in _BARE:
+        return _BARE[key]
+    from auv_mj.physics.vehicle import load_vehicle
+
     params = load_vehicle()
-    steps = STEPS[plant]
-    per_sim = max(steps // BATCH, 1)
+    per_sim = max(PROBE_STEPS[plant] // BATCH, 1)
     if plant == "mujoco":
         import mujoco
         from mujoco import batch as mj_batch
@@ -77,14 +108,14 @@ def measure(job: tuple[str, float, str, bool]) -> dict:
         from auv_mj.physics import model as mjmodel
 
         hydro.install()
-        model = mjmodel.build_model(params, dt, integrator)
-        b = mj_batch.Batch(model, nsim=BATCH, nthread=1)
+        b = mj_batch.Batch(mjmodel.build_model(params, dt, integrator), nsim=BATCH, nthread=1)
         ctrl = b.bind("ctrl")
 
-        def run():
+        def run() -> int:
             b.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
             ctrl[:] = (90.0, 80.0)
             b.step(nstep=per_sim)
+            return BATCH * per_sim
     else:
         from auv_mj.physics.dynamics import batch_rk4, param_vector
 
@@ -93,31 +124,86 @@ def measure(job: tuple[str, float, str, bool]) -> dict:
         cmd = np.tile((90.0, 80.0), (BATCH, 1))
         zeros2, zeros3, active = np.zeros((BATCH, 2)), np.zeros((BATCH, 3)), np.ones(BATCH, dtype=bool)
 
-        def run():
+        def run() -> int:
             x[:] = 0.0
             batch_rk4(x, cmd, prm, zeros2, zeros3, dt, per_sim, active)
-    out = {"startup_s": startup, "bare_steps_per_s": BATCH * per_sim / _best(run)}
-    if kernel:
-        runs = [load_scenario("paper-ellipse", ["duration=20", f"dt={dt}", f"seed={k}"]) for k in range(BATCH)]
-        n = len(runs) * runs[0].updates * runs[0].substeps
-        out["closed_loop_steps_per_s"] = n / _best(lambda: simulate(runs, plant=plant, record=False, nthread=1), 2)
-    return out
+            return BATCH * per_sim
+    run()   # first call: any lazy set-up out of the timing
+    _BARE[key] = run
+    return run
 
 
-def worker_rates(pool, plant: str, dt: float, integrator: str = "RK4", kernel: bool = False) -> dict:
-    """Summed rates of all the pool's workers, measured at once (one `measure` job each), and the
-    longest start-up; on a serial pool, one job (its rate times the usable cores: the serial engine's
-    compiled loop threads over all of them)."""
-    from auv_mj.batch.executors import available_cores, map_ordered
+@dataclass(frozen=True)
+class Probe:
+    """One timing sample, evaluated by a worker between two of the study's jobs (picklable).
 
-    serial = pool.kind == "serial"
-    workers = 1 if serial else max(int(pool.workers or available_cores()), 1)
-    jobs = [(plant, float(dt), integrator, kernel)] * workers
-    res = map_ordered(measure, jobs, pool, desc=None)
-    scale = available_cores() if serial else 1
-    out = {"workers": workers if not serial else available_cores(),
-           "startup_s": max(r["startup_s"] for r in res),
-           "bare_steps_per_s": scale * sum(r["bare_steps_per_s"] for r in res)}
-    if kernel:
-        out["closed_loop_steps_per_s"] = scale * sum(r["closed_loop_steps_per_s"] for r in res)
-    return out
+    plant, dt, integrator : the study's plant and physics step
+    scenario : a run of the study's kind, or None: with it, the probe also times the compiled closed
+        loop on `KERNEL_BATCH` seeds of it, metrics only (the kernel rate, module docstring)
+    """
+
+    plant: str
+    dt: float
+    integrator: str = "RK4"
+    scenario: Scenario | None = None
+
+    def __call__(self) -> dict:
+        run = _bare_stepper(self.plant, self.dt, self.integrator)
+        t0 = time.perf_counter()
+        steps = run()
+        out = {"bare_steps": steps, "bare_s": time.perf_counter() - t0}
+        if self.scenario is not None:
+            from auv_mj.loop.simulation import simulate
+
+            s = self.scenario
+            seconds = []
+            for m in (1, 2):
+                runs = [replace(s, duration=m * KERNEL_UPDATES * s.control_period, seed=s.seed + k)
+                        for k in range(KERNEL_BATCH)]
+                t0 = time.perf_counter()
+                simulate(runs, plant=self.plant, record=False, nthread=1)
+                seconds.append(time.perf_counter() - t0)
+            out["kernel_s"] = max(seconds[1] - seconds[0], 1e-9)
+            out["kernel_steps"] = KERNEL_BATCH * KERNEL_UPDATES * s.substeps
+        return out
+
+
+def probes_for(plant: str, dt: float, kernel_scenario: Scenario | None = None,
+               integrator: str = "RK4") -> list[Probe]:
+    """The probes a study interleaves with its jobs, taken in turn (`auv_mj.batch.runs.run_many`):
+    bare ones, and with `kernel_scenario` every `KERNEL_EVERY`-th also timing the kernel on it."""
+    bare = Probe(plant, float(dt), integrator)
+    if kernel_scenario is None:
+        return [bare]
+    return [Probe(plant, float(dt), integrator, kernel_scenario)] + [bare] * (KERNEL_EVERY - 1)
+
+
+class ProbeLog:
+    """The probes' results, collected in the parent (`add` is run_many's ``on_probe``)."""
+
+    def __init__(self, workers: int):
+        self.workers = max(int(workers), 1)
+        self.items: list[dict] = []
+
+    def add(self, result: dict) -> None:
+        self.items.append(result)
+
+    def _rate(self, steps: str, seconds: str) -> float:
+        got = [r for r in self.items if steps in r]
+        if not got:
+            raise RuntimeError("no probe ran: the bound cannot be measured")
+        return self.workers * sum(r[steps] for r in got) / sum(r[seconds] for r in got)
+
+    def bare_steps_per_s(self) -> float:
+        """The pool's bare rate: a worker's (probes' steps over their time) times the workers."""
+        return self._rate("bare_steps", "bare_s")
+
+    def kernel_steps_per_s(self) -> float:
+        """The pool's compiled closed-loop rate (probes with a scenario)."""
+        return self._rate("kernel_steps", "kernel_s")
+
+    def spread(self) -> tuple[float, float]:
+        """The slowest and fastest single bare probe, as pool rates [steps/s] (how much the machine
+        moved during the phase)."""
+        r = [self.workers * x["bare_steps"] / x["bare_s"] for x in self.items]
+        return min(r), max(r)
