@@ -9,6 +9,7 @@ is validated the same way whether it comes from a file, an override or code.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import numbers
 import tomllib
@@ -128,10 +129,16 @@ def _convert(value, tp, key: str, source: str | None):
     raise TypeError(f"unsupported config annotation {_type_name(tp)} at {key}")
 
 
+@functools.cache
+def _schema(cls) -> tuple[dict, dict]:
+    """The resolved type hints and init fields of dataclass `cls`, once per class
+    (`typing.get_type_hints` compiles every string annotation anew on each call: ~0.3 ms a class)."""
+    return typing.get_type_hints(cls), {f.name: f for f in dataclasses.fields(cls) if f.init}
+
+
 def build(cls, data: Mapping, *, source: str | None = None, prefix: str = ""):
     """Instantiate dataclass `cls` from `data`, recursively; unknown keys are errors."""
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    hints, fields = _schema(cls)
     unknown = sorted(set(data) - set(fields))
     if unknown:
         where = f"{prefix}." if prefix else ""

@@ -47,6 +47,7 @@ loop's rate on runs of the study's kind).
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -318,13 +319,13 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
             thin.append(dec)
     kernel_run = robust_pairs[0][1] if cfg.plant == "analytic" and robust_pairs else None
     probes = throughput.ProbeLog(warm["workers"])
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     every, reused = runs.run_into_folders(
         scen, folders, plant=cfg.plant, executor=executor, record=record, write_log=write_log, decimate=thin,
         band_columns=figs.BAND, desc="reproduce (a)-(d)", resume=resume,   # memory-only logs: the bands' columns
         probe=throughput.probes_for(cfg.plant, cfg.dt, kernel_run), probes=throughput.PROBES,
         on_probe=probes.add)
-    sim_wall = time.perf_counter() - t0
+    sim_wall, sim_main_cpu = time.perf_counter() - t0, time.process_time() - c0
     by_part, i0 = {}, 0
     for name, pairs, *_ in parts:
         by_part[name] = every[i0:i0 + len(pairs)]
@@ -336,38 +337,44 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
     steps = sum(s.updates * s.substeps for _, s in all_pairs)
     updates = sum(s.updates for _, s in all_pairs)
 
-    other = "analytic" if cfg.plant == "mujoco" else "mujoco"
-    checks: dict = {"plant": cfg.plant, "dt": cfg.dt}
-    t1 = time.perf_counter()
-    if cfg.check_plant and cfg.cross_seeds > 0:
-        by_study = {"paper": paper_pairs, "robust": robust_pairs, **held_pairs}
-        res_by = {"paper": paper_res, "robust": robust_res, **held_res}
-        sample = _cross_sample(by_study, cfg.cross_seeds)
-        again = runs.run_many([by_study[st][i][1] for st, i in sample], plant=other, executor=executor,
-                               desc=f"reproduce: {other} re-run of {cfg.cross_seeds} seed(s) per cell")
-        mine = [res_by[st][i] for st, i in sample]
-        diff = _metric_diffs(mine, again)
-        cells: dict[str, float] = {}
-        for (st, i), a, b in zip(sample, mine, again, strict=True):
-            d = _metric_diffs([a], [b])["max_abs"]
-            key = f"{st}/{by_study[st][i][0]}/{a.scenario.controller.name}"
-            cells[key] = max(cells.get(key, 0.0), d)
-        worst = max(cells, key=lambda k: cells[k]) if cells else ""
-        diff.update({"other_plant": other, "cells": len(cells), "seeds_per_cell": cfg.cross_seeds,
-                     "worst_cell": worst, "status_mismatches": sum(a.status != b.status for a, b in
-                                                                   zip(mine, again, strict=True))})
-        checks["mujoco_vs_analytic"] = diff
-    if cfg.check_step and cfg.dt != 0.01:
-        fine_pairs = paper_scenarios(cfg, tuned.load_gains(names["paper_gains"]), extra, dt=0.01, seeds=(0,))
-        fine = runs.run_many([s for _, s in fine_pairs], plant="mujoco", executor=executor,
-                              desc="reproduce: dt = 0.01 s re-run of (a), seed 0")
-        coarse = {(label, s.controller.name): r
-                  for (label, s), r in zip(paper_pairs, paper_res, strict=False) if s.seed == 0}
-        checks["step_dt_vs_0.01"] = _metric_diffs([coarse[label, s.controller.name] for label, s in fine_pairs],
-                                                  fine)
-    check_wall = time.perf_counter() - t1
+    # the checks' runs go to the workers from a side thread while this one computes the statistics
+    # (they need only the results): the checks' jobs and the bootstrap overlap instead of each
+    # leaving cores idle in turn
+    def run_checks() -> tuple[dict, float]:
+        other = "analytic" if cfg.plant == "mujoco" else "mujoco"
+        checks: dict = {"plant": cfg.plant, "dt": cfg.dt}
+        t1 = time.perf_counter()
+        if cfg.check_plant and cfg.cross_seeds > 0:
+            by_study = {"paper": paper_pairs, "robust": robust_pairs, **held_pairs}
+            res_by = {"paper": paper_res, "robust": robust_res, **held_res}
+            sample = _cross_sample(by_study, cfg.cross_seeds)
+            again = runs.run_many([by_study[st][i][1] for st, i in sample], plant=other, executor=executor,
+                                   desc=f"reproduce: {other} re-run of {cfg.cross_seeds} seed(s) per cell")
+            mine = [res_by[st][i] for st, i in sample]
+            diff = _metric_diffs(mine, again)
+            cells: dict[str, float] = {}
+            for (st, i), a, b in zip(sample, mine, again, strict=True):
+                d = _metric_diffs([a], [b])["max_abs"]
+                key = f"{st}/{by_study[st][i][0]}/{a.scenario.controller.name}"
+                cells[key] = max(cells.get(key, 0.0), d)
+            worst = max(cells, key=lambda k: cells[k]) if cells else ""
+            diff.update({"other_plant": other, "cells": len(cells), "seeds_per_cell": cfg.cross_seeds,
+                         "worst_cell": worst, "status_mismatches": sum(a.status != b.status for a, b in
+                                                                       zip(mine, again, strict=True))})
+            checks["mujoco_vs_analytic"] = diff
+        if cfg.check_step and cfg.dt != 0.01:
+            fine_pairs = paper_scenarios(cfg, tuned.load_gains(names["paper_gains"]), extra, dt=0.01, seeds=(0,))
+            fine = runs.run_many([s for _, s in fine_pairs], plant="mujoco", executor=executor,
+                                  desc="reproduce: dt = 0.01 s re-run of (a), seed 0")
+            coarse = {(label, s.controller.name): r
+                      for (label, s), r in zip(paper_pairs, paper_res, strict=False) if s.seed == 0}
+            checks["step_dt_vs_0.01"] = _metric_diffs([coarse[label, s.controller.name] for label, s in fine_pairs],
+                                                      fine)
+        return checks, time.perf_counter() - t1
 
     t2 = time.perf_counter()
+    side_thread = ThreadPoolExecutor(1, thread_name_prefix="auv_mj-checks")
+    checks_done = side_thread.submit(run_checks)
     samples = _samples("paper", paper_pairs, paper_res) + _samples("robust", robust_pairs, robust_res)
     stats, comparisons, rankings = stx.summarize(samples)
     held_samples = {k: heldout.samples(k, held[k], held_res[k], float(prov["max_saturation"])) for k in held}
@@ -382,6 +389,11 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
     stx.write_stats(stats, comparisons, out)
 
     artifacts.write_combined([r for r in paper_res if r.log is not None], out)   # part (a), seed 0 of each pair
+    try:
+        checks, check_wall = checks_done.result()
+    finally:
+        side_thread.shutdown()
+    checks_and_stats_wall = time.perf_counter() - t2
 
     paper = load_paper_tables()
     md_rank, agreement = ranking_report(stats, paper)
@@ -403,11 +415,20 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
     total = time.perf_counter() - t_start
     timing = {"plant": cfg.plant, "physics_bound_s": steps / bare, "bare_batch_steps_per_s": bare,
               "bare_probes": len(probes.items), "bare_probe_range_steps_per_s": [slow, fast],
-              "workers": warm["workers"], "simulation_s": sim_wall, "startup_s": startup_wall,
+              "workers": warm["workers"], "simulation_s": sim_wall,
+              # CPU seconds of this (the main) process during the simulation: receiving the results,
+              # writing every run's folder; on a machine with as many cores as workers it is taken
+              # from them
+              "simulation_main_cpu_s": sim_main_cpu, "startup_s": startup_wall,
               "compile_or_load_s": warm["startup_s"], "checks_s": check_wall, "stats_s": stats_wall,
+              # the checks and the statistics run at the same time (checks on the workers): together
+              "checks_and_stats_s": checks_and_stats_wall,
               "figures_s": figures_wall, "total_s": total, "physics_steps": steps, "steps_per_s": steps / sim_wall,
               "control_updates": updates, "runs": len(all_pairs),
-              "simulation_over_physics_bound": sim_wall / (steps / bare)}
+              "simulation_over_physics_bound": sim_wall / (steps / bare),
+              # what is not simulation, as a share of the wall time; Numba's one-time compilation of
+              # a cold cache (compile_or_load_s, reported apart) counted in neither
+              "outside_simulation_share": (total - sim_wall - warm["startup_s"]) / (total - warm["startup_s"])}
     if kernel_run is not None:   # analytic: the compiled closed loop's rate x workers, sampled likewise
         timing["kernel_bound_s"] = steps / probes.kernel_steps_per_s()
         timing["simulation_over_kernel_bound"] = sim_wall / timing["kernel_bound_s"]
@@ -485,7 +506,9 @@ def _report(cfg, names, stats, rankings, md_rank, checks, timing, held_md, side,
             f"{1 / t['simulation_over_physics_bound']:.2f} x the bound's rate"
             + (f"; kernel bound {t['kernel_bound_s']:.1f} s (the compiled closed loop on runs of the study's kind, "
                f"sampled likewise): {1 / t['simulation_over_kernel_bound']:.2f} x the kernel's rate"
-               if "kernel_bound_s" in t else "") + ".\n\n"
+               if "kernel_bound_s" in t else "")
+            + f". Outside the simulation (checks, statistics, figures, files): "
+              f"{100 * t['outside_simulation_share']:.1f} % of the wall time.\n\n"
             + "\n".join(check_lines) + "\n\n"
             "Statistics over seeds: median [95 % bootstrap CI of the median] among the successful runs, beside "
             "the failures (diverged, or saturated more than "

@@ -5,8 +5,10 @@ plant on the same workers. On a shared machine that rate moves by 2x within seco
 load, a core's sibling busy), so one measurement before the study says little about the minutes
 that follow. The rate is therefore sampled *during* the simulation: `Probe` items are interleaved
 with the study's jobs (`auv_mj.batch.runs.run_many`, ``probe=``), spread evenly over its estimated
-cost, and each one times, on whichever worker takes it and under the load the study puts on the
-machine at that moment,
+cost, and each one times, on whichever worker takes it, by that worker's CPU clock (so that time
+the worker waits for a core -- the study's own main process writing files, anything else -- is
+not taken from the bound: it counts against the study) but at the speed the machine's cores have
+at that moment,
 
 ``mujoco``
     ``mujoco.batch.Batch.step`` of the vehicle's MjModel, hydrodynamics callback installed (the
@@ -149,9 +151,9 @@ class Probe:
 
     def __call__(self) -> dict:
         run = _bare_stepper(self.plant, self.dt, self.integrator)
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         steps = run()
-        out = {"bare_steps": steps, "bare_s": time.perf_counter() - t0}
+        out = {"bare_steps": steps, "bare_s": time.process_time() - t0}
         if self.scenario is not None:
             from auv_mj.loop.simulation import simulate
 
@@ -160,9 +162,9 @@ class Probe:
             for m in (1, 2):
                 runs = [replace(s, duration=m * KERNEL_UPDATES * s.control_period, seed=s.seed + k)
                         for k in range(KERNEL_BATCH)]
-                t0 = time.perf_counter()
+                t0 = time.process_time()
                 simulate(runs, plant=self.plant, record=False, nthread=1)
-                seconds.append(time.perf_counter() - t0)
+                seconds.append(time.process_time() - t0)
             out["kernel_s"] = max(seconds[1] - seconds[0], 1e-9)
             out["kernel_steps"] = KERNEL_BATCH * KERNEL_UPDATES * s.substeps
         return out

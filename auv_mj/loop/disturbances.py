@@ -365,10 +365,15 @@ class Disturbances:
     draws : sequence of Draws, optional
         Each run's once-per-run draws (`draw`); they give the constant current and the thruster
         effectiveness and fault. Without them: the configured constant current, ideal thrusters.
+    noise : bool
+        Draw the measurement noise (False where a navigation filter's sensors replace it: `measure`
+        then returns the state; `noise_sigma` stays the configured one). The noise has its own
+        stream, so the other draws are the same either way.
     """
 
     def __init__(self, configs: Sequence[DisturbanceConfig], seeds: Sequence[int],
-                 true_params: Sequence[VehicleParams], period: float, draws: Sequence[Draws] | None = None):
+                 true_params: Sequence[VehicleParams], period: float, draws: Sequence[Draws] | None = None,
+                 noise: bool = True):
         self.n = len(configs)
         self.period = float(period)
         cfg = list(configs)
@@ -401,7 +406,7 @@ class Disturbances:
         self._current = (_Blocks(gens[CURRENT_GM], 2, lambda g, shape: g.standard_normal(shape))
                          if self.current_sigma.any() else None)
         self._noise = (_Blocks(gens[NOISE], 6, lambda g, shape: g.standard_normal(shape))
-                       if self.noise_sigma.any() else None)
+                       if noise and self.noise_sigma.any() else None)
         self._gm = np.zeros((self.n, 2))
         self._gm_started = False
         self.last_delta = np.zeros(self.n)

@@ -140,9 +140,12 @@ def simulate(scenarios: Sequence[Scenario], plant: str = "mujoco", record: bool 
     state0 = np.array([s.initial() for s in runs], dtype=float)
     autopilot = Autopilot(path, s0.guidance, s0.controller.name, [s.controller.gains for s in runs],
                           [s.controller.surge for s in runs], s0.controller.allocation, nominal, T, updates=K)
-    dist = Disturbances([s.disturbance for s in runs], [s.seed for s in runs], true_params, T, draws)
-    acc = MetricsAccumulator(n, T, s0.metrics)
     nav = NavigationRuns([s.navigation for s in runs], [s.seed for s in runs], autopilot.config.nominal, T)
+    # with the navigation filter its sensors replace the measurement noise (docs/model.md §8): the
+    # noise stream is not drawn (its numbers would go unused; the other streams are their own)
+    dist = Disturbances([s.disturbance for s in runs], [s.seed for s in runs], true_params, T, draws,
+                        noise=not nav.on)
+    acc = MetricsAccumulator(n, T, s0.metrics)
     switching = s0.guidance.switching != "off"
     table = leg_table(path, switching)
     legs = None if table is None else LegMetricsAccumulator(n, T, table, path.points)   # pyright: ignore[reportAttributeAccessIssue]  # survey paths only
