@@ -107,6 +107,15 @@ def _check_reproduce_folder(out, seeds, paper_seeds, heldout_seeds):
     timing = json.loads((out / "timing.json").read_text())
     assert timing["plant"] == "mujoco" and 0 < timing["physics_bound_s"] < timing["simulation_s"]
     assert {"simulation_s", "total_s", "checks_s", "stats_s", "figures_s"} <= set(timing)
+    # the bound from the probes between the jobs; the checks ran beside the statistics
+    from auv_mj.experiments import throughput
+
+    assert timing["bare_probes"] == throughput.PROBES
+    lo, hi = timing["bare_probe_range_steps_per_s"]
+    assert 0 < lo <= timing["bare_batch_steps_per_s"] <= hi
+    assert max(timing["checks_s"], timing["stats_s"]) <= timing["checks_and_stats_s"] <= (
+        timing["checks_s"] + timing["stats_s"] + 5.0)
+    assert 0 < timing["outside_simulation_share"] < 1 and 0 < timing["simulation_main_cpu_s"]
     one = json.loads(next((out / "runs" / "robust").rglob("metrics.json")).read_text())
     assert set(one["draws"]) >= {"parameter_factors", "thrust_effectiveness", "current", "fault"}
     figs = {p.name for p in (out / "figures").iterdir()}
