@@ -147,3 +147,12 @@ def test_the_probes_rate_weighs_each_probe_by_its_time_and_counts_every_worker()
     assert out["bare_steps"] == throughput.BATCH * (throughput.PROBE_STEPS["analytic"] // throughput.BATCH)
     assert out["kernel_steps"] == throughput.KERNEL_BATCH * throughput.KERNEL_UPDATES * kernel_run.substeps == 20_000
     assert out["bare_s"] > 0 and out["kernel_s"] > 0
+    # a study whose runs were all read back (--resume) ran no probe: they run once it is done
+    from auv_mj.batch.executors import running
+
+    empty = throughput.ProbeLog(workers=1)
+    with running("serial") as pool:
+        empty.fill(pool, probes[1:], count=3)
+        assert len(empty.items) == 3 and empty.bare_steps_per_s() > 0
+        empty.fill(pool, probes[1:], count=3)   # not again once it has some
+    assert len(empty.items) == 3

@@ -319,13 +319,14 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
             thin.append(dec)
     kernel_run = robust_pairs[0][1] if cfg.plant == "analytic" and robust_pairs else None
     probes = throughput.ProbeLog(warm["workers"])
+    probe_cycle = throughput.probes_for(cfg.plant, cfg.dt, kernel_run)
     t0, c0 = time.perf_counter(), time.process_time()
     every, reused = runs.run_into_folders(
         scen, folders, plant=cfg.plant, executor=executor, record=record, write_log=write_log, decimate=thin,
         band_columns=figs.BAND, desc="reproduce (a)-(d)", resume=resume,   # memory-only logs: the bands' columns
-        probe=throughput.probes_for(cfg.plant, cfg.dt, kernel_run), probes=throughput.PROBES,
-        on_probe=probes.add)
+        probe=probe_cycle, probes=throughput.PROBES, on_probe=probes.add)
     sim_wall, sim_main_cpu = time.perf_counter() - t0, time.process_time() - c0
+    probes.fill(executor, probe_cycle)   # (only if every run was read back: none ran)
     by_part, i0 = {}, 0
     for name, pairs, *_ in parts:
         by_part[name] = every[i0:i0 + len(pairs)]

@@ -170,6 +170,10 @@ class Probe:
         return out
 
 
+def _call(probe: Probe) -> dict:
+    return probe()
+
+
 def probes_for(plant: str, dt: float, kernel_scenario: Scenario | None = None,
                integrator: str = "RK4") -> list[Probe]:
     """The probes a study interleaves with its jobs, taken in turn (`auv_mj.batch.runs.run_many`):
@@ -189,6 +193,15 @@ class ProbeLog:
 
     def add(self, result: dict) -> None:
         self.items.append(result)
+
+    def fill(self, pool, probes: list[Probe], count: int = PROBES) -> None:
+        """If no probe ran (every run was read back by ``--resume``), run `count` of `probes` (taken
+        in turn) now, on the pool's idle workers: a bound of a moment, not of the study's minutes."""
+        from auv_mj.batch.executors import map_ordered
+
+        if not self.items:
+            for r in map_ordered(_call, [probes[k % len(probes)] for k in range(count)], pool, desc=None):
+                self.add(r)
 
     def _rate(self, steps: str, seconds: str) -> float:
         got = [r for r in self.items if steps in r]
