@@ -305,7 +305,9 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
     startup_wall = time.perf_counter() - t_up
     # all four parts as one stream of jobs, longest first (no worker idles at the end of a part),
     # with the probes of the physics bound between them (`throughput`: sampled while the study runs)
-    parts = [("paper", [(lab, s) for lab, s in paper_pairs], lambda s: s.seed == 0, lambda s: True, 1),
+    # per part: its (label, scenario) pairs, which runs keep a log, which of those write it (the
+    # others: the bands' columns, in memory), the log thinning
+    parts = [("paper", paper_pairs, lambda s: s.seed == 0, lambda s: True, 1),
              ("robust", robust_pairs, lambda s: s.seed < cfg.record_seeds, lambda s: s.seed == 0, cfg.decimate),
              *[(name, [(lab, s) for _, lab, s in triples], lambda s: False, lambda s: False, 1)
                for name, triples in held.items()]]
