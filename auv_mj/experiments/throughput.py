@@ -3,12 +3,12 @@
 The physics bound of ``timing.json`` is the study's physics steps divided by the bare rate of its
 plant on the same workers. On a shared machine that rate moves by 2-3x within seconds (the
 development VM's bare ``mj_step`` took 6-14 us in one quiet process), so one measurement before the
-study says little about the minutes that follow (it gave 0.59-1.03x for the same code). The rate is therefore sampled *during* the simulation: `Probe` items are interleaved
-with the study's jobs (`auv_mj.batch.runs.run_many`, ``probe=``), spread evenly over its estimated
-cost, and each one times, on whichever worker takes it, by that worker's CPU clock (so that time
-the worker waits for a core -- the study's own main process writing files, anything else -- is
-not taken from the bound: it counts against the study) but at the speed the machine's cores have
-at that moment,
+study says little about the minutes that follow (it gave 0.59-1.03x for the same code). The rate is
+therefore sampled *during* the simulation: `Probe` items are interleaved with the study's jobs
+(`auv_mj.batch.runs.run_many`, ``probe=``), spread evenly over its estimated cost, and each one
+times, on whichever worker takes it, by that worker's CPU clock (so that time the worker waits for a
+core -- the study's own main process writing files, anything else -- is not taken from the bound: it
+counts against the study) but at the speed the machine's cores have at that moment,
 
 ``mujoco``
     ``mujoco.batch.Batch.step`` of the vehicle's MjModel, hydrodynamics callback installed (the
