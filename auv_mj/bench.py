@@ -68,6 +68,7 @@ from mujoco import batch as mj_batch
 
 from auv_mj.physics import hydro, plants
 from auv_mj.physics import model as mjmodel
+from auv_mj.physics.dynamics import plant_only_stepper
 from auv_mj.physics.vehicle import load_vehicle
 
 __all__ = ["plant_benchmark", "run_benchmarks", "format_report"]
@@ -505,7 +506,7 @@ def rl_benchmark(num_envs: int = 1000, steps: int = 200, single_steps: int = 100
             venv.step(actions[k % 16])
     t_vec = _timed(vector_run)
     # the compiled closed loop on the same plant and step, per CPU second of one thread, timed in
-    # turn with the vector env's CPU seconds (all its threads): `_paired`
+    # turn with the one-thread vector env's CPU seconds: `_paired`
     from auv_mj.loop.scenario import load_scenario
     from auv_mj.loop.simulation import simulate
 
@@ -585,7 +586,11 @@ def compiled_benchmark(duration: float = 630.0, batch: int = 64, batch_duration:
                  for k in range(runs_per_core)]
     steps_core = runs_per_core * core_runs[0].updates * core_runs[0].substeps
     # the closed loop and the plant-only RK4 on the same vehicles and steps, timed alternately
-    run_plant = _plant_only_run(core_runs[0], runs_per_core, core_runs[0].updates * core_runs[0].substeps)
+    # (the plant-only RK4 on runs_per_core vehicles: the closed loop's work without guidance, law,
+    # disturbances, metrics or Python)
+    run_plant = plant_only_stepper(core_runs[0].vehicle_params(), runs_per_core, core_runs[0].dt,
+                                   core_runs[0].updates * core_runs[0].substeps)
+    run_plant()   # warm
     run_core = lambda: simulate(core_runs, plant="analytic", record=False, nthread=1)  # noqa: E731
     ratio, plant_t, core = _paired(run_plant, run_core, time.perf_counter)
     ratio_cpu, plant_cpu, core_cpu = _paired(run_plant, run_core, time.process_time)
@@ -631,25 +636,6 @@ def compiled_benchmark(duration: float = 630.0, batch: int = 64, batch_duration:
         "mujoco_closed_loop_steps_per_cpu_s": steps_mj_core / mj_core_cpu,
         "mujoco_bare_mj_step_steps_per_cpu_s": _bare_cpu_rate(model, 20_000),
     }
-
-
-def _plant_only_run(scenario, n: int, steps: int):
-    """A function running the compiled plant-only RK4 (`dynamics.batch_rk4`, the step the closed
-    loop calls) `steps` steps on `n` vehicles of `scenario`'s plant, one thread, thrusts held: the
-    closed loop's work without guidance, law, disturbances, metrics or Python (called once)."""
-    from auv_mj.physics.dynamics import batch_rk4, param_vector
-
-    p = scenario.vehicle_params()
-    prm = np.ascontiguousarray(param_vector([p] * n))
-    x = np.zeros((n, 8 if p.thruster_tau > 0 else 6))   # 8 columns: thruster lag states (AnalyticPlant)
-    cmd = np.tile((90.0, 80.0), (n, 1))
-    cur, tau, active = np.zeros((n, 2)), np.zeros((n, 3)), np.ones(n, dtype=bool)
-
-    def run():
-        x[:] = 0.0
-        batch_rk4(x, cmd, prm, cur, tau, scenario.dt, steps, active)
-    run()
-    return run
 
 
 def _bare_cpu_rate(model, steps: int) -> float:

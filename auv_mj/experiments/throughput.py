@@ -37,8 +37,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 if TYPE_CHECKING:
     from auv_mj.loop.scenario import Scenario
 
@@ -119,17 +117,9 @@ def _bare_stepper(plant: str, dt: float, integrator: str) -> Callable[[], int]:
             b.step(nstep=per_sim)
             return BATCH * per_sim
     else:
-        from auv_mj.physics.dynamics import batch_rk4, param_vector
+        from auv_mj.physics.dynamics import plant_only_stepper
 
-        prm = np.ascontiguousarray(param_vector([params] * BATCH))
-        x = np.zeros((BATCH, 8 if params.thruster_tau > 0 else 6))   # 8 columns: thruster lag states
-        cmd = np.tile((90.0, 80.0), (BATCH, 1))
-        zeros2, zeros3, active = np.zeros((BATCH, 2)), np.zeros((BATCH, 3)), np.ones(BATCH, dtype=bool)
-
-        def run() -> int:
-            x[:] = 0.0
-            batch_rk4(x, cmd, prm, zeros2, zeros3, dt, per_sim, active)
-            return BATCH * per_sim
+        run = plant_only_stepper(params, BATCH, dt, per_sim)
     run()   # first call: any lazy set-up out of the timing
     _BARE[key] = run
     return run

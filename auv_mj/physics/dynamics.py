@@ -46,7 +46,7 @@ __all__ = [
     "STATE", "S", "MEASURED", "PARAMS", "P", "NPARAM", "param_vector", "mass_matrix", "coriolis_matrix",
     "damping_matrix", "rotation",
     "thrust_to_tau", "saturate", "derivative", "rk4_step", "state_derivative", "batch_state_derivative",
-    "batch_rk4",
+    "batch_rk4", "plant_only_stepper",
 ]
 
 #: the plant state, one row per run: the pose in the inertial frame x, y [m], psi [rad]; the body-frame
@@ -253,3 +253,20 @@ def batch_rk4(x, cmd, prm, current, tau_e, h, nstep, active):
             rk4_step(row, prm[i], lag, h, cmd[i, 0], cmd[i, 1], current[i, 0], current[i, 1], tau_e[i, 0],
                      tau_e[i, 1], tau_e[i, 2])
         x[i] = row[: x.shape[1]]
+
+
+def plant_only_stepper(params: VehicleParams, n: int, h: float, nstep: int):
+    """A function that puts `n` vehicles of `params` at rest and advances them `nstep` steps of
+    `batch_rk4` (h [s], thrusts 90 / 80 N held, no current or disturbance), returning the steps
+    taken (n * nstep): the plant-only step of the compiled closed loop, the reference its rate is
+    measured against (`auv_mj.bench`, the probes of `auv_mj.experiments.throughput`)."""
+    prm = np.ascontiguousarray(param_vector([params] * n))
+    x = np.zeros((n, 8 if params.thruster_tau > 0 else 6))   # 8 columns: thruster lag states (AnalyticPlant)
+    cmd = np.tile((90.0, 80.0), (n, 1))
+    current, tau_e, active = np.zeros((n, 2)), np.zeros((n, 3)), np.ones(n, dtype=bool)
+
+    def run() -> int:
+        x[:] = 0.0
+        batch_rk4(x, cmd, prm, current, tau_e, h, nstep, active)
+        return n * nstep
+    return run
