@@ -112,6 +112,8 @@ def test_sparse_kernels_equal_the_dense_products():
         ekf.predict(xh, P, prm, 0.05, 80.0, 60.0, qd, A, FP)
         A6 = np.empty((6, 6))
         ekf.jacobian(prm, x0, A6)
+        for j in range(6):   # the structure predict's written-out sums cover (ekf._A_LO, ekf._A_HI)
+            assert not A6[j, :ekf._A_LO[j]].any() and not A6[j, ekf._A_HI[j]:].any()
         F = np.eye(n)
         F[0:6, 2:8] += 0.05 * A6
         np.testing.assert_allclose(P, F @ P0 @ F.T + np.diag(qd), rtol=1e-12, atol=1e-12 * np.abs(P0).max())

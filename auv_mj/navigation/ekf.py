@@ -22,8 +22,9 @@ Measurement update (`update`, m = 1 or 2 rows of H, innovation nu = z - h(x), R 
 Both covariance updates are symmetric for any P and K, and are formed as their upper triangles
 and mirrored, so P stays exactly symmetric. The Joseph form is evaluated expanded,
 P - K (H P) - q K^T + K R K^T with q = (I - K H) P H^T, in O(n^2 m) operations instead of O(n^3).
-The kernels visit only the structural non-zeros of A (`_A_LO`, `_A_HI`) and of H (one or two unit
-entries per row, so P H^T is a column pick); the terms they skip are exact zeros.
+The kernels visit only the structural non-zeros of A (`_A_LO`, `_A_HI`: `predict` writes its sums
+out over them) and of H (one or two unit entries per row, so P H^T is a column pick); the terms
+they skip are exact zeros.
 """
 
 from __future__ import annotations
@@ -129,28 +130,44 @@ def predict(xh, P, prm, T, t_port, t_stbd, qd, A, FP, nx=NX):
     for j in range(6):
         xh[j] += 0.5 * T * (f[j] + g[j])
     # F = I + T A with A non-zero in rows 0..5, columns 2..7 (psi .. V_y): FP = P + T A P, whose
-    # rows 6.. are P's (only rows 0..5 are formed, in FP). Each row j of A sums only over its
-    # structural non-zeros m in [_A_LO[j], _A_HI[j]) (`jacobian`): the terms left out are exact
-    # zeros, so the sums equal the dense ones bit for bit (finite P).
-    for j in range(6):
-        lo, hi = _A_LO[j], _A_HI[j]
-        for b in range(nx):
-            acc = 0.0
-            for m in range(lo, hi):
-                acc += A[j, m] * P[2 + m, b]
-            FP[j, b] = P[j, b] + T * acc
+    # rows 6.. are P's (only rows 0..5 are formed, in FP). Row j of A has its structural non-zeros
+    # in columns [_A_LO[j], _A_HI[j]) (`jacobian`): rows 0-1 (x_dot, y_dot) in psi, u, v; row 2
+    # (psi_dot) in r; rows 3-5 in all six. The sums are written out over exactly those, each in
+    # ascending order from 0.0 as a loop over them would add: the terms left out are exact zeros,
+    # so FP equals the dense product bit for bit (finite P), and the straight-line code over a
+    # column's six loads is ~2x the speed of the loops over the bounds.
+    a00, a01, a02 = A[0, 0], A[0, 1], A[0, 2]
+    a10, a11, a12 = A[1, 0], A[1, 1], A[1, 2]
+    a23 = A[2, 3]
+    a30, a31, a32, a33, a34, a35 = A[3, 0], A[3, 1], A[3, 2], A[3, 3], A[3, 4], A[3, 5]
+    a40, a41, a42, a43, a44, a45 = A[4, 0], A[4, 1], A[4, 2], A[4, 3], A[4, 4], A[4, 5]
+    a50, a51, a52, a53, a54, a55 = A[5, 0], A[5, 1], A[5, 2], A[5, 3], A[5, 4], A[5, 5]
+    for b in range(nx):
+        p2, p3, p4, p5, p6, p7 = P[2, b], P[3, b], P[4, b], P[5, b], P[6, b], P[7, b]
+        FP[0, b] = P[0, b] + T * (((0.0 + a00 * p2) + a01 * p3) + a02 * p4)
+        FP[1, b] = P[1, b] + T * (((0.0 + a10 * p2) + a11 * p3) + a12 * p4)
+        FP[2, b] = P[2, b] + T * (0.0 + a23 * p5)
+        FP[3, b] = P[3, b] + T * ((((((0.0 + a30 * p2) + a31 * p3) + a32 * p4) + a33 * p5) + a34 * p6) + a35 * p7)
+        FP[4, b] = P[4, b] + T * ((((((0.0 + a40 * p2) + a41 * p3) + a42 * p4) + a43 * p5) + a44 * p6) + a45 * p7)
+        FP[5, b] = P[5, b] + T * ((((((0.0 + a50 * p2) + a51 * p3) + a52 * p4) + a53 * p5) + a54 * p6) + a55 * p7)
     # P = FP F^T = FP + T FP A^T, symmetric, formed as its upper triangle and mirrored: the
-    # 6 x 6 block of the vehicle states from FP's rows; rows 0..5 beyond column 5 are FP's (A has
+    # 6 x 6 block of the vehicle states from FP's rows (entry (a, j) = FP[a, j] + T FP[a, 2:8] . A[j],
+    # over row j's non-zeros in the same order as above); rows 0..5 beyond column 5 are FP's (A has
     # no rows there), and so by symmetry are columns 0..5 of the rows below; the block of the
     # constant states (rows and columns 6..) keeps P's values
     for a in range(6):
-        for j in range(a, 6):
-            acc = 0.0
-            for m in range(_A_LO[j], _A_HI[j]):
-                acc += FP[a, 2 + m] * A[j, m]
-            v = FP[a, j] + T * acc
-            P[a, j] = v
-            P[j, a] = v
+        f2, f3, f4, f5, f6, f7 = FP[a, 2], FP[a, 3], FP[a, 4], FP[a, 5], FP[a, 6], FP[a, 7]
+        d0 = ((0.0 + f2 * a00) + f3 * a01) + f4 * a02
+        d1 = ((0.0 + f2 * a10) + f3 * a11) + f4 * a12
+        d2 = 0.0 + f5 * a23
+        d3 = (((((0.0 + f2 * a30) + f3 * a31) + f4 * a32) + f5 * a33) + f6 * a34) + f7 * a35
+        d4 = (((((0.0 + f2 * a40) + f3 * a41) + f4 * a42) + f5 * a43) + f6 * a44) + f7 * a45
+        d5 = (((((0.0 + f2 * a50) + f3 * a51) + f4 * a52) + f5 * a53) + f6 * a54) + f7 * a55
+        for j, d in ((0, d0), (1, d1), (2, d2), (3, d3), (4, d4), (5, d5)):
+            if j >= a:
+                v = FP[a, j] + T * d
+                P[a, j] = v
+                P[j, a] = v
         for b in range(6, nx):
             P[a, b] = FP[a, b]
             P[b, a] = FP[a, b]
