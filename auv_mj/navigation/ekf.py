@@ -134,8 +134,9 @@ def predict(xh, P, prm, T, t_port, t_stbd, qd, A, FP, nx=NX):
     # in columns [_A_LO[j], _A_HI[j]) (`jacobian`): rows 0-1 (x_dot, y_dot) in psi, u, v; row 2
     # (psi_dot) in r; rows 3-5 in all six. The sums are written out over exactly those, each in
     # ascending order from 0.0 as a loop over them would add: the terms left out are exact zeros,
-    # so FP equals the dense product bit for bit (finite P), and the straight-line code over a
-    # column's six loads is ~2x the speed of the loops over the bounds.
+    # so FP equals the dense product bit for bit (finite P). Straight-line code over a column's
+    # six loads instead of loops over each row's bounds: the whole prediction 0.29 -> 0.26 us
+    # without the clone, 0.36 -> 0.28 us with it (docs/architecture.md §4).
     a00, a01, a02 = A[0, 0], A[0, 1], A[0, 2]
     a10, a11, a12 = A[1, 0], A[1, 1], A[1, 2]
     a23 = A[2, 3]
