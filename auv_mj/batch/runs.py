@@ -81,7 +81,7 @@ def make_jobs(scenarios: Sequence[Scenario], plant: str, record: Sequence[bool],
     takes them in this order ends with short jobs, so no worker waits long on another), and, for
     each job, the input indices of its runs.
     """
-    dec = [int(decimate)] * len(scenarios) if isinstance(decimate, (int, np.integer)) else [int(d) for d in decimate]
+    dec = _per_run(decimate, len(scenarios))
     groups: dict[tuple, list[int]] = defaultdict(list)
     for i, s in enumerate(scenarios):
         groups[batch_key(s), dec[i]].append(i)
@@ -99,6 +99,13 @@ def make_jobs(scenarios: Sequence[Scenario], plant: str, record: Sequence[bool],
                 index.append(ids)
     order = sorted(range(len(jobs)), key=lambda j: -job_steps(jobs[j]))   # stable: ties keep their order
     return [jobs[j] for j in order], [index[j] for j in order]
+
+
+def _per_run(decimate: int | Sequence[int], n: int) -> list[int]:
+    """The log thinning of each of `n` runs: one value for all, or one per run."""
+    if isinstance(decimate, (int, np.integer)):
+        return [int(decimate)] * n
+    return [int(d) for d in decimate]
 
 
 def job_steps(job: Job) -> int:
@@ -263,11 +270,7 @@ def stream_into_folders(scenarios: Sequence[Scenario], folders: Sequence[Path], 
             return [bool(value)] * (i1 - i0)
         return [bool(value[i]) for i in range(i0, i1)]
 
-    def thinning(i0, i1):
-        if isinstance(decimate, (int, np.integer)):
-            return [int(decimate)] * (i1 - i0)
-        return [int(decimate[i]) for i in range(i0, i1)]
-
+    thin = _per_run(decimate, n)
     reused = 0
     with running(executor) as pool:
         for i0 in range(0, n, max(int(chunk), 1)):
@@ -275,7 +278,7 @@ def stream_into_folders(scenarios: Sequence[Scenario], folders: Sequence[Path], 
             part = [scenarios[i] for i in range(i0, i1)]
             rec = flags(record, i0, i1)
             wlog = rec if write_log is None else [a and b for a, b in zip(rec, flags(write_log, i0, i1), strict=True)]
-            dec = thinning(i0, i1)
+            dec = thin[i0:i1]
             keys = [artifacts.run_key(s, plant, w, d) for s, w, d in zip(part, wlog, dec, strict=True)]
             memory_only = [a and not b for a, b in zip(rec, wlog, strict=True)]   # a log that is not on disk
             todo = []

@@ -303,14 +303,14 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
     t_up = time.perf_counter()
     warm = throughput.warm_workers(executor, cfg.plant, cfg.dt)
     startup_wall = time.perf_counter() - t_up
+    held_pairs = {k: [(lab, s) for _, lab, s in v] for k, v in held.items()}
     # all four parts as one stream of jobs, longest first (no worker idles at the end of a part),
     # with the probes of the physics bound between them (`throughput`: sampled while the study runs)
     # per part: its (label, scenario) pairs, which runs keep a log, which of those write it (the
     # others: the bands' columns, in memory), the log thinning
     parts = [("paper", paper_pairs, lambda s: s.seed == 0, lambda s: True, 1),
              ("robust", robust_pairs, lambda s: s.seed < cfg.record_seeds, lambda s: s.seed == 0, cfg.decimate),
-             *[(name, [(lab, s) for _, lab, s in triples], lambda s: False, lambda s: False, 1)
-               for name, triples in held.items()]]
+             *[(name, pairs, lambda s: False, lambda s: False, 1) for name, pairs in held_pairs.items()]]
     scen, folders, record, write_log, thin = [], [], [], [], []
     for name, pairs, rec, wlog, dec in parts:
         for lab, s in pairs:
@@ -335,7 +335,6 @@ def _run(out, cfg, executor, names, extra, figures, t_start, paper_pairs, robust
         i0 += len(pairs)
     paper_res, robust_res = by_part["paper"], by_part["robust"]
     held_res = {name: by_part[name] for name in held}
-    held_pairs = {k: [(lab, s) for _, lab, s in v] for k, v in held.items()}
     all_pairs = paper_pairs + robust_pairs + [p for v in held_pairs.values() for p in v]
     steps = sum(s.updates * s.substeps for _, s in all_pairs)
     updates = sum(s.updates for _, s in all_pairs)

@@ -32,6 +32,7 @@ kernels, so that compilation never counts as simulation time.
 
 from __future__ import annotations
 
+import operator
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -160,10 +161,6 @@ class Probe:
         return out
 
 
-def _call(probe: Probe) -> dict:
-    return probe()
-
-
 def probes_for(plant: str, dt: float, kernel_scenario: Scenario | None = None,
                integrator: str = "RK4") -> list[Probe]:
     """The probes a study interleaves with its jobs, taken in turn (`auv_mj.batch.runs.run_many`):
@@ -190,7 +187,7 @@ class ProbeLog:
         from auv_mj.batch.executors import map_ordered
 
         if not self.items:
-            for r in map_ordered(_call, [probes[k % len(probes)] for k in range(count)], pool, desc=None):
+            for r in map_ordered(operator.call, [probes[k % len(probes)] for k in range(count)], pool, desc=None):
                 self.add(r)
 
     def _rate(self, steps: str, seconds: str) -> float:
